@@ -1,0 +1,92 @@
+//! Unconstrained tree dynamics in Jacobian form (tawe-model.md §6-§7):
+//!
+//! * `M(q) = sum_b [ m_b Jv^T Jv + Jw^T I_w Jw ]` [kg m^2],
+//! * `Q_I(q, qd) = -sum_b [ m_b Jv^T a_b + Jw^T (I_w alpha_b + w x (I_w w)) ]` = `-C(q, qd) qd`,
+//! * `Q_F` = gravity `sum_b Jv^T (0, 0, -g_b m_b)` minus damping `b_i qd_i` [N m],
+//! * input columns `(Jw(on) - Jw(reaction))^T axis`.
+//!
+//! With the few bodies and coordinates of a wrist model (1-7 bodies, 3-9 coordinates) the
+//! Jacobian form is as fast as the composite-rigid-body algorithm and maps one to one onto the
+//! specification; [`Tree::inverse_dynamics`](crate::Tree::inverse_dynamics) (recursive
+//! Newton-Euler) is the independent cross-check.
+
+use crate::kinematics::Kinematics;
+use crate::scalar::{cst, Scalar};
+use crate::tree::Tree;
+use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
+
+/// The terms of `M qdd = Q_I + Q_gravity + Q_damping + J_u u` at one state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DynamicsTerms<T: Scalar, const NQ: usize> {
+    /// Mass matrix `M(q)` [kg m^2].
+    pub mass: SMatrix<T, NQ, NQ>,
+    /// Generalized inertial (Coriolis/centripetal) force `Q_I = -C qd` [N m].
+    pub inertial: SVector<T, NQ>,
+    /// Generalized gravity force [N m].
+    pub gravity: SVector<T, NQ>,
+    /// Generalized damping force `-b_i qd_i` [N m].
+    pub damping: SVector<T, NQ>,
+}
+
+impl<T: Scalar, const NQ: usize> DynamicsTerms<T, NQ> {
+    /// All non-input forces: `Q_I + Q_gravity + Q_damping` [N m].
+    pub fn applied(&self) -> SVector<T, NQ> {
+        self.inertial + self.gravity + self.damping
+    }
+}
+
+impl<const NQ: usize> Tree<NQ> {
+    /// World-frame inertia tensor of body `b` [kg m^2].
+    pub(crate) fn world_inertia<T: Scalar>(&self, kin: &Kinematics<T>, b: usize) -> Matrix3<T> {
+        let body = &self.bodies[b];
+        let r = kin.frame(body.frame).rotation;
+        r * body.inertia.map(cst::<T>) * r.transpose()
+    }
+
+    /// Mass matrix, inertial, gravity and damping forces at the kinematic state `kin`
+    /// (computed with [`Tree::kinematics`] at `(q, qd)`).
+    pub fn dynamics_terms<T: Scalar>(
+        &self,
+        kin: &Kinematics<T>,
+        qd: &SVector<T, NQ>,
+    ) -> DynamicsTerms<T, NQ> {
+        let mut mass = SMatrix::<T, NQ, NQ>::zeros();
+        let mut inertial = SVector::<T, NQ>::zeros();
+        let mut gravity = SVector::<T, NQ>::zeros();
+        for (b, body) in self.bodies.iter().enumerate() {
+            if body.mass == 0.0 && body.inertia.amax() == 0.0 {
+                continue;
+            }
+            let m: T = cst(body.mass);
+            let fs = kin.frame(body.frame);
+            let (jv, jw) = self.frame_jacobians(kin, body.frame);
+            let iw = self.world_inertia(kin, b);
+            mass += jv.transpose() * jv * m + jw.transpose() * iw * jw;
+            let moment = iw * fs.alpha_bias + fs.omega.cross(&(iw * fs.omega));
+            inertial -= jv.transpose() * (fs.acc_bias * m) + jw.transpose() * moment;
+            let weight = Vector3::new(T::zero(), T::zero(), -m * cst::<T>(body.gravity));
+            gravity += jv.transpose() * weight;
+        }
+        let damping = SVector::<T, NQ>::from_fn(|i, _| -qd[i] * cst::<T>(self.damping[i]));
+        DynamicsTerms {
+            mass,
+            inertial,
+            gravity,
+            damping,
+        }
+    }
+
+    /// Generalized-force column of torque input `index` (a column of `J_u`).
+    ///
+    /// # Panics
+    /// If `index` is not an input of this tree.
+    pub fn input_column<T: Scalar>(&self, kin: &Kinematics<T>, index: usize) -> SVector<T, NQ> {
+        let input = &self.inputs[index];
+        let axis = kin.frame(input.axis_frame).rotation * input.axis.unit::<T>();
+        let (_, mut jw) = self.frame_jacobians(kin, input.on_frame);
+        if let Some(r) = input.reaction_frame {
+            jw -= self.frame_jacobians(kin, r).1;
+        }
+        jw.transpose() * axis
+    }
+}

@@ -1,0 +1,46 @@
+//! Typed errors of model construction and evaluation.
+
+use thiserror::Error;
+
+/// What went wrong while building or evaluating a multibody model.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum ModelError {
+    /// The model description is inconsistent (bad parent index, too many frames, ...).
+    #[error("invalid model: {0}")]
+    InvalidModel(String),
+    /// A physical parameter is outside its allowed range.
+    #[error("invalid parameter `{name}` = {value}: {allowed}")]
+    InvalidParameter {
+        /// Parameter name.
+        name: &'static str,
+        /// Offending value.
+        value: f64,
+        /// Allowed range, in words.
+        allowed: &'static str,
+    },
+    /// An input (state, torque) is NaN or infinite.
+    #[error("non-finite value in {what}")]
+    NonFinite {
+        /// Which input.
+        what: &'static str,
+    },
+    /// Newton projection of the dependent coordinates did not converge.
+    #[error(
+        "projection of the dependent coordinates did not converge after {iterations} iterations \
+         (constraint residual {residual:.3e}); the independent coordinates are probably outside \
+         the workspace"
+    )]
+    ProjectionDiverged {
+        /// Newton iterations performed.
+        iterations: usize,
+        /// Max-norm of the constraint residual at the last iterate.
+        residual: f64,
+    },
+    /// The constraint Jacobian block of the dependent coordinates is singular (a singular
+    /// configuration of the closed chain).
+    #[error("the dependent-coordinate constraint Jacobian is singular (singular configuration)")]
+    SingularConstraintJacobian,
+    /// The reduced mass matrix is not positive definite.
+    #[error("the reduced mass matrix is not positive definite")]
+    SingularMassMatrix,
+}

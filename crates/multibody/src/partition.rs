@@ -1,0 +1,283 @@
+//! Coordinate partitioning: the reduced model of a closed chain (tawe-model.md §10).
+//!
+//! The coordinates are split into `NI` independent ones (the first `NI`) and `NC` dependent ones
+//! (the rest), one per constraint. With `J = [J_i J_d]`:
+//!
+//! * dependent positions: Newton on `r(q_i, q_d) = 0` at fixed `q_i`;
+//! * velocity map `qd = T qd_i`, `T = [I; -J_d^-1 J_i]`, and `dT/dt qd_i = [0; -J_d^-1 dJ/dt qd]`;
+//! * `M_red = T^T M T`, `bias = T^T (M dT/dt qd_i - Q_I - Q_F)`, `B = T^T J_u[:, device]`,
+//!   `B_h = T^T J_u[:, human]`, and `M_red qdd_i + bias = B u + B_h h`.
+//!
+//! This is the exact constrained dynamics (`r'' = 0` along solutions): unlike the authors'
+//! published simulator it has no soft-constraint term and no doubled `dJ/dt qd` (§9).
+
+use crate::constraint::{ConstraintEval, Constraints};
+use crate::dynamics::DynamicsTerms;
+use crate::error::ModelError;
+use crate::linalg::SmallLu;
+use crate::scalar::{cst, re, Scalar};
+use crate::tree::Tree;
+use core::cell::Cell;
+use nalgebra::{SMatrix, SVector};
+
+/// Settings of the Newton projection of the dependent coordinates.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ProjectionSettings {
+    /// Convergence threshold on the max-norm of the residual (default 1e-13).
+    pub tolerance: f64,
+    /// Newton iterations before giving up (default 30).
+    pub max_iterations: usize,
+}
+
+impl Default for ProjectionSettings {
+    fn default() -> Self {
+        Self {
+            tolerance: 1e-13,
+            max_iterations: 30,
+        }
+    }
+}
+
+/// The reduced quantities of a closed chain at one state, convention
+/// `mass qdd_i + bias = b u + b_h h`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReducedDynamics<T: Scalar, const NQ: usize, const NI: usize> {
+    /// Full coordinates [rad].
+    pub q: SVector<T, NQ>,
+    /// Full velocities `T qd_i` [rad/s].
+    pub qd: SVector<T, NQ>,
+    /// Velocity map `T` (NQ x NI).
+    pub velocity_map: SMatrix<T, NQ, NI>,
+    /// `dT/dt qd_i` [rad/s^2]: the full acceleration is `T qdd_i + dT/dt qd_i`.
+    pub tdot_qd: SVector<T, NQ>,
+    /// Reduced mass matrix `T^T M T` [kg m^2].
+    pub mass: SMatrix<T, NI, NI>,
+    /// Everything but the inputs: gravity, damping, Coriolis/centripetal and loop terms [N m].
+    pub bias: SVector<T, NI>,
+    /// Map of the device inputs to the independent coordinates (N m per N m).
+    pub b: SMatrix<T, NI, NI>,
+    /// Map of the human torques to the independent coordinates (N m per N m).
+    pub b_h: SMatrix<T, NI, NI>,
+    /// Max-norm of the constraint residual at `q`.
+    pub residual: f64,
+}
+
+impl<T: Scalar, const NQ: usize, const NI: usize> ReducedDynamics<T, NQ, NI> {
+    /// Independent accelerations `qdd_i = M_red^-1 (B u + B_h h - bias)` [rad/s^2].
+    pub fn acceleration(
+        &self,
+        u: &SVector<T, NI>,
+        h: &SVector<T, NI>,
+    ) -> Result<SVector<T, NI>, ModelError> {
+        let rhs = self.b * u + self.b_h * h - self.bias;
+        let chol = self.mass.cholesky().ok_or(ModelError::SingularMassMatrix)?;
+        Ok(chol.solve(&rhs))
+    }
+}
+
+/// A tree with `NC` holonomic constraints, reduced onto its first `NI` coordinates.
+#[derive(Debug)]
+pub struct ReducedModel<C, const NQ: usize, const NI: usize, const NC: usize> {
+    tree: Tree<NQ>,
+    constraints: C,
+    device_inputs: [usize; NI],
+    human_inputs: [usize; NI],
+    settings: ProjectionSettings,
+    home: SVector<f64, NC>,
+    /// Last converged dependent coordinates: the Newton warm start.
+    guess: Cell<SVector<f64, NC>>,
+}
+
+impl<C: Clone, const NQ: usize, const NI: usize, const NC: usize> Clone for ReducedModel<C, NQ, NI, NC> {
+    fn clone(&self) -> Self {
+        Self {
+            tree: self.tree.clone(),
+            constraints: self.constraints.clone(),
+            device_inputs: self.device_inputs,
+            human_inputs: self.human_inputs,
+            settings: self.settings,
+            home: self.home,
+            guess: Cell::new(self.guess.get()),
+        }
+    }
+}
+
+impl<C, const NQ: usize, const NI: usize, const NC: usize> ReducedModel<C, NQ, NI, NC>
+where
+    C: Constraints<NQ, NC>,
+{
+    /// Builds the reduced model. `device_inputs` and `human_inputs` index the tree's torque
+    /// inputs (columns of `J_u`); `home` is the dependent configuration Newton starts from when
+    /// the warm start fails.
+    pub fn new(
+        tree: Tree<NQ>,
+        constraints: C,
+        device_inputs: [usize; NI],
+        human_inputs: [usize; NI],
+        home: SVector<f64, NC>,
+        settings: ProjectionSettings,
+    ) -> Result<Self, ModelError> {
+        if NI + NC != NQ {
+            return Err(ModelError::InvalidModel(format!(
+                "{NI} independent + {NC} dependent coordinates != {NQ} coordinates"
+            )));
+        }
+        let n_inputs = tree.inputs().len();
+        if let Some(i) = device_inputs.iter().chain(&human_inputs).find(|&&i| i >= n_inputs) {
+            return Err(ModelError::InvalidModel(format!(
+                "input index {i} out of range (the tree has {n_inputs} torque inputs)"
+            )));
+        }
+        if !(settings.tolerance > 0.0 && settings.max_iterations > 0) {
+            return Err(ModelError::InvalidModel(
+                "projection tolerance must be > 0 and max_iterations >= 1".into(),
+            ));
+        }
+        Ok(Self {
+            tree,
+            constraints,
+            device_inputs,
+            human_inputs,
+            settings,
+            home,
+            guess: Cell::new(home),
+        })
+    }
+
+    /// The underlying tree.
+    pub fn tree(&self) -> &Tree<NQ> {
+        &self.tree
+    }
+
+    /// The constraints.
+    pub fn constraints(&self) -> &C {
+        &self.constraints
+    }
+
+    fn assemble<T: Scalar>(q_i: &SVector<T, NI>, q_d: &SVector<T, NC>) -> SVector<T, NQ> {
+        SVector::from_fn(|k, _| if k < NI { q_i[k] } else { q_d[k - NI] })
+    }
+
+    fn eval<T: Scalar>(&self, q: &SVector<T, NQ>) -> ConstraintEval<T, NQ, NC> {
+        let kin = self.tree.positions(q);
+        self.constraints.evaluate(&self.tree, &kin, q, None)
+    }
+
+    /// Constraint residual `r(q)` at full coordinates `q`.
+    pub fn residual(&self, q: &SVector<f64, NQ>) -> SVector<f64, NC> {
+        self.eval(q).residual
+    }
+
+    fn newton(&self, q_i: &SVector<f64, NI>, start: SVector<f64, NC>) -> Result<SVector<f64, NC>, ModelError> {
+        let mut q_d = start;
+        let mut res = f64::INFINITY;
+        for _ in 0..self.settings.max_iterations {
+            let e = self.eval(&Self::assemble(q_i, &q_d));
+            res = e.residual.amax();
+            if !res.is_finite() {
+                break;
+            }
+            if res <= self.settings.tolerance {
+                return Ok(q_d);
+            }
+            let j_d: SMatrix<f64, NC, NC> = e.jacobian.fixed_view::<NC, NC>(0, NI).into_owned();
+            let step = SmallLu::new(&j_d).ok_or(ModelError::SingularConstraintJacobian)?.solve(&e.residual);
+            q_d -= step;
+        }
+        Err(ModelError::ProjectionDiverged {
+            iterations: self.settings.max_iterations,
+            residual: res,
+        })
+    }
+
+    /// Full coordinates consistent with the constraints at independent coordinates `q_i`
+    /// [rad], by Newton from the last solution (then from `home` if that fails).
+    pub fn project(&self, q_i: &SVector<f64, NI>) -> Result<SVector<f64, NQ>, ModelError> {
+        if q_i.iter().any(|v| !v.is_finite()) {
+            return Err(ModelError::NonFinite { what: "independent coordinates" });
+        }
+        let q_d = match self.newton(q_i, self.guess.get()) {
+            Ok(q_d) => q_d,
+            Err(_) => self.newton(q_i, self.home)?,
+        };
+        self.guess.set(q_d);
+        Ok(Self::assemble(q_i, &q_d))
+    }
+
+    /// Projects like [`ReducedModel::project`] for any scalar: Newton on the values, then one
+    /// Newton step in `T` so that derivative parts carry the implicit-function derivative
+    /// `dq_d/dq_i = -J_d^-1 J_i`.
+    pub fn project_generic<T: Scalar>(&self, q_i: &SVector<T, NI>) -> Result<SVector<T, NQ>, ModelError> {
+        let q_re = self.project(&q_i.map(re))?;
+        let q_d: SVector<T, NC> = SVector::from_fn(|k, _| cst(q_re[NI + k]));
+        let q0 = Self::assemble(q_i, &q_d);
+        let e = self.eval(&q0);
+        let j_d: SMatrix<T, NC, NC> = e.jacobian.fixed_view::<NC, NC>(0, NI).into_owned();
+        let step = SmallLu::new(&j_d).ok_or(ModelError::SingularConstraintJacobian)?.solve(&e.residual);
+        Ok(Self::assemble(q_i, &(q_d - step)))
+    }
+
+    /// Reduced quantities at full coordinates `q` (used as given, consistent or not) and
+    /// independent velocities `qd_i` [rad/s].
+    pub fn reduced_at<T: Scalar>(
+        &self,
+        q: &SVector<T, NQ>,
+        qd_i: &SVector<T, NI>,
+    ) -> Result<ReducedDynamics<T, NQ, NI>, ModelError> {
+        if q.iter().chain(qd_i.iter()).any(|v| !re(*v).is_finite()) {
+            return Err(ModelError::NonFinite { what: "state" });
+        }
+        let mut kin = self.tree.positions(q);
+        let e = self.constraints.evaluate(&self.tree, &kin, q, None);
+        let j_d: SMatrix<T, NC, NC> = e.jacobian.fixed_view::<NC, NC>(0, NI).into_owned();
+        let j_i: SMatrix<T, NC, NI> = e.jacobian.fixed_view::<NC, NI>(0, 0).into_owned();
+        let lu = SmallLu::new(&j_d).ok_or(ModelError::SingularConstraintJacobian)?;
+        let dep = lu.solve(&(-j_i));
+        let t_map = SMatrix::<T, NQ, NI>::from_fn(|r, c| {
+            if r < NI {
+                if r == c { T::one() } else { T::zero() }
+            } else {
+                dep[(r - NI, c)]
+            }
+        });
+        let qd = t_map * qd_i;
+        self.tree.velocities(&mut kin, &qd);
+        let ev = self.constraints.evaluate(&self.tree, &kin, q, Some(&qd));
+        let loop_acc = lu.solve(&(-ev.jdot_qd));
+        let tdot_qd = SVector::<T, NQ>::from_fn(|r, _| if r < NI { T::zero() } else { loop_acc[r - NI] });
+        let terms: DynamicsTerms<T, NQ> = self.tree.dynamics_terms(&kin, &qd);
+        let tt = t_map.transpose();
+        let mass = tt * terms.mass * t_map;
+        let bias = tt * (terms.mass * tdot_qd - terms.applied());
+        let columns = |idx: &[usize; NI]| {
+            let mut ju = SMatrix::<T, NQ, NI>::zeros();
+            for (c, &input) in idx.iter().enumerate() {
+                ju.set_column(c, &self.tree.input_column(&kin, input));
+            }
+            ju
+        };
+        let b = tt * columns(&self.device_inputs);
+        let b_h = tt * columns(&self.human_inputs);
+        Ok(ReducedDynamics {
+            q: *q,
+            qd,
+            velocity_map: t_map,
+            tdot_qd,
+            mass,
+            bias,
+            b,
+            b_h,
+            residual: e.residual.map(re).amax(),
+        })
+    }
+
+    /// Reduced quantities at the projected configuration of `(q_i, qd_i)`.
+    pub fn reduced<T: Scalar>(
+        &self,
+        q_i: &SVector<T, NI>,
+        qd_i: &SVector<T, NI>,
+    ) -> Result<ReducedDynamics<T, NQ, NI>, ModelError> {
+        let q = self.project_generic(q_i)?;
+        self.reduced_at(&q, qd_i)
+    }
+}

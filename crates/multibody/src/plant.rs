@@ -1,0 +1,101 @@
+//! The `Plant` abstraction: continuous dynamics `x' = f(x, u, h)` of a 2-DOF reduced model and
+//! its exact linearisation (the paper's eq. 2-5).
+//!
+//! State `x = [q_1, q_2, qd_1, qd_2]` (independent coordinates [rad] and velocities [rad/s]),
+//! device input `u` (2, N m) and human torque `h` (2, N m). The linearisation differentiates the
+//! whole right-hand side with forward-mode dual numbers; unlike the paper's eq. 5a, which keeps
+//! only `dM^-1/dq`, it includes the derivatives of the Coriolis, gravity and input terms with
+//! respect to `q`.
+
+use crate::error::ModelError;
+use crate::scalar::Scalar;
+use nalgebra::{Const, SMatrix, SVector, U1};
+use num_dual::{Derivative, DualSVec64, DualVec};
+
+/// Number of states of a plant (2 angles + 2 rates).
+pub const NX: usize = 4;
+/// Number of device inputs of a plant.
+pub const NU: usize = 2;
+
+/// A continuous-time linearisation `x' ~ f_r + A (x - x_r) + B (u - u_r) + E (h - h_r)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Linearization {
+    /// `f(x_r, u_r, h_r)` [rad/s, rad/s^2].
+    pub f: SVector<f64, NX>,
+    /// `df/dx` (eq. 5a-5b, complete).
+    pub a: SMatrix<f64, NX, NX>,
+    /// `df/du` (eq. 5c).
+    pub b: SMatrix<f64, NX, NU>,
+    /// `df/dh`: how the human (tremor) torque enters.
+    pub e: SMatrix<f64, NX, NU>,
+}
+
+/// A 2-DOF plant driven by the device and by the human: a reduced wrist model.
+///
+/// Implemented by the models of `exo-models`; used by the MPC and the simulator, which do not
+/// know which wrist they drive.
+pub trait Plant {
+    /// Short model name, e.g. `forearm`.
+    fn name(&self) -> &str;
+
+    /// Number of full coordinates (independent + dependent).
+    fn full_dof(&self) -> usize;
+
+    /// `x' = f(x, u, h)` for any scalar (`f64` to simulate, dual numbers to differentiate).
+    fn dynamics<T: Scalar>(
+        &self,
+        x: &SVector<T, NX>,
+        u: &SVector<T, NU>,
+        h: &SVector<T, NU>,
+    ) -> Result<SVector<T, NX>, ModelError>;
+
+    /// Full coordinates and velocities consistent with `x`, written into `q` and `qd` (each of
+    /// length [`Plant::full_dof`]).
+    fn full_state(&self, x: &SVector<f64, NX>, q: &mut [f64], qd: &mut [f64]) -> Result<(), ModelError>;
+
+    /// Exact Jacobians of [`Plant::dynamics`] at `(x_r, u_r, h_r)`.
+    fn linearize(
+        &self,
+        x_r: &SVector<f64, NX>,
+        u_r: &SVector<f64, NU>,
+        h_r: &SVector<f64, NU>,
+    ) -> Result<Linearization, ModelError> {
+        type D = DualSVec64<8>;
+        let seed = |v: f64, i: usize| -> D {
+            DualVec::new(v, Derivative::derivative_generic(Const::<8>, U1, i))
+        };
+        let x = SVector::<D, NX>::from_fn(|i, _| seed(x_r[i], i));
+        let u = SVector::<D, NU>::from_fn(|i, _| seed(u_r[i], NX + i));
+        let h = SVector::<D, NU>::from_fn(|i, _| seed(h_r[i], NX + NU + i));
+        let fx = self.dynamics(&x, &u, &h)?;
+        let mut lin = Linearization {
+            f: fx.map(|v| v.re),
+            a: SMatrix::zeros(),
+            b: SMatrix::zeros(),
+            e: SMatrix::zeros(),
+        };
+        for r in 0..NX {
+            let d = fx[r].eps.clone().unwrap_generic(Const::<8>, U1);
+            for c in 0..NX {
+                lin.a[(r, c)] = d[c];
+            }
+            for c in 0..NU {
+                lin.b[(r, c)] = d[NX + c];
+                lin.e[(r, c)] = d[NX + NU + c];
+            }
+        }
+        Ok(lin)
+    }
+}
+
+/// Checks that a state or input vector is finite, naming it in the error.
+pub fn check_finite<T: Scalar, const N: usize>(
+    v: &SVector<T, N>,
+    what: &'static str,
+) -> Result<(), ModelError> {
+    if v.iter().all(|x| crate::scalar::is_finite(*x)) {
+        Ok(())
+    } else {
+        Err(ModelError::NonFinite { what })
+    }
+}
