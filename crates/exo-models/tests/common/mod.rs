@@ -1,0 +1,49 @@
+//! Shared helpers of the reference-data tests: CSV loading and RK4.
+#![allow(dead_code)]
+
+use multibody::{Plant, NX};
+use nalgebra::{SVector, Vector2};
+use std::collections::HashMap;
+use std::path::PathBuf;
+
+/// Path of a fixture in `tests/data`.
+pub fn data(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(name)
+}
+
+/// A CSV table with a header, as columns by name.
+pub struct Table {
+    pub columns: HashMap<String, Vec<f64>>,
+    pub rows: usize,
+}
+
+impl Table {
+    pub fn load(name: &str) -> Table {
+        let mut reader = csv::Reader::from_path(data(name)).expect("fixture present");
+        let headers: Vec<String> = reader.headers().unwrap().iter().map(String::from).collect();
+        let mut columns: HashMap<String, Vec<f64>> = headers.iter().map(|h| (h.clone(), Vec::new())).collect();
+        let mut rows = 0;
+        for rec in reader.records() {
+            let rec = rec.unwrap();
+            for (h, v) in headers.iter().zip(rec.iter()) {
+                columns.get_mut(h).unwrap().push(v.parse().unwrap_or(f64::NAN));
+            }
+            rows += 1;
+        }
+        Table { columns, rows }
+    }
+
+    pub fn col(&self, name: &str) -> &[f64] {
+        self.columns.get(name).unwrap_or_else(|| panic!("column {name}"))
+    }
+}
+
+/// One classical RK4 step of `plant` with inputs held over the step (as the authors do).
+pub fn rk4<P: Plant>(plant: &P, x: &SVector<f64, NX>, u: &Vector2<f64>, h: &Vector2<f64>, dt: f64) -> SVector<f64, NX> {
+    let f = |x: &SVector<f64, NX>| plant.dynamics(x, u, h).expect("dynamics");
+    let k1 = f(x);
+    let k2 = f(&(x + k1 * (dt / 2.0)));
+    let k3 = f(&(x + k2 * (dt / 2.0)));
+    let k4 = f(&(x + k3 * dt));
+    x + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (dt / 6.0)
+}
