@@ -89,7 +89,7 @@ fn free_fall_differs_from_the_authors_run_only_by_their_doubled_term() {
             worst[i] = worst[i].max((q[i] - t.col(&format!("q_{name}"))[k]).abs());
         }
     }
-    println!("forearm vs authors: max |dq| (RUD, FE, SP) = {worst:e?} rad");
+    println!("forearm vs authors: max |dq| (RUD, FE, SP) = {worst:?} rad");
     for i in 0..3 {
         assert!(worst[i] <= 1.1 * bounds[i], "axis {i}: {:e} > {:e}", worst[i], bounds[i]);
         assert!(worst[i] >= 0.5 * bounds[i], "axis {i}: {:e} unexpectedly small", worst[i]);
