@@ -47,3 +47,41 @@ pub fn rk4<P: Plant>(plant: &P, x: &SVector<f64, NX>, u: &Vector2<f64>, h: &Vect
     let k4 = f(&(x + k3 * dt));
     x + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (dt / 6.0)
 }
+
+/// The long-format `tawe_unit_values.csv`: value of (state, quantity, i, j).
+pub struct UnitValues {
+    values: HashMap<(String, String, usize, usize), f64>,
+}
+
+impl UnitValues {
+    pub fn load() -> UnitValues {
+        let mut reader = csv::Reader::from_path(data("tawe_unit_values.csv")).expect("fixture present");
+        let mut values = HashMap::new();
+        for rec in reader.records() {
+            let rec = rec.unwrap();
+            let key = (
+                rec[0].to_string(),
+                rec[1].to_string(),
+                rec[2].parse().unwrap(),
+                rec[3].parse().unwrap(),
+            );
+            values.insert(key, rec[4].parse().unwrap());
+        }
+        UnitValues { values }
+    }
+
+    pub fn get(&self, state: &str, quantity: &str, i: usize, j: usize) -> f64 {
+        *self
+            .values
+            .get(&(state.to_string(), quantity.to_string(), i, j))
+            .unwrap_or_else(|| panic!("{state} {quantity} {i} {j}"))
+    }
+
+    pub const STATES: [&'static str; 3] = ["q0_rest", "free_step250", "forced_step100"];
+}
+
+/// Asserts `|a - b| <= rel * scale` and reports the worst relative error seen so far.
+pub fn check_rel(what: &str, a: f64, b: f64, scale: f64, rel: f64) {
+    let err = (a - b).abs() / scale.max(1e-300);
+    assert!(err <= rel, "{what}: ours {a:e}, reference {b:e}, relative error {err:e} > {rel:e}");
+}
