@@ -1,1 +1,38 @@
-fn main(){}
+//! `tremor-mpc`: the command-line front end of the tremor-mpc toolkit.
+//!
+//! The only crate that touches files, terminals and `anyhow` (DESIGN.md).
+
+mod args;
+mod model_cmd;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// Model predictive control of wrist exoskeletons for tremor suppression.
+#[derive(Debug, Parser)]
+#[command(name = "tremor-mpc", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Inspect a wrist model: evaluate it at a state, or print a summary.
+    #[command(subcommand)]
+    Model(model_cmd::ModelCommand),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Model(cmd) => model_cmd::run(cmd),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

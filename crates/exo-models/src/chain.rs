@@ -14,6 +14,26 @@ pub const FE: usize = 1;
 /// RUD); dependent through the wrist constraint.
 pub const SP: usize = 2;
 
+/// Largest |RUD|, |FE| and |SP| [rad] at which the wrist models are evaluated. The wrist
+/// constraint's half-rotation is defined up to a wrist rotation of pi, and the anatomical range
+/// (the paper's limits FE in [-1.31, 1.31], RUD in [-0.79, 0.44] rad) lies well inside.
+pub const WRIST_RANGE: f64 = core::f64::consts::FRAC_PI_2;
+
+/// Checks that the independent wrist angles `[RUD, FE]` [rad] are inside [`WRIST_RANGE`].
+pub fn check_wrist_range<T: multibody::Scalar>(rud: T, fe: T) -> Result<(), ModelError> {
+    for (coordinate, v) in [("RUD", rud), ("FE", fe)] {
+        let value = multibody::re(v);
+        if value.abs() > WRIST_RANGE {
+            return Err(ModelError::OutsideWorkspace {
+                coordinate,
+                value,
+                limit: WRIST_RANGE,
+            });
+        }
+    }
+    Ok(())
+}
+
 /// Indices of the frames of the forearm chain.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct ForearmFrames {

@@ -5,28 +5,28 @@
 //! coordinates, and torques about the RUD and FE axes. The device torque `u` and the human
 //! (tremor or voluntary) torque `h` act at the same joints, so `B = B_h`.
 
-use crate::chain::{add_forearm, ForearmFrames, FE, HUMAN_INPUTS, RUD, SP};
+use crate::chain::{add_forearm, check_wrist_range, ForearmFrames, FE, HUMAN_INPUTS, RUD, SP};
+use crate::evaluation::{Evaluation, WristModel};
 use crate::params::TaweParams;
 use crate::wrist;
 use multibody::{
-    check_finite, ConstraintEval, Constraints, Kinematics, ModelError, Plant, ProjectionSettings,
+    check_finite, ControlAffine, ConstraintEval, Constraints, Kinematics, ModelError, Plant, ProjectionSettings,
     ReducedDynamics, ReducedModel, Scalar, Tree, TreeBuilder, NU, NX,
 };
 use nalgebra::{SMatrix, SVector, Vector1, Vector2};
+
+/// Number of frames of the forearm tree (WORLD, 8 chain frames, 4 tetrahedron corners).
+pub const FOREARM_FRAMES: usize = 13;
 
 /// The wrist SP constraint as the single constraint of the forearm model.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct WristConstraint;
 
-impl Constraints<3, 1> for WristConstraint {
-    fn evaluate<T: Scalar>(
-        &self,
-        _tree: &Tree<3>,
-        _kin: &Kinematics<T>,
-        q: &SVector<T, 3>,
-        qd: Option<&SVector<T, 3>>,
-    ) -> ConstraintEval<T, 3, 1> {
-        let (r, g, jdot) = wrist::evaluate([q[RUD], q[FE], q[SP]], qd.map(|v| [v[RUD], v[FE], v[SP]]));
+impl Constraints<3, FOREARM_FRAMES, 1> for WristConstraint {
+    const NEEDS_KINEMATICS: bool = false;
+
+    fn evaluate<T: Scalar>(&self, _tree: &Tree<3, FOREARM_FRAMES>, _kin: &Kinematics<T, FOREARM_FRAMES>, q: &SVector<T, 3>) -> ConstraintEval<T, 3, 1> {
+        let (r, g) = wrist::gradient([q[RUD], q[FE], q[SP]]);
         let mut jacobian = SMatrix::<T, 1, 3>::zeros();
         jacobian[RUD] = g[0];
         jacobian[FE] = g[1];
@@ -34,15 +34,24 @@ impl Constraints<3, 1> for WristConstraint {
         ConstraintEval {
             residual: Vector1::new(r),
             jacobian,
-            jdot_qd: Vector1::new(jdot),
         }
+    }
+
+    fn velocity_product<T: Scalar>(
+        &self,
+        _tree: &Tree<3, FOREARM_FRAMES>,
+        _kin: &Kinematics<T, FOREARM_FRAMES>,
+        q: &SVector<T, 3>,
+        qd: &SVector<T, 3>,
+    ) -> SVector<T, 1> {
+        Vector1::new(wrist::velocity_product([q[RUD], q[FE], q[SP]], [qd[RUD], qd[FE], qd[SP]]))
     }
 }
 
 /// The reduced forearm model: state `x = [RUD, FE, dRUD, dFE]`.
 #[derive(Debug, Clone)]
 pub struct ForearmModel {
-    reduced: ReducedModel<WristConstraint, 3, 2, 1>,
+    reduced: ReducedModel<WristConstraint, 3, FOREARM_FRAMES, 2, 1>,
     frames: ForearmFrames,
     params: TaweParams,
 }
@@ -61,7 +70,7 @@ impl ForearmModel {
         }
         let mut b = TreeBuilder::new();
         let frames = add_forearm(&mut b, params)?;
-        let tree = b.build::<3>()?;
+        let tree = b.build::<3, FOREARM_FRAMES>()?;
         let reduced = ReducedModel::new(
             tree,
             WristConstraint,
@@ -88,13 +97,14 @@ impl ForearmModel {
     }
 
     /// The underlying constrained model (tree, constraint, projection).
-    pub fn constrained(&self) -> &ReducedModel<WristConstraint, 3, 2, 1> {
+    pub fn constrained(&self) -> &ReducedModel<WristConstraint, 3, FOREARM_FRAMES, 2, 1> {
         &self.reduced
     }
 
     /// Reduced quantities (`M_red`, `bias`, `B`, `B_h`, full `q`, `qd`) at state `x`.
     pub fn reduced<T: Scalar>(&self, x: &SVector<T, NX>) -> Result<ReducedDynamics<T, 3, 2>, ModelError> {
         check_finite(x, "state")?;
+        check_wrist_range(x[0], x[1])?;
         self.reduced.reduced(&Vector2::new(x[0], x[1]), &Vector2::new(x[2], x[3]))
     }
 }
@@ -108,20 +118,27 @@ impl Plant for ForearmModel {
         3
     }
 
-    fn dynamics<T: Scalar>(
-        &self,
-        x: &SVector<T, NX>,
-        u: &SVector<T, NU>,
-        h: &SVector<T, NU>,
-    ) -> Result<SVector<T, NX>, ModelError> {
-        check_finite(u, "device torque")?;
-        check_finite(h, "human torque")?;
-        let rd = self.reduced(x)?;
-        let qdd = rd.acceleration(u, h)?;
-        Ok(SVector::<T, NX>::new(x[2], x[3], qdd[0], qdd[1]))
+    fn control_affine<T: Scalar>(&self, x: &SVector<T, NX>) -> Result<ControlAffine<T>, ModelError> {
+        self.reduced(x)?.control_affine()
     }
 
     fn full_state(&self, x: &SVector<f64, NX>, q: &mut [f64], qd: &mut [f64]) -> Result<(), ModelError> {
         crate::copy_full_state(&self.reduced(x)?, q, qd)
+    }
+}
+
+impl WristModel for ForearmModel {
+    fn coordinate_names(&self) -> &'static [&'static str] {
+        &["RUD", "FE", "SP"]
+    }
+
+    fn input_names(&self) -> [&'static str; 2] {
+        ["u_RUD", "u_FE"]
+    }
+
+    fn evaluate(&self, x: &SVector<f64, NX>, u: &SVector<f64, NU>, h: &SVector<f64, NU>) -> Result<Evaluation, ModelError> {
+        check_finite(u, "device torque")?;
+        check_finite(h, "human torque")?;
+        Evaluation::new(&self.reduced(x)?, u, h)
     }
 }

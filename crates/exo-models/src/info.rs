@@ -48,8 +48,8 @@ pub fn equilibrium<P: Plant>(
         let scale = (0.3 / step.amax()).min(1.0);
         q -= step * scale;
     }
-    Err(ModelError::ProjectionDiverged {
+    Err(ModelError::NotConverged {
+        what: "equilibrium search",
         iterations: 50,
-        residual: f64::NAN,
     })
 }

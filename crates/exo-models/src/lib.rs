@@ -9,14 +9,16 @@
 //! (rad, rad/s) and torques in N m, so controllers and simulators work on any of them.
 
 pub mod chain;
+mod evaluation;
 mod forearm;
 mod info;
 pub mod params;
 pub mod wrist;
 
 pub use chain::{FE, RUD, SP};
-pub use forearm::{ForearmModel, WristConstraint};
-pub use info::{equilibrium, Equilibrium};
+pub use evaluation::{Evaluation, WristModel};
+pub use forearm::{ForearmModel, WristConstraint, FOREARM_FRAMES};
+pub use info::{eigenvalues as info_eigenvalues, equilibrium, Equilibrium};
 pub use params::{BodyParams, TaweParams};
 
 use multibody::{ModelError, ReducedDynamics, Scalar};

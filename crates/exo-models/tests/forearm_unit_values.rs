@@ -61,7 +61,8 @@ fn forearm_chain_matches_the_authors_unit_values() {
         }
         // The wrist row of the constraints (row 7, index 6): holonomic form, s = sigma(q),
         // which differs from the authors' integrated s by <= 2e-10 (tawe-model.md §8.3).
-        let (r, g, jdot) = wrist::evaluate([q[0], q[1], q[2]], Some([qd[0], qd[1], qd[2]]));
+        let (r, g) = wrist::gradient([q[0], q[1], q[2]]);
+        let jdot = wrist::velocity_product([q[0], q[1], q[2]], [qd[0], qd[1], qd[2]]);
         check_rel(&format!("{state} r7"), r, uv.get(state, "r", 6, 0), 1.0, 1e-12);
         for c in 0..3 {
             check_rel(&format!("{state} J7[{c}]"), g[c], uv.get(state, "J", 6, c), 1.0, 1e-9);

@@ -35,9 +35,9 @@ impl<T: Scalar, const NQ: usize> DynamicsTerms<T, NQ> {
     }
 }
 
-impl<const NQ: usize> Tree<NQ> {
+impl<const NQ: usize, const NF: usize> Tree<NQ, NF> {
     /// World-frame inertia tensor of body `b` [kg m^2].
-    pub(crate) fn world_inertia<T: Scalar>(&self, kin: &Kinematics<T>, b: usize) -> Matrix3<T> {
+    pub(crate) fn world_inertia<T: Scalar>(&self, kin: &Kinematics<T, NF>, b: usize) -> Matrix3<T> {
         let body = &self.bodies[b];
         let r = kin.frame(body.frame).rotation;
         r * body.inertia.map(cst::<T>) * r.transpose()
@@ -47,7 +47,7 @@ impl<const NQ: usize> Tree<NQ> {
     /// (computed with [`Tree::kinematics`] at `(q, qd)`).
     pub fn dynamics_terms<T: Scalar>(
         &self,
-        kin: &Kinematics<T>,
+        kin: &Kinematics<T, NF>,
         qd: &SVector<T, NQ>,
     ) -> DynamicsTerms<T, NQ> {
         let mut mass = SMatrix::<T, NQ, NQ>::zeros();
@@ -80,7 +80,7 @@ impl<const NQ: usize> Tree<NQ> {
     ///
     /// # Panics
     /// If `index` is not an input of this tree.
-    pub fn input_column<T: Scalar>(&self, kin: &Kinematics<T>, index: usize) -> SVector<T, NQ> {
+    pub fn input_column<T: Scalar>(&self, kin: &Kinematics<T, NF>, index: usize) -> SVector<T, NQ> {
         let input = &self.inputs[index];
         let axis = kin.frame(input.axis_frame).rotation * input.axis.unit::<T>();
         let (_, mut jw) = self.frame_jacobians(kin, input.on_frame);

@@ -24,6 +24,24 @@ pub enum ModelError {
         /// Which input.
         what: &'static str,
     },
+    /// A coordinate is outside the range over which the model is defined.
+    #[error("{coordinate} = {value} rad is outside the model's range [-{limit}, {limit}] rad")]
+    OutsideWorkspace {
+        /// Coordinate name.
+        coordinate: &'static str,
+        /// Offending value [rad].
+        value: f64,
+        /// Largest allowed magnitude [rad].
+        limit: f64,
+    },
+    /// An iterative search (for example for an equilibrium) did not converge.
+    #[error("{what} did not converge after {iterations} iterations")]
+    NotConverged {
+        /// What was searched for.
+        what: &'static str,
+        /// Iterations performed.
+        iterations: usize,
+    },
     /// Newton projection of the dependent coordinates did not converge.
     #[error(
         "projection of the dependent coordinates did not converge after {iterations} iterations \

@@ -7,8 +7,9 @@
 //! `alpha_b = dJw/dt qd` are the velocity-product accelerations [m/s^2, rad/s^2].
 
 use crate::scalar::{cst, Scalar};
-use crate::tree::{Tree, MAX_FRAMES};
-use crate::rotation::elementary;
+use crate::tree::Tree;
+use crate::rotation::Axis;
+use nalgebra::ComplexField;
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
 /// World-frame kinematic quantities of one frame.
@@ -50,52 +51,61 @@ impl<T: Scalar> FrameState<T> {
 /// Scratch of the kinematics of a tree at one state (the "Data" of the Model/Data split).
 /// Fixed-size: computing it allocates nothing.
 #[derive(Debug, Clone, Copy)]
-pub struct Kinematics<T: Scalar> {
-    frames: [FrameState<T>; MAX_FRAMES],
-    len: usize,
+pub struct Kinematics<T: Scalar, const NF: usize> {
+    frames: [FrameState<T>; NF],
 }
 
-impl<T: Scalar> Kinematics<T> {
+impl<T: Scalar, const NF: usize> Kinematics<T, NF> {
+    /// All frames at rest at the world origin: the placeholder handed to constraints that
+    /// declare they do not read kinematics.
+    pub fn at_rest() -> Self {
+        Self {
+            frames: [FrameState::rest(); NF],
+        }
+    }
+
     /// The state of frame `index`.
     ///
     /// # Panics
     /// If `index` is not a frame of the tree this was computed for.
     pub fn frame(&self, index: usize) -> &FrameState<T> {
-        &self.frames[..self.len][index]
+        &self.frames[index]
     }
 
     /// Number of frames.
     pub fn len(&self) -> usize {
-        self.len
+        NF
     }
 
     /// `true` for a tree with no frame (never: WORLD always exists).
     pub fn is_empty(&self) -> bool {
-        self.len == 0
+        NF == 0
     }
 }
 
-impl<const NQ: usize> Tree<NQ> {
+impl<const NQ: usize, const NF: usize> Tree<NQ, NF> {
     /// Positions and rotations at `q` [rad]; velocities zero.
-    pub fn positions<T: Scalar>(&self, q: &SVector<T, NQ>) -> Kinematics<T> {
-        let mut kin = Kinematics {
-            frames: [FrameState::rest(); MAX_FRAMES],
-            len: self.frames.len(),
-        };
+    pub fn positions<T: Scalar>(&self, q: &SVector<T, NQ>) -> Kinematics<T, NF> {
+        let mut kin = Kinematics::at_rest();
         for (k, f) in self.frames.iter().enumerate().skip(1) {
-            let parent = kin.frames[f.parent];
-            let r0: Matrix3<T> = f.rotation.map(cst);
-            let base = parent.rotation * r0;
-            let t: Vector3<T> = f.translation.map(cst);
-            let offset = parent.rotation * t;
+            let (rp, op) = (kin.frames[f.parent].rotation, kin.frames[f.parent].origin);
+            let (plain_rotation, plain_translation) = self.plain[k];
+            let base = if plain_rotation { rp } else { mul_const(&rp, &f.rotation) };
+            let offset = if plain_translation {
+                Vector3::zeros()
+            } else {
+                Vector3::from_fn(|i, _| {
+                    rp[(i, 0)] * f.translation.x + rp[(i, 1)] * f.translation.y + rp[(i, 2)] * f.translation.z
+                })
+            };
             let state = &mut kin.frames[k];
             state.offset = offset;
-            state.origin = parent.origin + offset;
+            state.origin = op + offset;
             match f.joint {
                 Some(j) => {
                     let angle = q[j.coordinate] + cst::<T>(j.offset);
-                    state.rotation = base * elementary(j.axis, angle);
-                    state.axis = base * j.axis.unit::<T>();
+                    state.axis = base.column(j.axis.index()).into_owned();
+                    state.rotation = rotate_about(&base, j.axis, angle);
                 }
                 None => state.rotation = base,
             }
@@ -105,30 +115,30 @@ impl<const NQ: usize> Tree<NQ> {
 
     /// Adds angular/linear velocities and velocity-product accelerations for `qd` [rad/s] to
     /// kinematics computed by [`Tree::positions`].
-    pub fn velocities<T: Scalar>(&self, kin: &mut Kinematics<T>, qd: &SVector<T, NQ>) {
+    pub fn velocities<T: Scalar>(&self, kin: &mut Kinematics<T, NF>, qd: &SVector<T, NQ>) {
         for (k, f) in self.frames.iter().enumerate().skip(1) {
-            let parent = kin.frames[f.parent];
+            let p = &kin.frames[f.parent];
+            let (w_p, v_p, a_p, al_p) = (p.omega, p.velocity, p.acc_bias, p.alpha_bias);
             let state = &mut kin.frames[k];
             let r = state.offset;
-            let w_p = parent.omega;
-            state.velocity = parent.velocity + w_p.cross(&r);
-            state.acc_bias = parent.acc_bias + parent.alpha_bias.cross(&r) + w_p.cross(&w_p.cross(&r));
+            state.velocity = v_p + w_p.cross(&r);
+            state.acc_bias = a_p + al_p.cross(&r) + w_p.cross(&w_p.cross(&r));
             match f.joint {
                 Some(j) => {
                     let spin = state.axis * qd[j.coordinate];
                     state.omega = w_p + spin;
-                    state.alpha_bias = parent.alpha_bias + w_p.cross(&spin);
+                    state.alpha_bias = al_p + w_p.cross(&spin);
                 }
                 None => {
                     state.omega = w_p;
-                    state.alpha_bias = parent.alpha_bias;
+                    state.alpha_bias = al_p;
                 }
             }
         }
     }
 
     /// Full kinematics at `(q, qd)`.
-    pub fn kinematics<T: Scalar>(&self, q: &SVector<T, NQ>, qd: &SVector<T, NQ>) -> Kinematics<T> {
+    pub fn kinematics<T: Scalar>(&self, q: &SVector<T, NQ>, qd: &SVector<T, NQ>) -> Kinematics<T, NF> {
         let mut kin = self.positions(q);
         self.velocities(&mut kin, qd);
         kin
@@ -138,7 +148,7 @@ impl<const NQ: usize> Tree<NQ> {
     /// (`w = Jw qd`), both 3 x NQ, in world coordinates.
     pub fn frame_jacobians<T: Scalar>(
         &self,
-        kin: &Kinematics<T>,
+        kin: &Kinematics<T, NF>,
         frame: usize,
     ) -> (SMatrix<T, 3, NQ>, SMatrix<T, 3, NQ>) {
         let mut jv = SMatrix::<T, 3, NQ>::zeros();
@@ -160,15 +170,39 @@ impl<const NQ: usize> Tree<NQ> {
     }
 }
 
+/// `a b` for a constant `b`: scalar-times-`f64` products, cheaper than promoting `b` to `T`.
+fn mul_const<T: Scalar>(a: &Matrix3<T>, b: &Matrix3<f64>) -> Matrix3<T> {
+    Matrix3::from_fn(|i, j| a[(i, 0)] * b[(0, j)] + a[(i, 1)] * b[(1, j)] + a[(i, 2)] * b[(2, j)])
+}
+
+/// `base Rj(angle)`: an elementary rotation about the frame's own axis mixes two columns of
+/// `base` (6 products instead of a full 3 x 3 product).
+fn rotate_about<T: Scalar>(base: &Matrix3<T>, axis: Axis, angle: T) -> Matrix3<T> {
+    let (c, s) = (ComplexField::cos(angle), ComplexField::sin(angle));
+    // Columns (i, j) mixed as col_i' = col_i c + col_j s, col_j' = col_j c - col_i s.
+    let (i, j) = match axis {
+        Axis::X => (1, 2),
+        Axis::Y => (2, 0),
+        Axis::Z => (0, 1),
+    };
+    let mut r = *base;
+    for row in 0..3 {
+        let (bi, bj) = (base[(row, i)], base[(row, j)]);
+        r[(row, i)] = bi * c + bj * s;
+        r[(row, j)] = bj * c - bi * s;
+    }
+    r
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::rotation::Axis;
+    use crate::rotation::elementary;
     use crate::tree::{Joint, TreeBuilder, WORLD};
     use approx::assert_relative_eq;
 
     /// A planar double pendulum in the y-z plane (joints about x), link lengths 1 and 0.5 m.
-    fn double_pendulum() -> Tree<2> {
+    fn double_pendulum() -> Tree<2, 3> {
         let mut b = TreeBuilder::new();
         let j = |c| Some(Joint { axis: Axis::X, coordinate: c, offset: 0.0 });
         let l1 = b.frame("l1", WORLD, [0.0; 3], Matrix3::identity(), j(0)).unwrap();
@@ -191,6 +225,17 @@ mod tests {
             assert_relative_eq!(jv.column(c).into_owned(), (p1 - p0) / (2.0 * h), epsilon = 1e-9);
         }
         assert_relative_eq!(jw.row(0).into_owned(), nalgebra::RowVector2::new(1.0, 1.0));
+    }
+
+    #[test]
+    fn column_rotation_equals_the_matrix_product() {
+        let base = crate::rotation::ypr([0.3, -0.2, 0.9]);
+        for axis in [Axis::X, Axis::Y, Axis::Z] {
+            let expected = base * elementary(axis, 0.7);
+            assert_relative_eq!(rotate_about(&base, axis, 0.7), expected, epsilon = 1e-15);
+        }
+        let c = crate::rotation::ypr([1.0, 0.5, -0.4]);
+        assert_relative_eq!(mul_const(&base, &c), base * c, epsilon = 1e-15);
     }
 
     #[test]

@@ -14,7 +14,9 @@
 use crate::constraint::{ConstraintEval, Constraints};
 use crate::dynamics::DynamicsTerms;
 use crate::error::ModelError;
+use crate::kinematics::Kinematics;
 use crate::linalg::SmallLu;
+use crate::plant::{ControlAffine, NU, NX};
 use crate::scalar::{cst, re, Scalar};
 use crate::tree::Tree;
 use core::cell::Cell;
@@ -62,6 +64,23 @@ pub struct ReducedDynamics<T: Scalar, const NQ: usize, const NI: usize> {
     pub residual: f64,
 }
 
+impl<T: Scalar, const NQ: usize> ReducedDynamics<T, NQ, 2> {
+    /// The control-affine form `x' = drift + g u + g_h h` of these dynamics, with
+    /// `x = [q_i, qd_i]`.
+    pub fn control_affine(&self) -> Result<ControlAffine<T>, ModelError> {
+        let chol = self.mass.cholesky().ok_or(ModelError::SingularMassMatrix)?;
+        let acc = -chol.solve(&self.bias);
+        let g = chol.solve(&self.b);
+        let g_h = chol.solve(&self.b_h);
+        let z = T::zero();
+        Ok(ControlAffine {
+            drift: SVector::<T, NX>::new(self.qd[0], self.qd[1], acc[0], acc[1]),
+            g: SMatrix::<T, NX, NU>::new(z, z, z, z, g[(0, 0)], g[(0, 1)], g[(1, 0)], g[(1, 1)]),
+            g_h: SMatrix::<T, NX, NU>::new(z, z, z, z, g_h[(0, 0)], g_h[(0, 1)], g_h[(1, 0)], g_h[(1, 1)]),
+        })
+    }
+}
+
 impl<T: Scalar, const NQ: usize, const NI: usize> ReducedDynamics<T, NQ, NI> {
     /// Independent accelerations `qdd_i = M_red^-1 (B u + B_h h - bias)` [rad/s^2].
     pub fn acceleration(
@@ -77,8 +96,8 @@ impl<T: Scalar, const NQ: usize, const NI: usize> ReducedDynamics<T, NQ, NI> {
 
 /// A tree with `NC` holonomic constraints, reduced onto its first `NI` coordinates.
 #[derive(Debug)]
-pub struct ReducedModel<C, const NQ: usize, const NI: usize, const NC: usize> {
-    tree: Tree<NQ>,
+pub struct ReducedModel<C, const NQ: usize, const NF: usize, const NI: usize, const NC: usize> {
+    tree: Tree<NQ, NF>,
     constraints: C,
     device_inputs: [usize; NI],
     human_inputs: [usize; NI],
@@ -88,7 +107,8 @@ pub struct ReducedModel<C, const NQ: usize, const NI: usize, const NC: usize> {
     guess: Cell<SVector<f64, NC>>,
 }
 
-impl<C: Clone, const NQ: usize, const NI: usize, const NC: usize> Clone for ReducedModel<C, NQ, NI, NC> {
+impl<C: Clone, const NQ: usize, const NF: usize, const NI: usize, const NC: usize> Clone
+    for ReducedModel<C, NQ, NF, NI, NC> {
     fn clone(&self) -> Self {
         Self {
             tree: self.tree.clone(),
@@ -102,15 +122,15 @@ impl<C: Clone, const NQ: usize, const NI: usize, const NC: usize> Clone for Redu
     }
 }
 
-impl<C, const NQ: usize, const NI: usize, const NC: usize> ReducedModel<C, NQ, NI, NC>
+impl<C, const NQ: usize, const NF: usize, const NI: usize, const NC: usize> ReducedModel<C, NQ, NF, NI, NC>
 where
-    C: Constraints<NQ, NC>,
+    C: Constraints<NQ, NF, NC>,
 {
     /// Builds the reduced model. `device_inputs` and `human_inputs` index the tree's torque
     /// inputs (columns of `J_u`); `home` is the dependent configuration Newton starts from when
     /// the warm start fails.
     pub fn new(
-        tree: Tree<NQ>,
+        tree: Tree<NQ, NF>,
         constraints: C,
         device_inputs: [usize; NI],
         human_inputs: [usize; NI],
@@ -145,7 +165,7 @@ where
     }
 
     /// The underlying tree.
-    pub fn tree(&self) -> &Tree<NQ> {
+    pub fn tree(&self) -> &Tree<NQ, NF> {
         &self.tree
     }
 
@@ -159,8 +179,12 @@ where
     }
 
     fn eval<T: Scalar>(&self, q: &SVector<T, NQ>) -> ConstraintEval<T, NQ, NC> {
-        let kin = self.tree.positions(q);
-        self.constraints.evaluate(&self.tree, &kin, q, None)
+        let kin = if C::NEEDS_KINEMATICS {
+            self.tree.positions(q)
+        } else {
+            Kinematics::at_rest()
+        };
+        self.constraints.evaluate(&self.tree, &kin, q)
     }
 
     /// Constraint residual `r(q)` at full coordinates `q`.
@@ -209,6 +233,10 @@ where
     /// `dq_d/dq_i = -J_d^-1 J_i`.
     pub fn project_generic<T: Scalar>(&self, q_i: &SVector<T, NI>) -> Result<SVector<T, NQ>, ModelError> {
         let q_re = self.project(&q_i.map(re))?;
+        if T::NDERIV == 0 {
+            // A plain real scalar: nothing to propagate.
+            return Ok(q_re.map(cst));
+        }
         let q_d: SVector<T, NC> = SVector::from_fn(|k, _| cst(q_re[NI + k]));
         let q0 = Self::assemble(q_i, &q_d);
         let e = self.eval(&q0);
@@ -228,7 +256,7 @@ where
             return Err(ModelError::NonFinite { what: "state" });
         }
         let mut kin = self.tree.positions(q);
-        let e = self.constraints.evaluate(&self.tree, &kin, q, None);
+        let e = self.constraints.evaluate(&self.tree, &kin, q);
         let j_d: SMatrix<T, NC, NC> = e.jacobian.fixed_view::<NC, NC>(0, NI).into_owned();
         let j_i: SMatrix<T, NC, NI> = e.jacobian.fixed_view::<NC, NI>(0, 0).into_owned();
         let lu = SmallLu::new(&j_d).ok_or(ModelError::SingularConstraintJacobian)?;
@@ -242,8 +270,8 @@ where
         });
         let qd = t_map * qd_i;
         self.tree.velocities(&mut kin, &qd);
-        let ev = self.constraints.evaluate(&self.tree, &kin, q, Some(&qd));
-        let loop_acc = lu.solve(&(-ev.jdot_qd));
+        let jdot_qd = self.constraints.velocity_product(&self.tree, &kin, q, &qd);
+        let loop_acc = lu.solve(&(-jdot_qd));
         let tdot_qd = SVector::<T, NQ>::from_fn(|r, _| if r < NI { T::zero() } else { loop_acc[r - NI] });
         let terms: DynamicsTerms<T, NQ> = self.tree.dynamics_terms(&kin, &qd);
         let tt = t_map.transpose();

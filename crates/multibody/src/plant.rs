@@ -30,6 +30,25 @@ pub struct Linearization {
     pub e: SMatrix<f64, NX, NU>,
 }
 
+/// The control-affine form `x' = drift(x) + g(x) u + g_h(x) h` of a mechanical plant:
+/// `drift = [qd; -M_red^-1 bias]`, `g = [0; M_red^-1 B]`, `g_h = [0; M_red^-1 B_h]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ControlAffine<T: Scalar> {
+    /// Unforced dynamics [rad/s, rad/s^2].
+    pub drift: SVector<T, NX>,
+    /// Input map of the device torque [rad/s^2 per N m in the lower rows].
+    pub g: SMatrix<T, NX, NU>,
+    /// Input map of the human torque.
+    pub g_h: SMatrix<T, NX, NU>,
+}
+
+impl<T: Scalar> ControlAffine<T> {
+    /// `drift + g u + g_h h`.
+    pub fn apply(&self, u: &SVector<T, NU>, h: &SVector<T, NU>) -> SVector<T, NX> {
+        self.drift + self.g * u + self.g_h * h
+    }
+}
+
 /// A 2-DOF plant driven by the device and by the human: a reduced wrist model.
 ///
 /// Implemented by the models of `exo-models`; used by the MPC and the simulator, which do not
@@ -41,53 +60,56 @@ pub trait Plant {
     /// Number of full coordinates (independent + dependent).
     fn full_dof(&self) -> usize;
 
-    /// `x' = f(x, u, h)` for any scalar (`f64` to simulate, dual numbers to differentiate).
+    /// The control-affine terms at `x`, for any scalar (`f64` to simulate, dual numbers to
+    /// differentiate).
+    fn control_affine<T: Scalar>(&self, x: &SVector<T, NX>) -> Result<ControlAffine<T>, ModelError>;
+
+    /// `x' = f(x, u, h)`.
     fn dynamics<T: Scalar>(
         &self,
         x: &SVector<T, NX>,
         u: &SVector<T, NU>,
         h: &SVector<T, NU>,
-    ) -> Result<SVector<T, NX>, ModelError>;
+    ) -> Result<SVector<T, NX>, ModelError> {
+        check_finite(u, "device torque")?;
+        check_finite(h, "human torque")?;
+        Ok(self.control_affine(x)?.apply(u, h))
+    }
 
     /// Full coordinates and velocities consistent with `x`, written into `q` and `qd` (each of
     /// length [`Plant::full_dof`]).
     fn full_state(&self, x: &SVector<f64, NX>, q: &mut [f64], qd: &mut [f64]) -> Result<(), ModelError>;
 
-    /// Exact Jacobians of [`Plant::dynamics`] at `(x_r, u_r, h_r)`.
+    /// Exact Jacobians of [`Plant::dynamics`] at `(x_r, u_r, h_r)`: one evaluation of the
+    /// control-affine terms with dual numbers over the 4 states; `df/du = g` and `df/dh = g_h`
+    /// come out of the same evaluation.
     fn linearize(
         &self,
         x_r: &SVector<f64, NX>,
         u_r: &SVector<f64, NU>,
         h_r: &SVector<f64, NU>,
     ) -> Result<Linearization, ModelError> {
-        type D = DualSVec64<8>;
-        let seed = |v: f64, i: usize| -> D {
-            DualVec::new(v, Derivative::derivative_generic(Const::<8>, U1, i))
-        };
-        let x = SVector::<D, NX>::from_fn(|i, _| seed(x_r[i], i));
-        let u = SVector::<D, NU>::from_fn(|i, _| seed(u_r[i], NX + i));
-        let h = SVector::<D, NU>::from_fn(|i, _| seed(h_r[i], NX + NU + i));
-        let fx = self.dynamics(&x, &u, &h)?;
-        let mut lin = Linearization {
-            f: fx.map(|v| v.re),
-            a: SMatrix::zeros(),
-            b: SMatrix::zeros(),
-            e: SMatrix::zeros(),
-        };
+        type D = DualSVec64<NX>;
+        check_finite(u_r, "device torque")?;
+        check_finite(h_r, "human torque")?;
+        let x = SVector::<D, NX>::from_fn(|i, _| {
+            DualVec::new(x_r[i], Derivative::derivative_generic(Const::<NX>, U1, i))
+        });
+        let ca = self.control_affine(&x)?;
+        let fx = ca.apply(&u_r.map(D::from), &h_r.map(D::from));
+        let mut a = SMatrix::<f64, NX, NX>::zeros();
         for r in 0..NX {
-            let d = fx[r].eps.clone().unwrap_generic(Const::<8>, U1);
-            for c in 0..NX {
-                lin.a[(r, c)] = d[c];
-            }
-            for c in 0..NU {
-                lin.b[(r, c)] = d[NX + c];
-                lin.e[(r, c)] = d[NX + NU + c];
-            }
+            let d = fx[r].eps.clone().unwrap_generic(Const::<NX>, U1);
+            a.set_row(r, &d.transpose());
         }
-        Ok(lin)
+        Ok(Linearization {
+            f: fx.map(|v| v.re),
+            a,
+            b: ca.g.map(|v| v.re),
+            e: ca.g_h.map(|v| v.re),
+        })
     }
 }
-
 /// Checks that a state or input vector is finite, naming it in the error.
 pub fn check_finite<T: Scalar, const N: usize>(
     v: &SVector<T, N>,

@@ -9,10 +9,10 @@
 
 use crate::kinematics::Kinematics;
 use crate::scalar::{cst, Scalar};
-use crate::tree::{Tree, MAX_FRAMES};
+use crate::tree::Tree;
 use nalgebra::{SVector, Vector3};
 
-impl<const NQ: usize> Tree<NQ> {
+impl<const NQ: usize, const NF: usize> Tree<NQ, NF> {
     /// Generalized force needed for accelerations `qdd` at `(q, qd)`:
     /// `tau = M qdd - Q_I - Q_gravity - Q_damping` [N m].
     pub fn inverse_dynamics<T: Scalar>(
@@ -21,11 +21,11 @@ impl<const NQ: usize> Tree<NQ> {
         qd: &SVector<T, NQ>,
         qdd: &SVector<T, NQ>,
     ) -> SVector<T, NQ> {
-        let kin: Kinematics<T> = self.kinematics(q, qd);
+        let kin: Kinematics<T, NF> = self.kinematics(q, qd);
         let n = self.frames.len();
         let zero = Vector3::<T>::zeros();
-        let mut alpha = [zero; MAX_FRAMES];
-        let mut acc = [zero; MAX_FRAMES];
+        let mut alpha = [zero; NF];
+        let mut acc = [zero; NF];
         for (k, f) in self.frames.iter().enumerate().skip(1) {
             let p = f.parent;
             let fp = kin.frame(p);
@@ -38,8 +38,8 @@ impl<const NQ: usize> Tree<NQ> {
             }
         }
         // Wrenches about the world origin, accumulated from the leaves to the root.
-        let mut force = [zero; MAX_FRAMES];
-        let mut moment = [zero; MAX_FRAMES];
+        let mut force = [zero; NF];
+        let mut moment = [zero; NF];
         for (b, body) in self.bodies.iter().enumerate() {
             let k = body.frame;
             let fs = kin.frame(k);

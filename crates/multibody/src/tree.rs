@@ -12,8 +12,7 @@ use crate::error::ModelError;
 use crate::rotation::Axis;
 use nalgebra::{Matrix3, Vector3};
 
-/// Maximum number of frames of a tree (the size of the fixed scratch in
-/// [`Kinematics`](crate::Kinematics), so that evaluating a model allocates nothing).
+/// Maximum number of frames of a tree (ancestor sets are 32-bit masks).
 pub const MAX_FRAMES: usize = 32;
 
 /// Index of the inertial frame.
@@ -79,18 +78,22 @@ pub struct TorqueInput {
     pub reaction_frame: Option<usize>,
 }
 
-/// A kinematic tree with `NQ` generalized coordinates (immutable after [`TreeBuilder::build`]).
+/// A kinematic tree with `NQ` generalized coordinates and `NF` frames (WORLD included),
+/// immutable after [`TreeBuilder::build`]. `NF` sizes the fixed scratch
+/// [`Kinematics`](crate::Kinematics), so that evaluating a model allocates nothing.
 #[derive(Debug, Clone)]
-pub struct Tree<const NQ: usize> {
+pub struct Tree<const NQ: usize, const NF: usize> {
     pub(crate) frames: Vec<Frame>,
     pub(crate) bodies: Vec<Body>,
     pub(crate) inputs: Vec<TorqueInput>,
     pub(crate) damping: [f64; NQ],
     /// Per frame: bit mask of the jointed frames on the path from WORLD to it (itself included).
     pub(crate) ancestors: Vec<u32>,
+    /// Per frame: (rotation is the identity, translation is zero), to skip products.
+    pub(crate) plain: Vec<(bool, bool)>,
 }
 
-impl<const NQ: usize> Tree<NQ> {
+impl<const NQ: usize, const NF: usize> Tree<NQ, NF> {
     /// The frames, in topological order (a parent precedes its children).
     pub fn frames(&self) -> &[Frame] {
         &self.frames
@@ -246,8 +249,15 @@ impl TreeBuilder {
         self
     }
 
-    /// Checks that every coordinate `0..NQ` drives exactly one joint and returns the tree.
-    pub fn build<const NQ: usize>(self) -> Result<Tree<NQ>, ModelError> {
+    /// Checks that the tree has `NF` frames and that every coordinate `0..NQ` drives exactly
+    /// one joint, and returns the tree.
+    pub fn build<const NQ: usize, const NF: usize>(self) -> Result<Tree<NQ, NF>, ModelError> {
+        if self.frames.len() != NF {
+            return Err(ModelError::InvalidModel(format!(
+                "the tree has {} frames but was built as Tree<_, {NF}>",
+                self.frames.len()
+            )));
+        }
         let mut driven = [0usize; NQ];
         for f in &self.frames {
             if let Some(j) = f.joint {
@@ -280,7 +290,13 @@ impl TreeBuilder {
             let own = if f.joint.is_some() { 1u32 << k } else { 0 };
             ancestors[k] = ancestors[f.parent] | own;
         }
+        let plain = self
+            .frames
+            .iter()
+            .map(|f| (f.rotation == Matrix3::identity(), f.translation == Vector3::zeros()))
+            .collect();
         Ok(Tree {
+            plain,
             frames: self.frames,
             bodies: self.bodies,
             inputs: self.inputs,

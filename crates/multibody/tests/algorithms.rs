@@ -10,7 +10,7 @@ use proptest::prelude::*;
 
 /// A spatial 4-joint arm with joints about x, y, z, x, fixed rotations, offsets and damping,
 /// and bodies with full inertia tensors (one on a fixed child frame).
-fn arm() -> Tree<4> {
+fn arm() -> Tree<4, 6> {
     let mut b = TreeBuilder::new();
     let j = |axis, c, off| Some(Joint { axis, coordinate: c, offset: off });
     let f1 = b.frame("j1", WORLD, [0.1, 0.0, 0.2], ypr([0.1, -0.2, 0.3]), j(Axis::X, 0, 0.05)).unwrap();
@@ -85,7 +85,7 @@ proptest! {
 }
 
 /// Undamped planar double pendulum (links 1 m and 0.5 m along the body y axis, joints about x).
-fn double_pendulum() -> Tree<2> {
+fn double_pendulum() -> Tree<2, 5> {
     let mut b = TreeBuilder::new();
     let j = |c| Some(Joint { axis: Axis::X, coordinate: c, offset: 0.0 });
     let l1 = b.frame("l1", WORLD, [0.0; 3], Matrix3::identity(), j(0)).unwrap();
@@ -98,7 +98,7 @@ fn double_pendulum() -> Tree<2> {
     b.build().unwrap()
 }
 
-fn energy(tree: &Tree<2>, x: &SVector<f64, 4>) -> f64 {
+fn energy(tree: &Tree<2, 5>, x: &SVector<f64, 4>) -> f64 {
     let q = x.fixed_rows::<2>(0).into_owned();
     let qd = x.fixed_rows::<2>(2).into_owned();
     let kin = tree.kinematics(&q, &qd);
@@ -107,7 +107,7 @@ fn energy(tree: &Tree<2>, x: &SVector<f64, 4>) -> f64 {
     0.5 * (qd.transpose() * m * qd)[0] + potential
 }
 
-fn rhs(tree: &Tree<2>, x: &SVector<f64, 4>) -> SVector<f64, 4> {
+fn rhs(tree: &Tree<2, 5>, x: &SVector<f64, 4>) -> SVector<f64, 4> {
     let q = x.fixed_rows::<2>(0).into_owned();
     let qd = x.fixed_rows::<2>(2).into_owned();
     let t = tree.dynamics_terms(&tree.kinematics(&q, &qd), &qd);
