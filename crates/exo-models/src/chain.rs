@@ -85,7 +85,7 @@ pub fn add_forearm(b: &mut TreeBuilder, p: &TaweParams) -> Result<ForearmFrames,
     let mut tetrahedron = [0; 4];
     for (k, c) in corners.iter().enumerate() {
         let t = [c[0] * p.r_t, c[1] * p.r_t, c[2] * p.r_t];
-        tetrahedron[k] = b.frame(&format!("Handmpt{}Frame", k + 1), imu2_adjust, t, id, None)?;
+        tetrahedron[k] = b.marker(&format!("Handmpt{}Frame", k + 1), imu2_adjust, t)?;
     }
     b.body("hand", hand_com, p.hand.mass, p.hand.inertia(), p.g_hand)?;
     for c in [RUD, FE, SP] {

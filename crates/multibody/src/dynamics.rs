@@ -83,9 +83,9 @@ impl<const NQ: usize, const NF: usize> Tree<NQ, NF> {
     pub fn input_column<T: Scalar>(&self, kin: &Kinematics<T, NF>, index: usize) -> SVector<T, NQ> {
         let input = &self.inputs[index];
         let axis = kin.frame(input.axis_frame).rotation * input.axis.unit::<T>();
-        let (_, mut jw) = self.frame_jacobians(kin, input.on_frame);
+        let mut jw = self.angular_jacobian(kin, input.on_frame);
         if let Some(r) = input.reaction_frame {
-            jw -= self.frame_jacobians(kin, r).1;
+            jw -= self.angular_jacobian(kin, r);
         }
         jw.transpose() * axis
     }

@@ -25,8 +25,6 @@ pub struct FrameState<T: Scalar> {
     pub axis: Vector3<T>,
     /// Angular velocity [rad/s].
     pub omega: Vector3<T>,
-    /// Velocity of the origin [m/s].
-    pub velocity: Vector3<T>,
     /// Velocity-product linear acceleration `dJv/dt qd` of the origin [m/s^2].
     pub acc_bias: Vector3<T>,
     /// Velocity-product angular acceleration `dJw/dt qd` [rad/s^2].
@@ -41,7 +39,6 @@ impl<T: Scalar> FrameState<T> {
             offset: Vector3::zeros(),
             axis: Vector3::zeros(),
             omega: Vector3::zeros(),
-            velocity: Vector3::zeros(),
             acc_bias: Vector3::zeros(),
             alpha_bias: Vector3::zeros(),
         }
@@ -113,16 +110,22 @@ impl<const NQ: usize, const NF: usize> Tree<NQ, NF> {
         kin
     }
 
-    /// Adds angular/linear velocities and velocity-product accelerations for `qd` [rad/s] to
-    /// kinematics computed by [`Tree::positions`].
+    /// Adds angular velocities and velocity-product accelerations for `qd` [rad/s] to
+    /// kinematics computed by [`Tree::positions`]. Marker frames keep zero velocities.
     pub fn velocities<T: Scalar>(&self, kin: &mut Kinematics<T, NF>, qd: &SVector<T, NQ>) {
         for (k, f) in self.frames.iter().enumerate().skip(1) {
+            if f.marker {
+                continue;
+            }
             let p = &kin.frames[f.parent];
-            let (w_p, v_p, a_p, al_p) = (p.omega, p.velocity, p.acc_bias, p.alpha_bias);
+            let (w_p, a_p, al_p) = (p.omega, p.acc_bias, p.alpha_bias);
             let state = &mut kin.frames[k];
-            let r = state.offset;
-            state.velocity = v_p + w_p.cross(&r);
-            state.acc_bias = a_p + al_p.cross(&r) + w_p.cross(&w_p.cross(&r));
+            state.acc_bias = if self.plain[k].1 {
+                a_p
+            } else {
+                let r = state.offset;
+                a_p + al_p.cross(&r) + w_p.cross(&w_p.cross(&r))
+            };
             match f.joint {
                 Some(j) => {
                     let spin = state.axis * qd[j.coordinate];
@@ -142,6 +145,20 @@ impl<const NQ: usize, const NF: usize> Tree<NQ, NF> {
         let mut kin = self.positions(q);
         self.velocities(&mut kin, qd);
         kin
+    }
+
+    /// Angular Jacobian of `frame` (`w = Jw qd`), 3 x NQ, in world coordinates.
+    pub fn angular_jacobian<T: Scalar>(&self, kin: &Kinematics<T, NF>, frame: usize) -> SMatrix<T, 3, NQ> {
+        let mut jw = SMatrix::<T, 3, NQ>::zeros();
+        let mut mask = self.ancestors[frame];
+        while mask != 0 {
+            let j = mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            if let Some(joint) = self.frames[j].joint {
+                jw.fixed_view_mut::<3, 1>(0, joint.coordinate).copy_from(&kin.frame(j).axis);
+            }
+        }
+        jw
     }
 
     /// Linear Jacobian of the origin of `frame` (`v = Jv qd`) and its angular Jacobian
@@ -248,6 +265,5 @@ mod tests {
         let jv_at = |q: SVector<f64, 2>| tree.frame_jacobians(&tree.positions(&q), 2).0 * qd;
         let fd = (jv_at(q + qd * h) - jv_at(q - qd * h)) / (2.0 * h);
         assert_relative_eq!(kin.frame(2).acc_bias, fd, epsilon = 1e-8);
-        assert_relative_eq!(kin.frame(2).velocity, jv_at(q), epsilon = 1e-14);
     }
 }

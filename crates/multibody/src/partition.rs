@@ -285,7 +285,11 @@ where
             ju
         };
         let b = tt * columns(&self.device_inputs);
-        let b_h = tt * columns(&self.human_inputs);
+        let b_h = if self.human_inputs == self.device_inputs {
+            b
+        } else {
+            tt * columns(&self.human_inputs)
+        };
         Ok(ReducedDynamics {
             q: *q,
             qd,

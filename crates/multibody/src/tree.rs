@@ -42,6 +42,9 @@ pub struct Frame {
     pub rotation: Matrix3<f64>,
     /// The joint at this frame's origin, if any.
     pub joint: Option<Joint>,
+    /// A position-only marker (a point of interest with no body, input or constraint on it):
+    /// [`Tree::velocities`](crate::Tree::velocities) skips it and leaves its velocities zero.
+    pub marker: bool,
 }
 
 /// A rigid body whose centre of mass is the origin of `frame` and whose inertia is given about
@@ -150,6 +153,7 @@ impl TreeBuilder {
                 translation: Vector3::zeros(),
                 rotation: Matrix3::identity(),
                 joint: None,
+                marker: false,
             }],
             bodies: Vec::new(),
             inputs: Vec::new(),
@@ -168,6 +172,18 @@ impl TreeBuilder {
         }
     }
 
+    /// Like `check_frame`, and the frame must not be a marker (markers have no velocities).
+    fn check_dynamic(&self, index: usize, what: &str) -> Result<(), ModelError> {
+        self.check_frame(index, what)?;
+        if self.frames[index].marker {
+            return Err(ModelError::InvalidModel(format!(
+                "{what} refers to marker frame `{}`, which carries positions only",
+                self.frames[index].name
+            )));
+        }
+        Ok(())
+    }
+
     /// Adds a frame and returns its index.
     pub fn frame(
         &mut self,
@@ -177,7 +193,7 @@ impl TreeBuilder {
         rotation: Matrix3<f64>,
         joint: Option<Joint>,
     ) -> Result<usize, ModelError> {
-        self.check_frame(parent, &format!("frame `{name}`"))?;
+        self.check_dynamic(parent, &format!("frame `{name}`"))?;
         if self.frames.len() >= MAX_FRAMES {
             return Err(ModelError::InvalidModel(format!(
                 "more than {MAX_FRAMES} frames (adding `{name}`)"
@@ -198,8 +214,17 @@ impl TreeBuilder {
             translation: Vector3::from(translation),
             rotation,
             joint,
+            marker: false,
         });
         Ok(self.frames.len() - 1)
+    }
+
+    /// Adds a position-only marker frame (see [`Frame::marker`]) and returns its index.
+    pub fn marker(&mut self, name: &str, parent: usize, translation: [f64; 3]) -> Result<usize, ModelError> {
+        self.check_dynamic(parent, &format!("marker `{name}`"))?;
+        let k = self.frame(name, parent, translation, Matrix3::identity(), None)?;
+        self.frames[k].marker = true;
+        Ok(k)
     }
 
     /// Adds a body at the origin of `frame` (its COM frame).
@@ -211,7 +236,7 @@ impl TreeBuilder {
         inertia: Matrix3<f64>,
         gravity: f64,
     ) -> Result<(), ModelError> {
-        self.check_frame(frame, &format!("body `{name}`"))?;
+        self.check_dynamic(frame, &format!("body `{name}`"))?;
         let finite = mass.is_finite() && gravity.is_finite() && inertia.iter().all(|v| v.is_finite());
         let symmetric = (inertia - inertia.transpose()).amax() <= 1e-15 * inertia.amax().max(1.0);
         let psd = inertia.symmetric_eigenvalues().min() >= -1e-12 * inertia.amax().max(1e-30);
@@ -234,10 +259,10 @@ impl TreeBuilder {
     /// Adds a torque input (a column of the input matrix) and returns its index.
     pub fn torque(&mut self, input: TorqueInput) -> Result<usize, ModelError> {
         let what = format!("torque `{}`", input.name);
-        self.check_frame(input.axis_frame, &what)?;
-        self.check_frame(input.on_frame, &what)?;
+        self.check_dynamic(input.axis_frame, &what)?;
+        self.check_dynamic(input.on_frame, &what)?;
         if let Some(r) = input.reaction_frame {
-            self.check_frame(r, &what)?;
+            self.check_dynamic(r, &what)?;
         }
         self.inputs.push(input);
         Ok(self.inputs.len() - 1)
@@ -303,5 +328,37 @@ impl TreeBuilder {
             damping,
             ancestors,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn joint(c: usize) -> Option<Joint> {
+        Some(Joint {
+            axis: Axis::Z,
+            coordinate: c,
+            offset: 0.0,
+        })
+    }
+
+    #[test]
+    fn builder_rejects_inconsistent_trees() {
+        let mut b = TreeBuilder::new();
+        assert!(b.frame("bad", 5, [0.0; 3], Matrix3::identity(), None).is_err());
+        let skewed = Matrix3::new(1.0, 0.1, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0);
+        assert!(b.frame("skewed", WORLD, [0.0; 3], skewed, None).is_err());
+        let f = b.frame("a", WORLD, [0.0; 3], Matrix3::identity(), joint(0)).unwrap();
+        let m = b.marker("tip", f, [0.1, 0.0, 0.0]).unwrap();
+        assert!(b.marker("tip2", m, [0.1, 0.0, 0.0]).is_err());
+        assert!(b.body("on_marker", m, 1.0, Matrix3::identity(), 9.81).is_err());
+        assert!(b.body("negative", f, -1.0, Matrix3::identity(), 9.81).is_err());
+        let not_psd = Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, 1.0));
+        assert!(b.body("not_psd", f, 1.0, not_psd, 9.81).is_err());
+        // Wrong frame count, and a coordinate without a joint.
+        assert!(b.clone().build::<1, 2>().is_err());
+        assert!(b.clone().build::<2, 3>().is_err());
+        assert!(b.build::<1, 3>().is_ok());
     }
 }
