@@ -6,7 +6,10 @@ use anyhow::{bail, Context, Result};
 pub fn parse_vector<const N: usize>(name: &str, text: &str) -> Result<[f64; N]> {
     let parts: Vec<&str> = text.split(',').map(str::trim).collect();
     if parts.len() != N {
-        bail!("--{name} expects {N} comma-separated numbers, got {} in `{text}`", parts.len());
+        bail!(
+            "--{name} expects {N} comma-separated numbers, got {} in `{text}`",
+            parts.len()
+        );
     }
     let mut out = [0.0; N];
     for (k, (slot, part)) in out.iter_mut().zip(&parts).enumerate() {
@@ -27,10 +30,22 @@ mod tests {
 
     #[test]
     fn parses_negative_values_and_rejects_bad_ones() {
-        assert_eq!(parse_vector::<4>("state", "-0.1,0.2,0,0").unwrap(), [-0.1, 0.2, 0.0, 0.0]);
-        assert!(parse_vector::<4>("state", "0,0,0").unwrap_err().to_string().contains("expects 4"));
-        assert!(parse_vector::<2>("input", "1,x").unwrap_err().to_string().contains("`x`"));
-        assert!(parse_vector::<2>("input", "1,NaN").unwrap_err().to_string().contains("finite"));
+        assert_eq!(
+            parse_vector::<4>("state", "-0.1,0.2,0,0").unwrap(),
+            [-0.1, 0.2, 0.0, 0.0]
+        );
+        assert!(parse_vector::<4>("state", "0,0,0")
+            .unwrap_err()
+            .to_string()
+            .contains("expects 4"));
+        assert!(parse_vector::<2>("input", "1,x")
+            .unwrap_err()
+            .to_string()
+            .contains("`x`"));
+        assert!(parse_vector::<2>("input", "1,NaN")
+            .unwrap_err()
+            .to_string()
+            .contains("finite"));
         assert!(parse_vector::<2>("input", "inf,1").is_err());
     }
 }

@@ -80,7 +80,12 @@ fn build(args: &ModelArgs) -> Result<Box<dyn WristModelDyn>> {
 trait WristModelDyn {
     fn name(&self) -> &str;
     fn names(&self) -> &'static [&'static str];
-    fn evaluate(&self, x: &Vector4<f64>, u: &Vector2<f64>, h: &Vector2<f64>) -> Result<exo_models::Evaluation>;
+    fn evaluate(
+        &self,
+        x: &Vector4<f64>,
+        u: &Vector2<f64>,
+        h: &Vector2<f64>,
+    ) -> Result<exo_models::Evaluation>;
     fn summary(&self) -> Result<String>;
     fn params(&self) -> TaweParams;
 }
@@ -92,7 +97,12 @@ impl WristModelDyn for ForearmModel {
     fn names(&self) -> &'static [&'static str] {
         self.coordinate_names()
     }
-    fn evaluate(&self, x: &Vector4<f64>, u: &Vector2<f64>, h: &Vector2<f64>) -> Result<exo_models::Evaluation> {
+    fn evaluate(
+        &self,
+        x: &Vector4<f64>,
+        u: &Vector2<f64>,
+        h: &Vector2<f64>,
+    ) -> Result<exo_models::Evaluation> {
         Ok(WristModel::evaluate(self, x, u, h)?)
     }
     fn summary(&self) -> Result<String> {
@@ -115,9 +125,9 @@ pub fn run(cmd: ModelCommand) -> Result<()> {
             let u = Vector2::from(parse_vector::<2>("input", &a.input)?);
             let h = Vector2::from(parse_vector::<2>("human", &a.human)?);
             let model = build(&a.model)?;
-            let ev = model
-                .evaluate(&x, &u, &h)
-                .with_context(|| format!("evaluating the {} model at state {}", model.name(), a.state))?;
+            let ev = model.evaluate(&x, &u, &h).with_context(|| {
+                format!("evaluating the {} model at state {}", model.name(), a.state)
+            })?;
             let out = json!({
                 "model": model.name(),
                 "coordinates": model.names(),
@@ -141,11 +151,22 @@ pub fn run(cmd: ModelCommand) -> Result<()> {
 }
 
 fn fmt_m(m: &Matrix2<f64>) -> String {
-    format!("[[{:.4e}, {:.4e}], [{:.4e}, {:.4e}]]", m[(0, 0)], m[(0, 1)], m[(1, 0)], m[(1, 1)])
+    format!(
+        "[[{:.4e}, {:.4e}], [{:.4e}, {:.4e}]]",
+        m[(0, 0)],
+        m[(0, 1)],
+        m[(1, 0)],
+        m[(1, 1)]
+    )
 }
 
 fn fmt_q(names: &[&str], q: &[f64]) -> String {
-    names.iter().zip(q).map(|(n, v)| format!("{n} = {v:+.4}")).collect::<Vec<_>>().join(", ")
+    names
+        .iter()
+        .zip(q)
+        .map(|(n, v)| format!("{n} = {v:+.4}"))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// A readable report of any wrist model.
@@ -154,23 +175,59 @@ fn summary<M: WristModel + WristModelDyn>(model: &M) -> Result<String> {
     let names = model.coordinate_names();
     let zero = Vector2::zeros();
     let mut s = String::new();
-    writeln!(s, "model: {} ({} coordinates: {})", Plant::name(model), names.len(), names.join(", "))?;
-    writeln!(s, "state x = [RUD, FE, dRUD, dFE] (rad, rad/s); inputs {:?} (N m)", model.input_names())?;
+    writeln!(
+        s,
+        "model: {} ({} coordinates: {})",
+        Plant::name(model),
+        names.len(),
+        names.join(", ")
+    )?;
+    writeln!(
+        s,
+        "state x = [RUD, FE, dRUD, dFE] (rad, rad/s); inputs {:?} (N m)",
+        model.input_names()
+    )?;
     writeln!(s, "\nparameters")?;
     writeln!(s, "  gravity g = {} m/s^2 (hand: {} m/s^2)", p.g, p.g_hand)?;
-    writeln!(s, "  damping b_h = {} N m s/rad (RUD, FE, SP), b_e = {} N m s/rad (TAWE joints)", p.b_h, p.b_e)?;
-    writeln!(s, "  hand mass = {} kg, COM = {:?} m", p.hand.mass, p.hand.com)?;
+    writeln!(
+        s,
+        "  damping b_h = {} N m s/rad (RUD, FE, SP), b_e = {} N m s/rad (TAWE joints)",
+        p.b_h, p.b_e
+    )?;
+    writeln!(
+        s,
+        "  hand mass = {} kg, COM = {:?} m",
+        p.hand.mass, p.hand.com
+    )?;
     let origin = WristModel::evaluate(model, &Vector4::zeros(), &zero, &zero)?;
     writeln!(s, "\nat the origin (RUD, FE) = (0, 0), at rest")?;
     writeln!(s, "  q: {}", fmt_q(names, &origin.q))?;
     writeln!(s, "  M_red = {} kg m^2", fmt_m(&origin.mass))?;
-    writeln!(s, "  gravity bias = [{:.5}, {:.5}] N m", origin.bias[0], origin.bias[1])?;
+    writeln!(
+        s,
+        "  gravity bias = [{:.5}, {:.5}] N m",
+        origin.bias[0], origin.bias[1]
+    )?;
     writeln!(s, "  B = {}", fmt_m(&origin.b))?;
-    writeln!(s, "  qdd (no input) = [{:.3}, {:.3}] rad/s^2", origin.qdd[0], origin.qdd[1])?;
+    writeln!(
+        s,
+        "  qdd (no input) = [{:.3}, {:.3}] rad/s^2",
+        origin.qdd[0], origin.qdd[1]
+    )?;
     let lin0 = model.linearize(&Vector4::zeros(), &zero, &zero)?;
-    writeln!(s, "  linearised eigenvalues: {}", fmt_eig(&exo_models::info_eigenvalues(&lin0)))?;
-    let eq = equilibrium(model, Vector2::zeros(), &zero, &zero).context("searching the equilibrium")?;
-    let at = WristModel::evaluate(model, &Vector4::new(eq.q[0], eq.q[1], 0.0, 0.0), &zero, &zero)?;
+    writeln!(
+        s,
+        "  linearised eigenvalues: {}",
+        fmt_eig(&exo_models::info_eigenvalues(&lin0))
+    )?;
+    let eq =
+        equilibrium(model, Vector2::zeros(), &zero, &zero).context("searching the equilibrium")?;
+    let at = WristModel::evaluate(
+        model,
+        &Vector4::new(eq.q[0], eq.q[1], 0.0, 0.0),
+        &zero,
+        &zero,
+    )?;
     writeln!(s, "\nstatic equilibrium with zero input")?;
     writeln!(s, "  q: {}", fmt_q(names, &at.q))?;
     writeln!(s, "  M_red = {} kg m^2", fmt_m(&at.mass))?;

@@ -10,12 +10,37 @@ fn cli() -> Command {
 #[test]
 fn eval_prints_the_documented_json() {
     let out = cli()
-        .args(["model", "eval", "--model", "forearm", "--state", "-0.1,0.2,0,0.5", "--input", "0.5,-1", "--human", "-0.1,0.1"])
+        .args([
+            "model",
+            "eval",
+            "--model",
+            "forearm",
+            "--state",
+            "-0.1,0.2,0,0.5",
+            "--input",
+            "0.5,-1",
+            "--human",
+            "-0.1,0.1",
+        ])
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
-    for key in ["model", "q", "qd", "M", "bias", "B", "B_h", "qdd", "constraint_residual"] {
+    for key in [
+        "model",
+        "q",
+        "qd",
+        "M",
+        "bias",
+        "B",
+        "B_h",
+        "qdd",
+        "constraint_residual",
+    ] {
         assert!(v.get(key).is_some(), "missing key {key}");
     }
     assert_eq!(v["model"], "forearm");
@@ -26,8 +51,13 @@ fn eval_prints_the_documented_json() {
     let m = |k: &str, i: usize, j: usize| v[k][i][j].as_f64().unwrap();
     let (u, h) = ([0.5, -1.0], [-0.1, 0.1]);
     for i in 0..2 {
-        let lhs = m("M", i, 0) * v["qdd"][0].as_f64().unwrap() + m("M", i, 1) * v["qdd"][1].as_f64().unwrap() + v["bias"][i].as_f64().unwrap();
-        let rhs = m("B", i, 0) * u[0] + m("B", i, 1) * u[1] + m("B_h", i, 0) * h[0] + m("B_h", i, 1) * h[1];
+        let lhs = m("M", i, 0) * v["qdd"][0].as_f64().unwrap()
+            + m("M", i, 1) * v["qdd"][1].as_f64().unwrap()
+            + v["bias"][i].as_f64().unwrap();
+        let rhs = m("B", i, 0) * u[0]
+            + m("B", i, 1) * u[1]
+            + m("B_h", i, 0) * h[0]
+            + m("B_h", i, 1) * h[1];
         assert!((lhs - rhs).abs() < 1e-12, "row {i}: {lhs} vs {rhs}");
     }
     assert!(v["constraint_residual"].as_f64().unwrap() < 1e-12);
@@ -41,21 +71,36 @@ fn bad_numbers_give_a_clear_error_and_nonzero_exit() {
         ("NaN,0,0,0", "finite"),
         ("3.1,0,0,0", "outside the model's range"),
     ] {
-        let out = cli().args(["model", "eval", "--state", state]).output().unwrap();
+        let out = cli()
+            .args(["model", "eval", "--state", state])
+            .output()
+            .unwrap();
         assert!(!out.status.success(), "state {state} accepted");
         let err = String::from_utf8_lossy(&out.stderr);
-        assert!(err.contains(needle), "state {state}: stderr `{err}` lacks `{needle}`");
+        assert!(
+            err.contains(needle),
+            "state {state}: stderr `{err}` lacks `{needle}`"
+        );
         assert!(!err.contains("panicked"), "{err}");
     }
 }
 
 #[test]
 fn info_reports_the_equilibrium() {
-    let out = cli().args(["model", "info", "--model", "forearm"]).output().unwrap();
+    let out = cli()
+        .args(["model", "info", "--model", "forearm"])
+        .output()
+        .unwrap();
     assert!(out.status.success());
     let text = String::from_utf8_lossy(&out.stdout);
-    assert!(text.contains("RUD = -0.7547, FE = -1.2616, SP = -0.2481"), "{text}");
-    let out = cli().args(["model", "info", "--params", "controller"]).output().unwrap();
+    assert!(
+        text.contains("RUD = -0.7547, FE = -1.2616, SP = -0.2481"),
+        "{text}"
+    );
+    let out = cli()
+        .args(["model", "info", "--params", "controller"])
+        .output()
+        .unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("hand.mass"));
 }

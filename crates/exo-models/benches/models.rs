@@ -18,11 +18,15 @@ fn forearm(c: &mut Criterion) {
         b.iter(|| {
             k = k.wrapping_add(1);
             let dx = Vector4::new(1e-4, -1e-4, 0.0, 0.0) * f64::from(k % 16);
-            m.dynamics(black_box(&(x + dx)), black_box(&u), black_box(&h)).unwrap()
+            m.dynamics(black_box(&(x + dx)), black_box(&u), black_box(&h))
+                .unwrap()
         })
     });
     c.bench_function("forearm/linearize", |b| {
-        b.iter(|| m.linearize(black_box(&x), black_box(&u), black_box(&h)).unwrap())
+        b.iter(|| {
+            m.linearize(black_box(&x), black_box(&u), black_box(&h))
+                .unwrap()
+        })
     });
 }
 

@@ -10,8 +10,8 @@ use crate::evaluation::{Evaluation, WristModel};
 use crate::params::TaweParams;
 use crate::wrist;
 use multibody::{
-    check_finite, ControlAffine, ConstraintEval, Constraints, Kinematics, ModelError, Plant, ProjectionSettings,
-    ReducedDynamics, ReducedModel, Scalar, Tree, TreeBuilder, NU, NX,
+    check_finite, ConstraintEval, Constraints, ControlAffine, Kinematics, ModelError, Plant,
+    ProjectionSettings, ReducedDynamics, ReducedModel, Scalar, Tree, TreeBuilder, NU, NX,
 };
 use nalgebra::{SMatrix, SVector, Vector1, Vector2};
 
@@ -25,7 +25,12 @@ pub struct WristConstraint;
 impl Constraints<3, FOREARM_FRAMES, 1> for WristConstraint {
     const NEEDS_KINEMATICS: bool = false;
 
-    fn evaluate<T: Scalar>(&self, _tree: &Tree<3, FOREARM_FRAMES>, _kin: &Kinematics<T, FOREARM_FRAMES>, q: &SVector<T, 3>) -> ConstraintEval<T, 3, 1> {
+    fn evaluate<T: Scalar>(
+        &self,
+        _tree: &Tree<3, FOREARM_FRAMES>,
+        _kin: &Kinematics<T, FOREARM_FRAMES>,
+        q: &SVector<T, 3>,
+    ) -> ConstraintEval<T, 3, 1> {
         let (r, g) = wrist::gradient([q[RUD], q[FE], q[SP]]);
         let mut jacobian = SMatrix::<T, 1, 3>::zeros();
         jacobian[RUD] = g[0];
@@ -44,7 +49,10 @@ impl Constraints<3, FOREARM_FRAMES, 1> for WristConstraint {
         q: &SVector<T, 3>,
         qd: &SVector<T, 3>,
     ) -> SVector<T, 1> {
-        Vector1::new(wrist::velocity_product([q[RUD], q[FE], q[SP]], [qd[RUD], qd[FE], qd[SP]]))
+        Vector1::new(wrist::velocity_product(
+            [q[RUD], q[FE], q[SP]],
+            [qd[RUD], qd[FE], qd[SP]],
+        ))
     }
 }
 
@@ -61,11 +69,12 @@ impl ForearmModel {
     /// `ppValCtrlNoWKI` has a massless hand and so has no forearm-only model).
     pub fn new(params: &TaweParams) -> Result<Self, ModelError> {
         params.validate()?;
-        if !(params.hand.mass > 0.0) {
+        if params.hand.mass <= 0.0 {
             return Err(ModelError::InvalidParameter {
                 name: "hand.mass",
                 value: params.hand.mass,
-                allowed: "> 0 kg for the forearm-only model (the controller set has a massless hand)",
+                allowed:
+                    "> 0 kg for the forearm-only model (the controller set has a massless hand)",
             });
         }
         let mut b = TreeBuilder::new();
@@ -102,10 +111,14 @@ impl ForearmModel {
     }
 
     /// Reduced quantities (`M_red`, `bias`, `B`, `B_h`, full `q`, `qd`) at state `x`.
-    pub fn reduced<T: Scalar>(&self, x: &SVector<T, NX>) -> Result<ReducedDynamics<T, 3, 2>, ModelError> {
+    pub fn reduced<T: Scalar>(
+        &self,
+        x: &SVector<T, NX>,
+    ) -> Result<ReducedDynamics<T, 3, 2>, ModelError> {
         check_finite(x, "state")?;
         check_wrist_range(x[0], x[1])?;
-        self.reduced.reduced(&Vector2::new(x[0], x[1]), &Vector2::new(x[2], x[3]))
+        self.reduced
+            .reduced(&Vector2::new(x[0], x[1]), &Vector2::new(x[2], x[3]))
     }
 }
 
@@ -118,11 +131,19 @@ impl Plant for ForearmModel {
         3
     }
 
-    fn control_affine<T: Scalar>(&self, x: &SVector<T, NX>) -> Result<ControlAffine<T>, ModelError> {
+    fn control_affine<T: Scalar>(
+        &self,
+        x: &SVector<T, NX>,
+    ) -> Result<ControlAffine<T>, ModelError> {
         self.reduced(x)?.control_affine()
     }
 
-    fn full_state(&self, x: &SVector<f64, NX>, q: &mut [f64], qd: &mut [f64]) -> Result<(), ModelError> {
+    fn full_state(
+        &self,
+        x: &SVector<f64, NX>,
+        q: &mut [f64],
+        qd: &mut [f64],
+    ) -> Result<(), ModelError> {
         crate::copy_full_state(&self.reduced(x)?, q, qd)
     }
 }
@@ -136,7 +157,12 @@ impl WristModel for ForearmModel {
         ["u_RUD", "u_FE"]
     }
 
-    fn evaluate(&self, x: &SVector<f64, NX>, u: &SVector<f64, NU>, h: &SVector<f64, NU>) -> Result<Evaluation, ModelError> {
+    fn evaluate(
+        &self,
+        x: &SVector<f64, NX>,
+        u: &SVector<f64, NU>,
+        h: &SVector<f64, NU>,
+    ) -> Result<Evaluation, ModelError> {
         check_finite(u, "device torque")?;
         check_finite(h, "human torque")?;
         Evaluation::new(&self.reduced(x)?, u, h)

@@ -95,7 +95,11 @@ impl TaweParams {
             l2xyz: [-0.0686, 0.012, 0.0215],
             links: [0.120, 0.120, 0.030, 0.010, -0.025],
             rho_imu1: [0.0; 3],
-            rho_dev: [-0.17453292519943295, 0.2617993877991494, 0.08726646259971647],
+            rho_dev: [
+                -0.17453292519943295,
+                0.2617993877991494,
+                0.08726646259971647,
+            ],
             rho_imu2: [0.0, 0.0, -0.17453292519943295],
             rho_med: [0.0; 3],
             theta0: [-0.3699, 0.7732, -1.8355, 0.7874, 0.1527, 0.3268],
@@ -108,12 +112,16 @@ impl TaweParams {
                 body(
                     0.092,
                     [-0.00308, -0.01054, -0.00187],
-                    [2.267e-4, -1.115e-5, -3.116e-6, 1.831e-4, -9.881e-6, 2.478e-4],
+                    [
+                        2.267e-4, -1.115e-5, -3.116e-6, 1.831e-4, -9.881e-6, 2.478e-4,
+                    ],
                 ),
                 body(
                     0.028,
                     [0.02042, 0.04805, 0.0],
-                    [1.490e-3, -1.936e-4, -2.869e-4, 1.114e-3, -6.778e-4, 5.672e-4],
+                    [
+                        1.490e-3, -1.936e-4, -2.869e-4, 1.114e-3, -6.778e-4, 5.672e-4,
+                    ],
                 ),
                 body(
                     0.032,
@@ -133,7 +141,9 @@ impl TaweParams {
                 body(
                     0.030,
                     [-0.00132, -0.01835, -0.00232],
-                    [2.260e-4, 1.539e-5, 1.650e-12, 3.106e-4, -6.426e-12, 5.167e-4],
+                    [
+                        2.260e-4, 1.539e-5, 1.650e-12, 3.106e-4, -6.426e-12, 5.167e-4,
+                    ],
                 ),
             ],
         }
@@ -179,11 +189,27 @@ impl TaweParams {
                 });
             }
         }
-        let geometry = self.l11.iter().chain(&self.l12).chain(&self.l13).chain(&self.l2xyz);
-        let angles = self.rho_imu1.iter().chain(&self.rho_dev).chain(&self.rho_imu2);
+        let geometry = self
+            .l11
+            .iter()
+            .chain(&self.l12)
+            .chain(&self.l13)
+            .chain(&self.l2xyz);
+        let angles = self
+            .rho_imu1
+            .iter()
+            .chain(&self.rho_dev)
+            .chain(&self.rho_imu2);
         let more = self.rho_med.iter().chain(&self.theta0).chain(&self.links);
-        let coms = core::iter::once(&self.hand).chain(&self.exo).flat_map(|b| b.com.iter().chain(&b.inertia_per_mass));
-        if let Some(&value) = geometry.chain(angles).chain(more).chain(coms).find(|v| !v.is_finite()) {
+        let coms = core::iter::once(&self.hand)
+            .chain(&self.exo)
+            .flat_map(|b| b.com.iter().chain(&b.inertia_per_mass));
+        if let Some(&value) = geometry
+            .chain(angles)
+            .chain(more)
+            .chain(coms)
+            .find(|v| !v.is_finite())
+        {
             return Err(ModelError::InvalidParameter {
                 name: "geometry",
                 value,

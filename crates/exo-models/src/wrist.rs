@@ -22,7 +22,12 @@ fn wrist_quaternion<S: DualNum<Primitive = f64> + Copy>(rud: S, fe: S, sp: S) ->
     let (sy, cy) = (sp * 0.5).sin_cos();
     let (sx, cx) = (fe * 0.5).sin_cos();
     let (aw, ax, ay, az) = (cz * cy, -(sz * sy), cz * sy, sz * cy);
-    [aw * cx - ax * sx, aw * sx + ax * cx, ay * cx + az * sx, az * cx - ay * sx]
+    [
+        aw * cx - ax * sx,
+        aw * sx + ax * cx,
+        ay * cx + az * sx,
+        az * cx - ay * sx,
+    ]
 }
 
 /// The residual `r7(RUD, FE, SP)` (dimensionless) for any scalar.
@@ -114,7 +119,8 @@ mod tests {
         // (Rz(a) Rx(b))^2 gives r7 = 0 exactly (tawe-model.md §8.3). Its RUD/SP/FE angles are
         // recovered from the rotation matrix of R = Rz(RUD) Ry(SP) Rx(FE).
         let (a, b) = (0.3f64, -0.5f64);
-        let half = multibody::elementary(multibody::Axis::Z, a) * multibody::elementary(multibody::Axis::X, b);
+        let half = multibody::elementary(multibody::Axis::Z, a)
+            * multibody::elementary(multibody::Axis::X, b);
         let r = half * half;
         let sp = (-r[(2, 0)]).asin();
         let rud = r[(1, 0)].atan2(r[(0, 0)]);

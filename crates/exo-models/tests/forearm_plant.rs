@@ -54,7 +54,8 @@ fn equilibrium_and_modes_match_the_specification() {
     assert_relative_eq!(eq.q[0], -0.7547, epsilon = 1e-4);
     assert_relative_eq!(eq.q[1], -1.2616, epsilon = 1e-4);
     let (mut q, mut qd) = ([0.0; 3], [0.0; 3]);
-    m.full_state(&Vector4::new(eq.q[0], eq.q[1], 0.0, 0.0), &mut q, &mut qd).unwrap();
+    m.full_state(&Vector4::new(eq.q[0], eq.q[1], 0.0, 0.0), &mut q, &mut qd)
+        .unwrap();
     assert_relative_eq!(q[2], -0.2481, epsilon = 1e-4);
     let ev = &eq.eigenvalues;
     assert_relative_eq!(ev[0].re, -42.4, epsilon = 0.05);
@@ -68,17 +69,35 @@ fn non_finite_input_is_an_error_not_a_panic() {
     let m = model();
     let z = Vector2::zeros();
     let bad = Vector4::new(f64::NAN, 0.0, 0.0, 0.0);
-    assert_eq!(m.dynamics(&bad, &z, &z), Err(ModelError::NonFinite { what: "state" }));
+    assert_eq!(
+        m.dynamics(&bad, &z, &z),
+        Err(ModelError::NonFinite { what: "state" })
+    );
     let inf = Vector2::new(f64::INFINITY, 0.0);
-    assert!(matches!(m.dynamics(&Vector4::zeros(), &inf, &z), Err(ModelError::NonFinite { .. })));
-    assert!(matches!(m.linearize(&bad, &z, &z), Err(ModelError::NonFinite { .. })));
+    assert!(matches!(
+        m.dynamics(&Vector4::zeros(), &inf, &z),
+        Err(ModelError::NonFinite { .. })
+    ));
+    assert!(matches!(
+        m.linearize(&bad, &z, &z),
+        Err(ModelError::NonFinite { .. })
+    ));
 }
 
 #[test]
 fn a_massless_hand_is_rejected_for_the_forearm_only_model() {
     let err = ForearmModel::new(&TaweParams::controller()).unwrap_err();
-    assert!(matches!(err, ModelError::InvalidParameter { name: "hand.mass", .. }));
+    assert!(matches!(
+        err,
+        ModelError::InvalidParameter {
+            name: "hand.mass",
+            ..
+        }
+    ));
     let mut p = TaweParams::simulation();
     p.b_h = f64::NAN;
-    assert!(matches!(ForearmModel::new(&p), Err(ModelError::InvalidParameter { name: "b_h", .. })));
+    assert!(matches!(
+        ForearmModel::new(&p),
+        Err(ModelError::InvalidParameter { name: "b_h", .. })
+    ));
 }

@@ -29,7 +29,13 @@ fn acceleration_at_rest_matches_the_authors() {
     // First row of forearm_free_response.csv: the authors' q'' at q = 0, qd = 0 (q = 0 is
     // exactly consistent for this model, and the doubled dJ/dt qd term vanishes at rest).
     let t = Table::load("forearm_free_response.csv");
-    let f = model().dynamics(&Vector4::<f64>::zeros(), &Vector2::zeros(), &Vector2::zeros()).unwrap();
+    let f = model()
+        .dynamics(
+            &Vector4::<f64>::zeros(),
+            &Vector2::zeros(),
+            &Vector2::zeros(),
+        )
+        .unwrap();
     assert_relative_eq!(f[2], t.col("qdd_rud")[0], max_relative = 1e-9);
     assert_relative_eq!(f[3], t.col("qdd_fe")[0], max_relative = 1e-9);
 }
@@ -66,7 +72,9 @@ fn free_fall_matches_the_exact_reduced_reference_to_1e_9_rad() {
             worst_qd = worst_qd.max((qd[i] - t.col(&format!("qd_{name}"))[k]).abs());
         }
     }
-    println!("forearm vs exact reference: max |dq| = {worst_q:e} rad, max |dqd| = {worst_qd:e} rad/s");
+    println!(
+        "forearm vs exact reference: max |dq| = {worst_q:e} rad, max |dqd| = {worst_qd:e} rad/s"
+    );
     assert!(worst_q < 1e-9, "max angle error {worst_q:e} rad");
     assert!(worst_qd < 1e-8, "max rate error {worst_qd:e} rad/s");
 }
@@ -91,8 +99,17 @@ fn free_fall_differs_from_the_authors_run_only_by_their_doubled_term() {
     }
     println!("forearm vs authors: max |dq| (RUD, FE, SP) = {worst:?} rad");
     for i in 0..3 {
-        assert!(worst[i] <= 1.1 * bounds[i], "axis {i}: {:e} > {:e}", worst[i], bounds[i]);
-        assert!(worst[i] >= 0.5 * bounds[i], "axis {i}: {:e} unexpectedly small", worst[i]);
+        assert!(
+            worst[i] <= 1.1 * bounds[i],
+            "axis {i}: {:e} > {:e}",
+            worst[i],
+            bounds[i]
+        );
+        assert!(
+            worst[i] >= 0.5 * bounds[i],
+            "axis {i}: {:e} unexpectedly small",
+            worst[i]
+        );
     }
 }
 

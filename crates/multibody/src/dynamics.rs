@@ -35,6 +35,14 @@ impl<T: Scalar, const NQ: usize> DynamicsTerms<T, NQ> {
     }
 }
 
+/// `c m` for a constant 3 x 3 matrix `c` (scalar-times-`f64` products).
+fn const_times<T: Scalar, const K: usize>(
+    c: &Matrix3<f64>,
+    m: &SMatrix<T, 3, K>,
+) -> SMatrix<T, 3, K> {
+    SMatrix::from_fn(|i, j| m[(0, j)] * c[(i, 0)] + m[(1, j)] * c[(i, 1)] + m[(2, j)] * c[(i, 2)])
+}
+
 impl<const NQ: usize, const NF: usize> Tree<NQ, NF> {
     /// World-frame inertia tensor of body `b` [kg m^2].
     pub(crate) fn world_inertia<T: Scalar>(&self, kin: &Kinematics<T, NF>, b: usize) -> Matrix3<T> {
@@ -53,17 +61,22 @@ impl<const NQ: usize, const NF: usize> Tree<NQ, NF> {
         let mut mass = SMatrix::<T, NQ, NQ>::zeros();
         let mut inertial = SVector::<T, NQ>::zeros();
         let mut gravity = SVector::<T, NQ>::zeros();
-        for (b, body) in self.bodies.iter().enumerate() {
+        for body in &self.bodies {
             if body.mass == 0.0 && body.inertia.amax() == 0.0 {
                 continue;
             }
             let m: T = cst(body.mass);
             let fs = kin.frame(body.frame);
             let (jv, jw) = self.frame_jacobians(kin, body.frame);
-            let iw = self.world_inertia(kin, b);
-            mass += jv.transpose() * jv * m + jw.transpose() * iw * jw;
-            let moment = iw * fs.alpha_bias + fs.omega.cross(&(iw * fs.omega));
-            inertial -= jv.transpose() * (fs.acc_bias * m) + jw.transpose() * moment;
+            // Rotational terms in body axes, where the inertia is constant:
+            // Jw^T I_w Jw = (R^T Jw)^T I (R^T Jw), and likewise for the moment.
+            let rt = fs.rotation.transpose();
+            let jw_b = rt * jw;
+            let (w_b, alpha_b) = (rt * fs.omega, rt * fs.alpha_bias);
+            let inertia = &body.inertia;
+            mass += jv.transpose() * jv * m + jw_b.transpose() * const_times(inertia, &jw_b);
+            let moment = const_times(inertia, &alpha_b) + w_b.cross(&const_times(inertia, &w_b));
+            inertial -= jv.transpose() * (fs.acc_bias * m) + jw_b.transpose() * moment;
             let weight = Vector3::new(T::zero(), T::zero(), -m * cst::<T>(body.gravity));
             gravity += jv.transpose() * weight;
         }

@@ -6,9 +6,9 @@
 //! `a_b,C = a_b,P + alpha_b,P x r + w_P x (w_P x r)`, where `a_b = dJv/dt qd` and
 //! `alpha_b = dJw/dt qd` are the velocity-product accelerations [m/s^2, rad/s^2].
 
+use crate::rotation::Axis;
 use crate::scalar::{cst, Scalar};
 use crate::tree::Tree;
-use crate::rotation::Axis;
 use nalgebra::ComplexField;
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
@@ -84,15 +84,28 @@ impl<const NQ: usize, const NF: usize> Tree<NQ, NF> {
     /// Positions and rotations at `q` [rad]; velocities zero.
     pub fn positions<T: Scalar>(&self, q: &SVector<T, NQ>) -> Kinematics<T, NF> {
         let mut kin = Kinematics::at_rest();
+        self.update_positions(&mut kin, q);
+        kin
+    }
+
+    /// Overwrites the positions and rotations of `kin` with those at `q` [rad] (velocities
+    /// are left as they were: call [`Tree::velocities`] next).
+    pub fn update_positions<T: Scalar>(&self, kin: &mut Kinematics<T, NF>, q: &SVector<T, NQ>) {
         for (k, f) in self.frames.iter().enumerate().skip(1) {
             let (rp, op) = (kin.frames[f.parent].rotation, kin.frames[f.parent].origin);
             let (plain_rotation, plain_translation) = self.plain[k];
-            let base = if plain_rotation { rp } else { mul_const(&rp, &f.rotation) };
+            let base = if plain_rotation {
+                rp
+            } else {
+                mul_const(&rp, &f.rotation)
+            };
             let offset = if plain_translation {
                 Vector3::zeros()
             } else {
                 Vector3::from_fn(|i, _| {
-                    rp[(i, 0)] * f.translation.x + rp[(i, 1)] * f.translation.y + rp[(i, 2)] * f.translation.z
+                    rp[(i, 0)] * f.translation.x
+                        + rp[(i, 1)] * f.translation.y
+                        + rp[(i, 2)] * f.translation.z
                 })
             };
             let state = &mut kin.frames[k];
@@ -107,7 +120,6 @@ impl<const NQ: usize, const NF: usize> Tree<NQ, NF> {
                 None => state.rotation = base,
             }
         }
-        kin
     }
 
     /// Adds angular velocities and velocity-product accelerations for `qd` [rad/s] to
@@ -141,21 +153,30 @@ impl<const NQ: usize, const NF: usize> Tree<NQ, NF> {
     }
 
     /// Full kinematics at `(q, qd)`.
-    pub fn kinematics<T: Scalar>(&self, q: &SVector<T, NQ>, qd: &SVector<T, NQ>) -> Kinematics<T, NF> {
+    pub fn kinematics<T: Scalar>(
+        &self,
+        q: &SVector<T, NQ>,
+        qd: &SVector<T, NQ>,
+    ) -> Kinematics<T, NF> {
         let mut kin = self.positions(q);
         self.velocities(&mut kin, qd);
         kin
     }
 
     /// Angular Jacobian of `frame` (`w = Jw qd`), 3 x NQ, in world coordinates.
-    pub fn angular_jacobian<T: Scalar>(&self, kin: &Kinematics<T, NF>, frame: usize) -> SMatrix<T, 3, NQ> {
+    pub fn angular_jacobian<T: Scalar>(
+        &self,
+        kin: &Kinematics<T, NF>,
+        frame: usize,
+    ) -> SMatrix<T, 3, NQ> {
         let mut jw = SMatrix::<T, 3, NQ>::zeros();
         let mut mask = self.ancestors[frame];
         while mask != 0 {
             let j = mask.trailing_zeros() as usize;
             mask &= mask - 1;
             if let Some(joint) = self.frames[j].joint {
-                jw.fixed_view_mut::<3, 1>(0, joint.coordinate).copy_from(&kin.frame(j).axis);
+                jw.fixed_view_mut::<3, 1>(0, joint.coordinate)
+                    .copy_from(&kin.frame(j).axis);
             }
         }
         jw
@@ -180,7 +201,8 @@ impl<const NQ: usize, const NF: usize> Tree<NQ, NF> {
                 let c = joint.coordinate;
                 let z = js.axis;
                 jw.fixed_view_mut::<3, 1>(0, c).copy_from(&z);
-                jv.fixed_view_mut::<3, 1>(0, c).copy_from(&z.cross(&(point - js.origin)));
+                jv.fixed_view_mut::<3, 1>(0, c)
+                    .copy_from(&z.cross(&(point - js.origin)));
             }
         }
         (jv, jw)
@@ -221,9 +243,19 @@ mod tests {
     /// A planar double pendulum in the y-z plane (joints about x), link lengths 1 and 0.5 m.
     fn double_pendulum() -> Tree<2, 3> {
         let mut b = TreeBuilder::new();
-        let j = |c| Some(Joint { axis: Axis::X, coordinate: c, offset: 0.0 });
-        let l1 = b.frame("l1", WORLD, [0.0; 3], Matrix3::identity(), j(0)).unwrap();
-        let _ = b.frame("l2", l1, [0.0, 1.0, 0.0], Matrix3::identity(), j(1)).unwrap();
+        let j = |c| {
+            Some(Joint {
+                axis: Axis::X,
+                coordinate: c,
+                offset: 0.0,
+            })
+        };
+        let l1 = b
+            .frame("l1", WORLD, [0.0; 3], Matrix3::identity(), j(0))
+            .unwrap();
+        let _ = b
+            .frame("l2", l1, [0.0, 1.0, 0.0], Matrix3::identity(), j(1))
+            .unwrap();
         b.build().unwrap()
     }
 
@@ -239,7 +271,11 @@ mod tests {
             dq[c] = h;
             let p1 = tree.positions(&(q + dq)).frame(2).origin;
             let p0 = tree.positions(&(q - dq)).frame(2).origin;
-            assert_relative_eq!(jv.column(c).into_owned(), (p1 - p0) / (2.0 * h), epsilon = 1e-9);
+            assert_relative_eq!(
+                jv.column(c).into_owned(),
+                (p1 - p0) / (2.0 * h),
+                epsilon = 1e-9
+            );
         }
         assert_relative_eq!(jw.row(0).into_owned(), nalgebra::RowVector2::new(1.0, 1.0));
     }

@@ -76,7 +76,16 @@ impl<T: Scalar, const NQ: usize> ReducedDynamics<T, NQ, 2> {
         Ok(ControlAffine {
             drift: SVector::<T, NX>::new(self.qd[0], self.qd[1], acc[0], acc[1]),
             g: SMatrix::<T, NX, NU>::new(z, z, z, z, g[(0, 0)], g[(0, 1)], g[(1, 0)], g[(1, 1)]),
-            g_h: SMatrix::<T, NX, NU>::new(z, z, z, z, g_h[(0, 0)], g_h[(0, 1)], g_h[(1, 0)], g_h[(1, 1)]),
+            g_h: SMatrix::<T, NX, NU>::new(
+                z,
+                z,
+                z,
+                z,
+                g_h[(0, 0)],
+                g_h[(0, 1)],
+                g_h[(1, 0)],
+                g_h[(1, 1)],
+            ),
         })
     }
 }
@@ -108,7 +117,8 @@ pub struct ReducedModel<C, const NQ: usize, const NF: usize, const NI: usize, co
 }
 
 impl<C: Clone, const NQ: usize, const NF: usize, const NI: usize, const NC: usize> Clone
-    for ReducedModel<C, NQ, NF, NI, NC> {
+    for ReducedModel<C, NQ, NF, NI, NC>
+{
     fn clone(&self) -> Self {
         Self {
             tree: self.tree.clone(),
@@ -122,7 +132,8 @@ impl<C: Clone, const NQ: usize, const NF: usize, const NI: usize, const NC: usiz
     }
 }
 
-impl<C, const NQ: usize, const NF: usize, const NI: usize, const NC: usize> ReducedModel<C, NQ, NF, NI, NC>
+impl<C, const NQ: usize, const NF: usize, const NI: usize, const NC: usize>
+    ReducedModel<C, NQ, NF, NI, NC>
 where
     C: Constraints<NQ, NF, NC>,
 {
@@ -143,7 +154,11 @@ where
             )));
         }
         let n_inputs = tree.inputs().len();
-        if let Some(i) = device_inputs.iter().chain(&human_inputs).find(|&&i| i >= n_inputs) {
+        if let Some(i) = device_inputs
+            .iter()
+            .chain(&human_inputs)
+            .find(|&&i| i >= n_inputs)
+        {
             return Err(ModelError::InvalidModel(format!(
                 "input index {i} out of range (the tree has {n_inputs} torque inputs)"
             )));
@@ -192,7 +207,13 @@ where
         self.eval(q).residual
     }
 
-    fn newton(&self, q_i: &SVector<f64, NI>, start: SVector<f64, NC>) -> Result<SVector<f64, NC>, ModelError> {
+    /// Newton on the dependent coordinates; returns them with the dependent block
+    /// `-J_d^-1 J_i` of the velocity map at the solution.
+    fn newton(
+        &self,
+        q_i: &SVector<f64, NI>,
+        start: SVector<f64, NC>,
+    ) -> Result<(SVector<f64, NC>, SMatrix<f64, NC, NI>), ModelError> {
         let mut q_d = start;
         let mut res = f64::INFINITY;
         for _ in 0..self.settings.max_iterations {
@@ -201,12 +222,13 @@ where
             if !res.is_finite() {
                 break;
             }
-            if res <= self.settings.tolerance {
-                return Ok(q_d);
-            }
             let j_d: SMatrix<f64, NC, NC> = e.jacobian.fixed_view::<NC, NC>(0, NI).into_owned();
-            let step = SmallLu::new(&j_d).ok_or(ModelError::SingularConstraintJacobian)?.solve(&e.residual);
-            q_d -= step;
+            let lu = SmallLu::new(&j_d).ok_or(ModelError::SingularConstraintJacobian)?;
+            if res <= self.settings.tolerance {
+                let j_i: SMatrix<f64, NC, NI> = e.jacobian.fixed_view::<NC, NI>(0, 0).into_owned();
+                return Ok((q_d, lu.solve(&(-j_i))));
+            }
+            q_d -= lu.solve(&e.residual);
         }
         Err(ModelError::ProjectionDiverged {
             iterations: self.settings.max_iterations,
@@ -214,35 +236,55 @@ where
         })
     }
 
-    /// Full coordinates consistent with the constraints at independent coordinates `q_i`
-    /// [rad], by Newton from the last solution (then from `home` if that fails).
-    pub fn project(&self, q_i: &SVector<f64, NI>) -> Result<SVector<f64, NQ>, ModelError> {
+    fn project_with_map(
+        &self,
+        q_i: &SVector<f64, NI>,
+    ) -> Result<(SVector<f64, NQ>, SMatrix<f64, NC, NI>), ModelError> {
         if q_i.iter().any(|v| !v.is_finite()) {
-            return Err(ModelError::NonFinite { what: "independent coordinates" });
+            return Err(ModelError::NonFinite {
+                what: "independent coordinates",
+            });
         }
-        let q_d = match self.newton(q_i, self.guess.get()) {
-            Ok(q_d) => q_d,
+        let (q_d, map) = match self.newton(q_i, self.guess.get()) {
+            Ok(found) => found,
             Err(_) => self.newton(q_i, self.home)?,
         };
         self.guess.set(q_d);
-        Ok(Self::assemble(q_i, &q_d))
+        Ok((Self::assemble(q_i, &q_d), map))
     }
 
-    /// Projects like [`ReducedModel::project`] for any scalar: Newton on the values, then one
-    /// Newton step in `T` so that derivative parts carry the implicit-function derivative
-    /// `dq_d/dq_i = -J_d^-1 J_i`.
-    pub fn project_generic<T: Scalar>(&self, q_i: &SVector<T, NI>) -> Result<SVector<T, NQ>, ModelError> {
-        let q_re = self.project(&q_i.map(re))?;
+    /// Full coordinates consistent with the constraints at independent coordinates `q_i`
+    /// [rad], by Newton from the last solution (then from `home` if that fails).
+    pub fn project(&self, q_i: &SVector<f64, NI>) -> Result<SVector<f64, NQ>, ModelError> {
+        Ok(self.project_with_map(q_i)?.0)
+    }
+
+    /// Projects like [`ReducedModel::project`] for any scalar. Newton runs on the values; the
+    /// derivative parts then follow from the implicit-function theorem: for first-order dual
+    /// numbers `dq_d = -J_d^-1 J_i dq_i` (exact, with `f64` products only); for higher orders,
+    /// Newton steps in `T` (each doubles the number of exact derivative orders).
+    pub fn project_generic<T: Scalar>(
+        &self,
+        q_i: &SVector<T, NI>,
+    ) -> Result<SVector<T, NQ>, ModelError> {
+        let (q_re, map) = self.project_with_map(&q_i.map(re))?;
         if T::NDERIV == 0 {
-            // A plain real scalar: nothing to propagate.
             return Ok(q_re.map(cst));
         }
-        let q_d: SVector<T, NC> = SVector::from_fn(|k, _| cst(q_re[NI + k]));
-        let q0 = Self::assemble(q_i, &q_d);
-        let e = self.eval(&q0);
-        let j_d: SMatrix<T, NC, NC> = e.jacobian.fixed_view::<NC, NC>(0, NI).into_owned();
-        let step = SmallLu::new(&j_d).ok_or(ModelError::SingularConstraintJacobian)?.solve(&e.residual);
-        Ok(Self::assemble(q_i, &(q_d - step)))
+        let dq_i = q_i.map(|v| v - cst::<T>(re(v)));
+        let mut q_d = SVector::<T, NC>::from_fn(|k, _| {
+            (0..NI).fold(cst::<T>(q_re[NI + k]), |acc, j| acc + dq_i[j] * map[(k, j)])
+        });
+        let mut exact_orders = 1;
+        while exact_orders < T::NDERIV {
+            let e = self.eval(&Self::assemble(q_i, &q_d));
+            let j_d: SMatrix<T, NC, NC> = e.jacobian.fixed_view::<NC, NC>(0, NI).into_owned();
+            q_d -= SmallLu::new(&j_d)
+                .ok_or(ModelError::SingularConstraintJacobian)?
+                .solve(&e.residual);
+            exact_orders = 2 * exact_orders + 1;
+        }
+        Ok(Self::assemble(q_i, &q_d))
     }
 
     /// Reduced quantities at full coordinates `q` (used as given, consistent or not) and
@@ -255,7 +297,8 @@ where
         if q.iter().chain(qd_i.iter()).any(|v| !re(*v).is_finite()) {
             return Err(ModelError::NonFinite { what: "state" });
         }
-        let mut kin = self.tree.positions(q);
+        let mut kin = Kinematics::at_rest();
+        self.tree.update_positions(&mut kin, q);
         let e = self.constraints.evaluate(&self.tree, &kin, q);
         let j_d: SMatrix<T, NC, NC> = e.jacobian.fixed_view::<NC, NC>(0, NI).into_owned();
         let j_i: SMatrix<T, NC, NI> = e.jacobian.fixed_view::<NC, NI>(0, 0).into_owned();
@@ -263,7 +306,11 @@ where
         let dep = lu.solve(&(-j_i));
         let t_map = SMatrix::<T, NQ, NI>::from_fn(|r, c| {
             if r < NI {
-                if r == c { T::one() } else { T::zero() }
+                if r == c {
+                    T::one()
+                } else {
+                    T::zero()
+                }
             } else {
                 dep[(r - NI, c)]
             }
@@ -272,7 +319,8 @@ where
         self.tree.velocities(&mut kin, &qd);
         let jdot_qd = self.constraints.velocity_product(&self.tree, &kin, q, &qd);
         let loop_acc = lu.solve(&(-jdot_qd));
-        let tdot_qd = SVector::<T, NQ>::from_fn(|r, _| if r < NI { T::zero() } else { loop_acc[r - NI] });
+        let tdot_qd =
+            SVector::<T, NQ>::from_fn(|r, _| if r < NI { T::zero() } else { loop_acc[r - NI] });
         let terms: DynamicsTerms<T, NQ> = self.tree.dynamics_terms(&kin, &qd);
         let tt = t_map.transpose();
         let mass = tt * terms.mass * t_map;

@@ -62,7 +62,8 @@ pub trait Plant {
 
     /// The control-affine terms at `x`, for any scalar (`f64` to simulate, dual numbers to
     /// differentiate).
-    fn control_affine<T: Scalar>(&self, x: &SVector<T, NX>) -> Result<ControlAffine<T>, ModelError>;
+    fn control_affine<T: Scalar>(&self, x: &SVector<T, NX>)
+        -> Result<ControlAffine<T>, ModelError>;
 
     /// `x' = f(x, u, h)`.
     fn dynamics<T: Scalar>(
@@ -78,7 +79,12 @@ pub trait Plant {
 
     /// Full coordinates and velocities consistent with `x`, written into `q` and `qd` (each of
     /// length [`Plant::full_dof`]).
-    fn full_state(&self, x: &SVector<f64, NX>, q: &mut [f64], qd: &mut [f64]) -> Result<(), ModelError>;
+    fn full_state(
+        &self,
+        x: &SVector<f64, NX>,
+        q: &mut [f64],
+        qd: &mut [f64],
+    ) -> Result<(), ModelError>;
 
     /// Exact Jacobians of [`Plant::dynamics`] at `(x_r, u_r, h_r)`: one evaluation of the
     /// control-affine terms with dual numbers over the 4 states; `df/du = g` and `df/dh = g_h`
@@ -99,7 +105,7 @@ pub trait Plant {
         let fx = ca.apply(&u_r.map(D::from), &h_r.map(D::from));
         let mut a = SMatrix::<f64, NX, NX>::zeros();
         for r in 0..NX {
-            let d = fx[r].eps.clone().unwrap_generic(Const::<NX>, U1);
+            let d = fx[r].eps.unwrap_generic(Const::<NX>, U1);
             a.set_row(r, &d.transpose());
         }
         Ok(Linearization {

@@ -70,9 +70,21 @@ mod tests {
     fn elementary_rotations_are_right_handed() {
         let q = core::f64::consts::FRAC_PI_2;
         // Rz(90 deg) maps x to y, Rx maps y to z, Ry maps z to x.
-        assert_relative_eq!(elementary(Axis::Z, q) * Vector3::x(), Vector3::y(), epsilon = 1e-15);
-        assert_relative_eq!(elementary(Axis::X, q) * Vector3::y(), Vector3::z(), epsilon = 1e-15);
-        assert_relative_eq!(elementary(Axis::Y, q) * Vector3::z(), Vector3::x(), epsilon = 1e-15);
+        assert_relative_eq!(
+            elementary(Axis::Z, q) * Vector3::x(),
+            Vector3::y(),
+            epsilon = 1e-15
+        );
+        assert_relative_eq!(
+            elementary(Axis::X, q) * Vector3::y(),
+            Vector3::z(),
+            epsilon = 1e-15
+        );
+        assert_relative_eq!(
+            elementary(Axis::Y, q) * Vector3::z(),
+            Vector3::x(),
+            epsilon = 1e-15
+        );
     }
 
     #[test]

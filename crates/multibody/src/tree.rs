@@ -199,7 +199,10 @@ impl TreeBuilder {
                 "more than {MAX_FRAMES} frames (adding `{name}`)"
             )));
         }
-        let finite = translation.iter().chain(rotation.iter()).all(|v| v.is_finite())
+        let finite = translation
+            .iter()
+            .chain(rotation.iter())
+            .all(|v| v.is_finite())
             && joint.is_none_or(|j| j.offset.is_finite());
         let orthonormal = (rotation.transpose() * rotation - Matrix3::identity()).amax() < 1e-9
             && rotation.determinant() > 0.0;
@@ -220,7 +223,12 @@ impl TreeBuilder {
     }
 
     /// Adds a position-only marker frame (see [`Frame::marker`]) and returns its index.
-    pub fn marker(&mut self, name: &str, parent: usize, translation: [f64; 3]) -> Result<usize, ModelError> {
+    pub fn marker(
+        &mut self,
+        name: &str,
+        parent: usize,
+        translation: [f64; 3],
+    ) -> Result<usize, ModelError> {
         self.check_dynamic(parent, &format!("marker `{name}`"))?;
         let k = self.frame(name, parent, translation, Matrix3::identity(), None)?;
         self.frames[k].marker = true;
@@ -237,7 +245,8 @@ impl TreeBuilder {
         gravity: f64,
     ) -> Result<(), ModelError> {
         self.check_dynamic(frame, &format!("body `{name}`"))?;
-        let finite = mass.is_finite() && gravity.is_finite() && inertia.iter().all(|v| v.is_finite());
+        let finite =
+            mass.is_finite() && gravity.is_finite() && inertia.iter().all(|v| v.is_finite());
         let symmetric = (inertia - inertia.transpose()).amax() <= 1e-15 * inertia.amax().max(1.0);
         let psd = inertia.symmetric_eigenvalues().min() >= -1e-12 * inertia.amax().max(1e-30);
         if !finite || mass < 0.0 || !symmetric || !psd {
@@ -318,7 +327,12 @@ impl TreeBuilder {
         let plain = self
             .frames
             .iter()
-            .map(|f| (f.rotation == Matrix3::identity(), f.translation == Vector3::zeros()))
+            .map(|f| {
+                (
+                    f.rotation == Matrix3::identity(),
+                    f.translation == Vector3::zeros(),
+                )
+            })
             .collect();
         Ok(Tree {
             plain,
@@ -346,14 +360,22 @@ mod tests {
     #[test]
     fn builder_rejects_inconsistent_trees() {
         let mut b = TreeBuilder::new();
-        assert!(b.frame("bad", 5, [0.0; 3], Matrix3::identity(), None).is_err());
+        assert!(b
+            .frame("bad", 5, [0.0; 3], Matrix3::identity(), None)
+            .is_err());
         let skewed = Matrix3::new(1.0, 0.1, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0);
         assert!(b.frame("skewed", WORLD, [0.0; 3], skewed, None).is_err());
-        let f = b.frame("a", WORLD, [0.0; 3], Matrix3::identity(), joint(0)).unwrap();
+        let f = b
+            .frame("a", WORLD, [0.0; 3], Matrix3::identity(), joint(0))
+            .unwrap();
         let m = b.marker("tip", f, [0.1, 0.0, 0.0]).unwrap();
         assert!(b.marker("tip2", m, [0.1, 0.0, 0.0]).is_err());
-        assert!(b.body("on_marker", m, 1.0, Matrix3::identity(), 9.81).is_err());
-        assert!(b.body("negative", f, -1.0, Matrix3::identity(), 9.81).is_err());
+        assert!(b
+            .body("on_marker", m, 1.0, Matrix3::identity(), 9.81)
+            .is_err());
+        assert!(b
+            .body("negative", f, -1.0, Matrix3::identity(), 9.81)
+            .is_err());
         let not_psd = Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, 1.0));
         assert!(b.body("not_psd", f, 1.0, not_psd, 9.81).is_err());
         // Wrong frame count, and a coordinate without a joint.

@@ -5,24 +5,68 @@
 use approx::assert_relative_eq;
 use multibody::num_dual::{Derivative, DualSVec64, DualVec};
 use multibody::{ypr, Axis, Joint, Tree, TreeBuilder, WORLD};
-use nalgebra::{Const, Matrix3, SMatrix, SVector, U1, Vector3};
+use nalgebra::{Const, Matrix3, SMatrix, SVector, Vector3, U1};
 use proptest::prelude::*;
 
 /// A spatial 4-joint arm with joints about x, y, z, x, fixed rotations, offsets and damping,
 /// and bodies with full inertia tensors (one on a fixed child frame).
 fn arm() -> Tree<4, 6> {
     let mut b = TreeBuilder::new();
-    let j = |axis, c, off| Some(Joint { axis, coordinate: c, offset: off });
-    let f1 = b.frame("j1", WORLD, [0.1, 0.0, 0.2], ypr([0.1, -0.2, 0.3]), j(Axis::X, 0, 0.05)).unwrap();
-    let f2 = b.frame("j2", f1, [0.0, 0.3, 0.0], ypr([0.0, 0.4, 0.0]), j(Axis::Y, 1, -0.1)).unwrap();
-    let f3 = b.frame("j3", f2, [0.05, 0.25, -0.02], Matrix3::identity(), j(Axis::Z, 2, 0.0)).unwrap();
-    let f4 = b.frame("j4", f3, [0.0, 0.2, 0.01], ypr([0.3, 0.0, -0.2]), j(Axis::X, 3, 0.2)).unwrap();
-    let c3 = b.frame("c3", f3, [0.02, 0.1, 0.0], Matrix3::identity(), None).unwrap();
+    let j = |axis, c, off| {
+        Some(Joint {
+            axis,
+            coordinate: c,
+            offset: off,
+        })
+    };
+    let f1 = b
+        .frame(
+            "j1",
+            WORLD,
+            [0.1, 0.0, 0.2],
+            ypr([0.1, -0.2, 0.3]),
+            j(Axis::X, 0, 0.05),
+        )
+        .unwrap();
+    let f2 = b
+        .frame(
+            "j2",
+            f1,
+            [0.0, 0.3, 0.0],
+            ypr([0.0, 0.4, 0.0]),
+            j(Axis::Y, 1, -0.1),
+        )
+        .unwrap();
+    let f3 = b
+        .frame(
+            "j3",
+            f2,
+            [0.05, 0.25, -0.02],
+            Matrix3::identity(),
+            j(Axis::Z, 2, 0.0),
+        )
+        .unwrap();
+    let f4 = b
+        .frame(
+            "j4",
+            f3,
+            [0.0, 0.2, 0.01],
+            ypr([0.3, 0.0, -0.2]),
+            j(Axis::X, 3, 0.2),
+        )
+        .unwrap();
+    let c3 = b
+        .frame("c3", f3, [0.02, 0.1, 0.0], Matrix3::identity(), None)
+        .unwrap();
     let inertia = |a: f64, b_: f64, c: f64, d: f64| Matrix3::new(a, d, 0.0, d, b_, -d, 0.0, -d, c);
-    b.body("b1", f1, 1.2, inertia(0.01, 0.02, 0.015, 0.001), 9.81).unwrap();
-    b.body("b2", f2, 0.8, inertia(0.008, 0.004, 0.009, -0.0005), 9.81).unwrap();
-    b.body("b3", c3, 0.5, inertia(0.002, 0.003, 0.001, 0.0002), 9.81).unwrap();
-    b.body("b4", f4, 0.3, inertia(0.001, 0.0012, 0.0009, 0.0001), 9.81).unwrap();
+    b.body("b1", f1, 1.2, inertia(0.01, 0.02, 0.015, 0.001), 9.81)
+        .unwrap();
+    b.body("b2", f2, 0.8, inertia(0.008, 0.004, 0.009, -0.0005), 9.81)
+        .unwrap();
+    b.body("b3", c3, 0.5, inertia(0.002, 0.003, 0.001, 0.0002), 9.81)
+        .unwrap();
+    b.body("b4", f4, 0.3, inertia(0.001, 0.0012, 0.0009, 0.0001), 9.81)
+        .unwrap();
     b.damping(0, 0.1).damping(2, 0.05);
     b.build().unwrap()
 }
@@ -87,12 +131,28 @@ proptest! {
 /// Undamped planar double pendulum (links 1 m and 0.5 m along the body y axis, joints about x).
 fn double_pendulum() -> Tree<2, 5> {
     let mut b = TreeBuilder::new();
-    let j = |c| Some(Joint { axis: Axis::X, coordinate: c, offset: 0.0 });
-    let l1 = b.frame("l1", WORLD, [0.0; 3], Matrix3::identity(), j(0)).unwrap();
-    let c1 = b.frame("c1", l1, [0.0, 0.5, 0.0], Matrix3::identity(), None).unwrap();
-    let l2 = b.frame("l2", l1, [0.0, 1.0, 0.0], Matrix3::identity(), j(1)).unwrap();
-    let c2 = b.frame("c2", l2, [0.0, 0.25, 0.0], Matrix3::identity(), None).unwrap();
-    let rod = |m: f64, l: f64| Matrix3::from_diagonal(&Vector3::new(m * l * l / 12.0, 1e-6, m * l * l / 12.0));
+    let j = |c| {
+        Some(Joint {
+            axis: Axis::X,
+            coordinate: c,
+            offset: 0.0,
+        })
+    };
+    let l1 = b
+        .frame("l1", WORLD, [0.0; 3], Matrix3::identity(), j(0))
+        .unwrap();
+    let c1 = b
+        .frame("c1", l1, [0.0, 0.5, 0.0], Matrix3::identity(), None)
+        .unwrap();
+    let l2 = b
+        .frame("l2", l1, [0.0, 1.0, 0.0], Matrix3::identity(), j(1))
+        .unwrap();
+    let c2 = b
+        .frame("c2", l2, [0.0, 0.25, 0.0], Matrix3::identity(), None)
+        .unwrap();
+    let rod = |m: f64, l: f64| {
+        Matrix3::from_diagonal(&Vector3::new(m * l * l / 12.0, 1e-6, m * l * l / 12.0))
+    };
     b.body("rod1", c1, 1.0, rod(1.0, 1.0), 9.81).unwrap();
     b.body("rod2", c2, 0.5, rod(0.5, 0.5), 9.81).unwrap();
     b.build().unwrap()
@@ -103,7 +163,11 @@ fn energy(tree: &Tree<2, 5>, x: &SVector<f64, 4>) -> f64 {
     let qd = x.fixed_rows::<2>(2).into_owned();
     let kin = tree.kinematics(&q, &qd);
     let m = tree.dynamics_terms(&kin, &qd).mass;
-    let potential: f64 = tree.bodies().iter().map(|b| b.mass * b.gravity * kin.frame(b.frame).origin.z).sum();
+    let potential: f64 = tree
+        .bodies()
+        .iter()
+        .map(|b| b.mass * b.gravity * kin.frame(b.frame).origin.z)
+        .sum();
     0.5 * (qd.transpose() * m * qd)[0] + potential
 }
 

@@ -8,7 +8,9 @@ use std::path::PathBuf;
 
 /// Path of a fixture in `tests/data`.
 pub fn data(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(name)
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(name)
 }
 
 /// A CSV table with a header, as columns by name.
@@ -21,12 +23,16 @@ impl Table {
     pub fn load(name: &str) -> Table {
         let mut reader = csv::Reader::from_path(data(name)).expect("fixture present");
         let headers: Vec<String> = reader.headers().unwrap().iter().map(String::from).collect();
-        let mut columns: HashMap<String, Vec<f64>> = headers.iter().map(|h| (h.clone(), Vec::new())).collect();
+        let mut columns: HashMap<String, Vec<f64>> =
+            headers.iter().map(|h| (h.clone(), Vec::new())).collect();
         let mut rows = 0;
         for rec in reader.records() {
             let rec = rec.unwrap();
             for (h, v) in headers.iter().zip(rec.iter()) {
-                columns.get_mut(h).unwrap().push(v.parse().unwrap_or(f64::NAN));
+                columns
+                    .get_mut(h)
+                    .unwrap()
+                    .push(v.parse().unwrap_or(f64::NAN));
             }
             rows += 1;
         }
@@ -34,12 +40,20 @@ impl Table {
     }
 
     pub fn col(&self, name: &str) -> &[f64] {
-        self.columns.get(name).unwrap_or_else(|| panic!("column {name}"))
+        self.columns
+            .get(name)
+            .unwrap_or_else(|| panic!("column {name}"))
     }
 }
 
 /// One classical RK4 step of `plant` with inputs held over the step (as the authors do).
-pub fn rk4<P: Plant>(plant: &P, x: &SVector<f64, NX>, u: &Vector2<f64>, h: &Vector2<f64>, dt: f64) -> SVector<f64, NX> {
+pub fn rk4<P: Plant>(
+    plant: &P,
+    x: &SVector<f64, NX>,
+    u: &Vector2<f64>,
+    h: &Vector2<f64>,
+    dt: f64,
+) -> SVector<f64, NX> {
     let f = |x: &SVector<f64, NX>| plant.dynamics(x, u, h).expect("dynamics");
     let k1 = f(x);
     let k2 = f(&(x + k1 * (dt / 2.0)));
@@ -55,7 +69,8 @@ pub struct UnitValues {
 
 impl UnitValues {
     pub fn load() -> UnitValues {
-        let mut reader = csv::Reader::from_path(data("tawe_unit_values.csv")).expect("fixture present");
+        let mut reader =
+            csv::Reader::from_path(data("tawe_unit_values.csv")).expect("fixture present");
         let mut values = HashMap::new();
         for rec in reader.records() {
             let rec = rec.unwrap();
@@ -83,5 +98,8 @@ impl UnitValues {
 /// Asserts `|a - b| <= rel * scale` and reports the worst relative error seen so far.
 pub fn check_rel(what: &str, a: f64, b: f64, scale: f64, rel: f64) {
     let err = (a - b).abs() / scale.max(1e-300);
-    assert!(err <= rel, "{what}: ours {a:e}, reference {b:e}, relative error {err:e} > {rel:e}");
+    assert!(
+        err <= rel,
+        "{what}: ours {a:e}, reference {b:e}, relative error {err:e} > {rel:e}"
+    );
 }
