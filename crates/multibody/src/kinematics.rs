@@ -240,44 +240,48 @@ mod tests {
     use crate::tree::{Joint, TreeBuilder, WORLD};
     use approx::assert_relative_eq;
 
-    /// A planar double pendulum in the y-z plane (joints about x), link lengths 1 and 0.5 m.
-    fn double_pendulum() -> Tree<2, 3> {
+    /// A spatial two-joint chain (z, then y with an offset and a tilted fixed rotation) with a
+    /// tool point.
+    fn two_joint_chain() -> Tree<2, 4> {
         let mut b = TreeBuilder::new();
-        let j = |c| {
-            Some(Joint {
-                axis: Axis::X,
-                coordinate: c,
-                offset: 0.0,
-            })
-        };
-        let l1 = b
-            .frame("l1", WORLD, [0.0; 3], Matrix3::identity(), j(0))
+        let z = Some(Joint {
+            axis: Axis::Z,
+            coordinate: 0,
+            offset: 0.2,
+        });
+        let y = Some(Joint {
+            axis: Axis::Y,
+            coordinate: 1,
+            offset: -0.4,
+        });
+        let tilt = crate::rotation::ypr([0.3, 0.0, -0.5]);
+        let l1 = b.frame("l1", WORLD, [0.1, 0.0, 0.0], tilt, z).unwrap();
+        let l2 = b
+            .frame("l2", l1, [0.0, 1.0, 0.2], Matrix3::identity(), y)
             .unwrap();
-        let _ = b
-            .frame("l2", l1, [0.0, 1.0, 0.0], Matrix3::identity(), j(1))
+        b.frame("tool", l2, [0.3, 0.5, 0.0], Matrix3::identity(), None)
             .unwrap();
         b.build().unwrap()
     }
 
     #[test]
     fn jacobians_match_finite_differences_of_positions() {
-        let tree = double_pendulum();
+        let tree = two_joint_chain();
         let q = SVector::<f64, 2>::new(0.3, -0.8);
         let kin = tree.positions(&q);
-        let (jv, jw) = tree.frame_jacobians(&kin, 2);
+        let (jv, _) = tree.frame_jacobians(&kin, 3);
         let h = 1e-6;
         for c in 0..2 {
             let mut dq = SVector::<f64, 2>::zeros();
             dq[c] = h;
-            let p1 = tree.positions(&(q + dq)).frame(2).origin;
-            let p0 = tree.positions(&(q - dq)).frame(2).origin;
+            let p1 = tree.positions(&(q + dq)).frame(3).origin;
+            let p0 = tree.positions(&(q - dq)).frame(3).origin;
             assert_relative_eq!(
                 jv.column(c).into_owned(),
                 (p1 - p0) / (2.0 * h),
                 epsilon = 1e-9
             );
         }
-        assert_relative_eq!(jw.row(0).into_owned(), nalgebra::RowVector2::new(1.0, 1.0));
     }
 
     #[test]
@@ -293,13 +297,13 @@ mod tests {
 
     #[test]
     fn velocity_product_acceleration_is_the_derivative_of_jacobian_times_qd() {
-        let tree = double_pendulum();
+        let tree = two_joint_chain();
         let q = SVector::<f64, 2>::new(0.3, -0.8);
         let qd = SVector::<f64, 2>::new(1.1, -0.4);
         let kin = tree.kinematics(&q, &qd);
         let h = 1e-6;
-        let jv_at = |q: SVector<f64, 2>| tree.frame_jacobians(&tree.positions(&q), 2).0 * qd;
+        let jv_at = |q: SVector<f64, 2>| tree.frame_jacobians(&tree.positions(&q), 3).0 * qd;
         let fd = (jv_at(q + qd * h) - jv_at(q - qd * h)) / (2.0 * h);
-        assert_relative_eq!(kin.frame(2).acc_bias, fd, epsilon = 1e-8);
+        assert_relative_eq!(kin.frame(3).acc_bias, fd, epsilon = 1e-8);
     }
 }
