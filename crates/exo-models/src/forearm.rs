@@ -5,37 +5,50 @@
 //! coordinates, and torques about the RUD and FE axes. The device torque `u` and the human
 //! (tremor or voluntary) torque `h` act at the same joints, so `B = B_h`.
 
-use crate::chain::{add_forearm, check_wrist_range, ForearmFrames, FE, HUMAN_INPUTS, RUD, SP};
-use crate::evaluation::{Evaluation, WristModel};
+use crate::chain::{add_forearm, FE, HUMAN_INPUTS, RUD, SP};
 use crate::params::TaweParams;
+use crate::reduced_wrist::{ReducedWrist, WristKind};
 use crate::wrist;
 use multibody::{
-    check_finite, ConstraintEval, Constraints, ControlAffine, Kinematics, ModelError, Plant,
-    ProjectionSettings, ReducedDynamics, ReducedModel, Scalar, Tree, TreeBuilder, NU, NX,
+    ConstraintEval, Constraints, Kinematics, ModelError, ProjectionSettings, ReducedModel, Scalar,
+    Tree, TreeBuilder,
 };
-use nalgebra::{SMatrix, SVector, Vector1, Vector2};
+use nalgebra::{SMatrix, SVector, Vector1};
 
 /// Number of frames of the forearm tree (WORLD, 8 chain frames, 4 tetrahedron corners).
 pub const FOREARM_FRAMES: usize = 13;
 
-/// The wrist SP constraint as the single constraint of the forearm model.
+/// The wrist SP constraint on the coordinates RUD, FE, SP of a tree (any number of frames).
 #[derive(Debug, Clone, Copy, Default)]
 pub struct WristConstraint;
 
-impl Constraints<3, FOREARM_FRAMES, 1> for WristConstraint {
+impl WristConstraint {
+    /// Residual and Jacobian row (over `NQ` coordinates) of the wrist constraint.
+    pub fn row<T: Scalar, const NQ: usize>(q: &SVector<T, NQ>) -> (T, SMatrix<T, 1, NQ>) {
+        let (r, g) = wrist::gradient([q[RUD], q[FE], q[SP]]);
+        let mut row = SMatrix::<T, 1, NQ>::zeros();
+        row[RUD] = g[0];
+        row[FE] = g[1];
+        row[SP] = g[2];
+        (r, row)
+    }
+
+    /// `dJ/dt qd` of the wrist constraint.
+    pub fn velocity_term<T: Scalar, const NQ: usize>(q: &SVector<T, NQ>, qd: &SVector<T, NQ>) -> T {
+        wrist::velocity_product([q[RUD], q[FE], q[SP]], [qd[RUD], qd[FE], qd[SP]])
+    }
+}
+
+impl<const NF: usize> Constraints<3, NF, 1> for WristConstraint {
     const NEEDS_KINEMATICS: bool = false;
 
     fn evaluate<T: Scalar>(
         &self,
-        _tree: &Tree<3, FOREARM_FRAMES>,
-        _kin: &Kinematics<T, FOREARM_FRAMES>,
+        _tree: &Tree<3, NF>,
+        _kin: &Kinematics<T, NF>,
         q: &SVector<T, 3>,
     ) -> ConstraintEval<T, 3, 1> {
-        let (r, g) = wrist::gradient([q[RUD], q[FE], q[SP]]);
-        let mut jacobian = SMatrix::<T, 1, 3>::zeros();
-        jacobian[RUD] = g[0];
-        jacobian[FE] = g[1];
-        jacobian[SP] = g[2];
+        let (r, jacobian) = Self::row(q);
         ConstraintEval {
             residual: Vector1::new(r),
             jacobian,
@@ -44,29 +57,21 @@ impl Constraints<3, FOREARM_FRAMES, 1> for WristConstraint {
 
     fn velocity_product<T: Scalar>(
         &self,
-        _tree: &Tree<3, FOREARM_FRAMES>,
-        _kin: &Kinematics<T, FOREARM_FRAMES>,
+        _tree: &Tree<3, NF>,
+        _kin: &Kinematics<T, NF>,
         q: &SVector<T, 3>,
         qd: &SVector<T, 3>,
     ) -> SVector<T, 1> {
-        Vector1::new(wrist::velocity_product(
-            [q[RUD], q[FE], q[SP]],
-            [qd[RUD], qd[FE], qd[SP]],
-        ))
+        Vector1::new(Self::velocity_term(q, qd))
     }
 }
 
 /// The reduced forearm model: state `x = [RUD, FE, dRUD, dFE]`.
-#[derive(Debug, Clone)]
-pub struct ForearmModel {
-    reduced: ReducedModel<WristConstraint, 3, FOREARM_FRAMES, 2, 1>,
-    frames: ForearmFrames,
-    params: TaweParams,
-}
+pub type ForearmModel = ReducedWrist<WristConstraint, 3, FOREARM_FRAMES, 1>;
 
-impl ForearmModel {
-    /// Builds the model from a parameter set. The hand must have mass (the controller set
-    /// `ppValCtrlNoWKI` has a massless hand and so has no forearm-only model).
+impl ReducedWrist<WristConstraint, 3, FOREARM_FRAMES, 1> {
+    /// Builds the forearm model from a parameter set. The hand must have mass (the controller
+    /// set `ppValCtrlNoWKI` has a massless hand and so has no forearm-only model).
     pub fn new(params: &TaweParams) -> Result<Self, ModelError> {
         params.validate()?;
         if params.hand.mass <= 0.0 {
@@ -78,8 +83,8 @@ impl ForearmModel {
             });
         }
         let mut b = TreeBuilder::new();
-        let frames = add_forearm(&mut b, params)?;
-        let tree = b.build::<3, FOREARM_FRAMES>()?;
+        add_forearm(&mut b, params)?;
+        let tree = b.build()?;
         let reduced = ReducedModel::new(
             tree,
             WristConstraint,
@@ -90,81 +95,12 @@ impl ForearmModel {
         )?;
         Ok(Self {
             reduced,
-            frames,
             params: *params,
+            kind: WristKind {
+                name: "forearm",
+                coordinates: &["RUD", "FE", "SP"],
+                inputs: ["u_RUD", "u_FE"],
+            },
         })
-    }
-
-    /// The parameters the model was built from.
-    pub fn params(&self) -> &TaweParams {
-        &self.params
-    }
-
-    /// Frame indices of the chain.
-    pub fn frames(&self) -> &ForearmFrames {
-        &self.frames
-    }
-
-    /// The underlying constrained model (tree, constraint, projection).
-    pub fn constrained(&self) -> &ReducedModel<WristConstraint, 3, FOREARM_FRAMES, 2, 1> {
-        &self.reduced
-    }
-
-    /// Reduced quantities (`M_red`, `bias`, `B`, `B_h`, full `q`, `qd`) at state `x`.
-    pub fn reduced<T: Scalar>(
-        &self,
-        x: &SVector<T, NX>,
-    ) -> Result<ReducedDynamics<T, 3, 2>, ModelError> {
-        check_finite(x, "state")?;
-        check_wrist_range(x[0], x[1])?;
-        self.reduced
-            .reduced(&Vector2::new(x[0], x[1]), &Vector2::new(x[2], x[3]))
-    }
-}
-
-impl Plant for ForearmModel {
-    fn name(&self) -> &str {
-        "forearm"
-    }
-
-    fn full_dof(&self) -> usize {
-        3
-    }
-
-    fn control_affine<T: Scalar>(
-        &self,
-        x: &SVector<T, NX>,
-    ) -> Result<ControlAffine<T>, ModelError> {
-        self.reduced(x)?.control_affine()
-    }
-
-    fn full_state(
-        &self,
-        x: &SVector<f64, NX>,
-        q: &mut [f64],
-        qd: &mut [f64],
-    ) -> Result<(), ModelError> {
-        crate::copy_full_state(&self.reduced(x)?, q, qd)
-    }
-}
-
-impl WristModel for ForearmModel {
-    fn coordinate_names(&self) -> &'static [&'static str] {
-        &["RUD", "FE", "SP"]
-    }
-
-    fn input_names(&self) -> [&'static str; 2] {
-        ["u_RUD", "u_FE"]
-    }
-
-    fn evaluate(
-        &self,
-        x: &SVector<f64, NX>,
-        u: &SVector<f64, NU>,
-        h: &SVector<f64, NU>,
-    ) -> Result<Evaluation, ModelError> {
-        check_finite(u, "device torque")?;
-        check_finite(h, "human torque")?;
-        Evaluation::new(&self.reduced(x)?, u, h)
     }
 }

@@ -28,6 +28,7 @@ mod kinematics;
 mod linalg;
 mod partition;
 mod plant;
+pub mod quaternion;
 mod rnea;
 mod rotation;
 mod scalar;

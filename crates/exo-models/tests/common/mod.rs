@@ -16,6 +16,7 @@ pub fn data(name: &str) -> PathBuf {
 /// A CSV table with a header, as columns by name.
 pub struct Table {
     pub columns: HashMap<String, Vec<f64>>,
+    pub text: HashMap<String, Vec<String>>,
     pub rows: usize,
 }
 
@@ -25,6 +26,8 @@ impl Table {
         let headers: Vec<String> = reader.headers().unwrap().iter().map(String::from).collect();
         let mut columns: HashMap<String, Vec<f64>> =
             headers.iter().map(|h| (h.clone(), Vec::new())).collect();
+        let mut text: HashMap<String, Vec<String>> =
+            headers.iter().map(|h| (h.clone(), Vec::new())).collect();
         let mut rows = 0;
         for rec in reader.records() {
             let rec = rec.unwrap();
@@ -33,10 +36,21 @@ impl Table {
                     .get_mut(h)
                     .unwrap()
                     .push(v.parse().unwrap_or(f64::NAN));
+                text.get_mut(h).unwrap().push(v.to_string());
             }
             rows += 1;
         }
-        Table { columns, rows }
+        Table {
+            columns,
+            text,
+            rows,
+        }
+    }
+
+    pub fn text(&self, name: &str) -> &[String] {
+        self.text
+            .get(name)
+            .unwrap_or_else(|| panic!("column {name}"))
     }
 
     pub fn col(&self, name: &str) -> &[f64] {

@@ -1,0 +1,162 @@
+//! The forearm + TAWE tree against the authors' unit values at the three states of
+//! `tawe_unit_values.csv` (tawe-model.md §14): all 26 frames, M (9x9), Q_I, Q_F, J_u (the four
+//! torque inputs), the constraint Jacobian J (7x9), dJ/dt qd and r. 1e-9 relative.
+
+mod common;
+
+use common::{check_rel, UnitValues};
+use exo_models::{TaweModel, TaweParams};
+use multibody::{Constraints, Plant};
+use nalgebra::SVector;
+
+const FRAMES: [&str; 26] = [
+    "WORLD",
+    "ArmIMU1Frame",
+    "ArmBaseDevFrame",
+    "ArmDevFlexFrame",
+    "ArmIMU2Frame",
+    "ArmIMU2AdjustFrame",
+    "ArmHandCOM",
+    "Handmpt1Frame",
+    "Handmpt2Frame",
+    "Handmpt3Frame",
+    "Handmpt4Frame",
+    "ExoIMU1Frame",
+    "ExoMedFrame",
+    "ExoPanFrame",
+    "ExoLink12Frame",
+    "ExoLink23Frame",
+    "ExoLink34Frame",
+    "ExoLink45Frame",
+    "ExoAttachFrame",
+    "ExoIMU2Frame",
+    "ExoPanCOM",
+    "ExoLink1COM",
+    "ExoLink2COM",
+    "ExoLink3COM",
+    "ExoLink4COM",
+    "ExoLinkJointCOM",
+];
+
+fn scale(uv: &UnitValues, state: &str, qty: &str, rows: usize, cols: usize) -> f64 {
+    let mut s: f64 = 1e-12;
+    for i in 0..rows {
+        for j in 0..cols {
+            s = s.max(uv.get(state, qty, i, j).abs());
+        }
+    }
+    s
+}
+
+#[test]
+fn tawe_tree_matches_the_authors_unit_values() {
+    let uv = UnitValues::load();
+    let model = TaweModel::new(&TaweParams::simulation()).unwrap();
+    assert_eq!(model.full_dof(), 9);
+    let tree = model.tree();
+    let cons = model.constrained().constraints();
+    for state in UnitValues::STATES {
+        let q = SVector::<f64, 9>::from_fn(|i, _| uv.get(state, "x", i, 0));
+        let qd = SVector::<f64, 9>::from_fn(|i, _| uv.get(state, "x", 9 + i, 0));
+        let kin = tree.kinematics(&q, &qd);
+        for name in FRAMES {
+            let f = kin.frame(
+                tree.frame_index(name)
+                    .unwrap_or_else(|| panic!("frame {name}")),
+            );
+            for i in 0..3 {
+                check_rel(
+                    &format!("{state} p_{name}[{i}]"),
+                    f.origin[i],
+                    uv.get(state, &format!("p_{name}"), i, 0),
+                    0.3,
+                    1e-12,
+                );
+                for j in 0..3 {
+                    let r = uv.get(state, &format!("R_{name}"), i, j);
+                    check_rel(
+                        &format!("{state} R_{name}[{i},{j}]"),
+                        f.rotation[(i, j)],
+                        r,
+                        1.0,
+                        1e-12,
+                    );
+                }
+            }
+        }
+        let terms = tree.dynamics_terms(&kin, &qd);
+        let qf = terms.gravity + terms.damping;
+        let (ms, fs, is) = (
+            scale(&uv, state, "M", 9, 9),
+            scale(&uv, state, "Q_F", 9, 1),
+            scale(&uv, state, "Q_I", 9, 1),
+        );
+        for i in 0..9 {
+            for j in 0..9 {
+                check_rel(
+                    &format!("{state} M[{i},{j}]"),
+                    terms.mass[(i, j)],
+                    uv.get(state, "M", i, j),
+                    ms,
+                    1e-9,
+                );
+            }
+            check_rel(
+                &format!("{state} Q_F[{i}]"),
+                qf[i],
+                uv.get(state, "Q_F", i, 0),
+                fs,
+                1e-9,
+            );
+            check_rel(
+                &format!("{state} Q_I[{i}]"),
+                terms.inertial[i],
+                uv.get(state, "Q_I", i, 0),
+                is,
+                1e-9,
+            );
+            for c in 0..4 {
+                let col = tree.input_column(&kin, c);
+                check_rel(
+                    &format!("{state} J_u[{i},{c}]"),
+                    col[i],
+                    uv.get(state, "Ju", i, c),
+                    1.0,
+                    1e-12,
+                );
+            }
+        }
+        let e = cons.evaluate(tree, &kin, &q);
+        let jdot = cons.velocity_product(tree, &kin, &q, &qd);
+        let (js, ks, rs) = (
+            scale(&uv, state, "J", 7, 9),
+            scale(&uv, state, "kappa_exact", 7, 1),
+            scale(&uv, state, "r", 7, 1),
+        );
+        for r in 0..7 {
+            for c in 0..9 {
+                check_rel(
+                    &format!("{state} J[{r},{c}]"),
+                    e.jacobian[(r, c)],
+                    uv.get(state, "J", r, c),
+                    js,
+                    1e-9,
+                );
+            }
+            check_rel(
+                &format!("{state} dJ/dt qd[{r}]"),
+                jdot[r],
+                uv.get(state, "kappa_exact", r, 0),
+                ks,
+                1e-9,
+            );
+            check_rel(
+                &format!("{state} r[{r}]"),
+                e.residual[r],
+                uv.get(state, "r", r, 0),
+                rs.max(1e-6),
+                1e-9,
+            );
+        }
+    }
+}
