@@ -89,6 +89,41 @@ impl<const NQ: usize, const NF: usize> Tree<NQ, NF> {
         }
     }
 
+    /// The reduced mass matrix `T^T M T` and bias `T^T (M dT/dt qd_i - Q_I - Q_F)` [N m] for a
+    /// velocity map `t_map` (NQ x NI), without forming the NQ x NQ mass matrix: each body's
+    /// Jacobians are projected onto the independent coordinates first (`Jv T`, `Jw T`), which
+    /// costs O(NQ NI) per body instead of O(NQ^2).
+    pub fn projected_dynamics<T: Scalar, const NI: usize>(
+        &self,
+        kin: &Kinematics<T, NF>,
+        t_map: &SMatrix<T, NQ, NI>,
+        tdot_qd: &SVector<T, NQ>,
+        qd: &SVector<T, NQ>,
+    ) -> (SMatrix<T, NI, NI>, SVector<T, NI>) {
+        let mut mass = SMatrix::<T, NI, NI>::zeros();
+        let damping = SVector::<T, NQ>::from_fn(|i, _| qd[i] * cst::<T>(self.damping[i]));
+        let mut bias = t_map.transpose() * damping;
+        for body in &self.bodies {
+            if body.mass == 0.0 && body.inertia.amax() == 0.0 {
+                continue;
+            }
+            let m: T = cst(body.mass);
+            let fs = kin.frame(body.frame);
+            let (jv, jw) = self.frame_jacobians(kin, body.frame);
+            let rt = fs.rotation.transpose();
+            let jv_t = jv * t_map;
+            let jw_t = rt * (jw * t_map);
+            let up = Vector3::new(T::zero(), T::zero(), cst::<T>(body.gravity));
+            let acc = jv * tdot_qd + fs.acc_bias + up;
+            let (w_b, alpha_b) = (rt * fs.omega, rt * (jw * tdot_qd + fs.alpha_bias));
+            let inertia = &body.inertia;
+            mass += jv_t.transpose() * jv_t * m + jw_t.transpose() * const_times(inertia, &jw_t);
+            let moment = const_times(inertia, &alpha_b) + w_b.cross(&const_times(inertia, &w_b));
+            bias += jv_t.transpose() * (acc * m) + jw_t.transpose() * moment;
+        }
+        (mass, bias)
+    }
+
     /// Generalized-force column of torque input `index` (a column of `J_u`).
     ///
     /// # Panics

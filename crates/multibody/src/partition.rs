@@ -12,7 +12,6 @@
 //! published simulator it has no soft-constraint term and no doubled `dJ/dt qd` (§9).
 
 use crate::constraint::{ConstraintEval, Constraints};
-use crate::dynamics::DynamicsTerms;
 use crate::error::ModelError;
 use crate::kinematics::Kinematics;
 use crate::linalg::SmallLu;
@@ -321,10 +320,8 @@ where
         let loop_acc = lu.solve(&(-jdot_qd));
         let tdot_qd =
             SVector::<T, NQ>::from_fn(|r, _| if r < NI { T::zero() } else { loop_acc[r - NI] });
-        let terms: DynamicsTerms<T, NQ> = self.tree.dynamics_terms(&kin, &qd);
+        let (mass, bias) = self.tree.projected_dynamics(&kin, &t_map, &tdot_qd, &qd);
         let tt = t_map.transpose();
-        let mass = tt * terms.mass * t_map;
-        let bias = tt * (terms.mass * tdot_qd - terms.applied());
         let columns = |idx: &[usize; NI]| {
             let mut ju = SMatrix::<T, NQ, NI>::zeros();
             for (c, &input) in idx.iter().enumerate() {

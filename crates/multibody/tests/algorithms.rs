@@ -202,3 +202,25 @@ fn undamped_double_pendulum_conserves_energy_under_rk4() {
     assert!(max_kinetic > 1.0, "the pendulum must actually swing");
     assert!(worst < 1e-6, "energy drift {worst:e} J");
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(32))]
+
+    #[test]
+    fn projected_dynamics_equals_projecting_the_full_terms(
+        q in proptest::collection::vec(-2.0f64..2.0, 4),
+        qd in proptest::collection::vec(-3.0f64..3.0, 4),
+        t in proptest::collection::vec(-1.0f64..1.0, 8),
+        tdot in proptest::collection::vec(-2.0f64..2.0, 4),
+    ) {
+        let tree = arm();
+        let (q, qd, tdot) = (vec4(&q), vec4(&qd), vec4(&tdot));
+        let t_map = SMatrix::<f64, 4, 2>::from_column_slice(&t);
+        let kin = tree.kinematics(&q, &qd);
+        let terms = tree.dynamics_terms(&kin, &qd);
+        let (m_red, bias) = tree.projected_dynamics(&kin, &t_map, &tdot, &qd);
+        assert_relative_eq!(m_red, t_map.transpose() * terms.mass * t_map, epsilon = 1e-12, max_relative = 1e-10);
+        let expected = t_map.transpose() * (terms.mass * tdot - terms.applied());
+        assert_relative_eq!(bias, expected, epsilon = 1e-12, max_relative = 1e-10);
+    }
+}
