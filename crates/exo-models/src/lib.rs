@@ -13,15 +13,20 @@ pub mod chain;
 mod evaluation;
 mod forearm;
 mod info;
+pub mod limits;
 pub mod params;
 mod reduced_wrist;
 mod tawe;
+pub mod workspace;
 pub mod wrist;
 
 pub use chain::{FE, RUD, SP};
 pub use evaluation::{Evaluation, WristModel};
 pub use forearm::{ForearmModel, WristConstraint, FOREARM_FRAMES};
 pub use info::{eigenvalues as info_eigenvalues, equilibrium, Equilibrium};
+pub use limits::{
+    ActuatorLimits, Bounds, WristStateLimits, WristTorqueConstraint, WristTorqueLimits,
+};
 pub use params::{BodyParams, TaweParams};
 pub use reduced_wrist::{ReducedWrist, WristKind};
 pub use tawe::{TaweConstraints, TaweModel, DEVICE_INPUTS, TAWE_FRAMES};

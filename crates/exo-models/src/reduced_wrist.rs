@@ -3,6 +3,7 @@
 
 use crate::chain::check_wrist_range;
 use crate::evaluation::{Evaluation, WristModel};
+use crate::limits::{WristTorqueConstraint, WristTorqueLimits};
 use crate::params::TaweParams;
 use multibody::{
     check_finite, Constraints, ControlAffine, ModelError, Plant, ReducedDynamics, ReducedModel,
@@ -83,6 +84,33 @@ where
     ) -> Result<Vector2<f64>, ModelError> {
         check_finite(u, "device torque")?;
         Ok(self.reduced(x)?.b * u)
+    }
+
+    /// The device input `u = B^-1 tau` that produces wrist torque `tau` [N m] at state `x`.
+    pub fn input_for_wrist_torque(
+        &self,
+        x: &SVector<f64, NX>,
+        tau: &Vector2<f64>,
+    ) -> Result<Vector2<f64>, ModelError> {
+        check_finite(tau, "wrist torque")?;
+        let b = self.reduced(x)?.b;
+        b.lu().solve(tau).ok_or(ModelError::SingularInputMap)
+    }
+
+    /// Wrist torque limits as linear constraints on the device inputs at state `x`:
+    /// `limits.lower <= B(q) u <= limits.upper`.
+    pub fn wrist_torque_constraint(
+        &self,
+        x: &SVector<f64, NX>,
+        limits: &WristTorqueLimits,
+    ) -> Result<WristTorqueConstraint, ModelError> {
+        limits.validate()?;
+        let (lower, upper) = limits.vectors();
+        Ok(WristTorqueConstraint {
+            c: self.reduced(x)?.b,
+            lower,
+            upper,
+        })
     }
 }
 

@@ -58,6 +58,9 @@ pub enum ModelError {
     /// configuration of the closed chain).
     #[error("the dependent-coordinate constraint Jacobian is singular (singular configuration)")]
     SingularConstraintJacobian,
+    /// The input map `B` is singular: the device cannot produce every wrist torque here.
+    #[error("the device input map B is singular at this state")]
+    SingularInputMap,
     /// The reduced mass matrix is not positive definite.
     #[error("the reduced mass matrix is not positive definite")]
     SingularMassMatrix,

@@ -192,7 +192,8 @@ where
         SVector::from_fn(|k, _| if k < NI { q_i[k] } else { q_d[k - NI] })
     }
 
-    fn eval<T: Scalar>(&self, q: &SVector<T, NQ>) -> ConstraintEval<T, NQ, NC> {
+    /// Constraint residual and Jacobian at full coordinates `q`.
+    pub fn constraint_eval<T: Scalar>(&self, q: &SVector<T, NQ>) -> ConstraintEval<T, NQ, NC> {
         let kin = if C::NEEDS_KINEMATICS {
             self.tree.positions(q)
         } else {
@@ -203,7 +204,7 @@ where
 
     /// Constraint residual `r(q)` at full coordinates `q`.
     pub fn residual(&self, q: &SVector<f64, NQ>) -> SVector<f64, NC> {
-        self.eval(q).residual
+        self.constraint_eval(q).residual
     }
 
     /// Newton on the dependent coordinates; returns them with the dependent block
@@ -216,7 +217,7 @@ where
         let mut q_d = start;
         let mut res = f64::INFINITY;
         for _ in 0..self.settings.max_iterations {
-            let e = self.eval(&Self::assemble(q_i, &q_d));
+            let e = self.constraint_eval(&Self::assemble(q_i, &q_d));
             res = e.residual.amax();
             if !res.is_finite() {
                 break;
@@ -276,7 +277,7 @@ where
         });
         let mut exact_orders = 1;
         while exact_orders < T::NDERIV {
-            let e = self.eval(&Self::assemble(q_i, &q_d));
+            let e = self.constraint_eval(&Self::assemble(q_i, &q_d));
             let j_d: SMatrix<T, NC, NC> = e.jacobian.fixed_view::<NC, NC>(0, NI).into_owned();
             q_d -= SmallLu::new(&j_d)
                 .ok_or(ModelError::SingularConstraintJacobian)?
