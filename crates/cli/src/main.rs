@@ -3,6 +3,7 @@
 //! The only crate that touches files, terminals and `anyhow` (DESIGN.md).
 
 mod args;
+mod draw;
 mod model_cmd;
 
 use clap::{Parser, Subcommand};

@@ -1,19 +1,27 @@
-//! `tremor-mpc model eval|info`: evaluate a wrist model at a state, or summarise it.
+//! `tremor-mpc model eval|info|draw|workspace`: inspect a wrist model.
 
 use crate::args::parse_vector;
+use crate::draw::pose_svg;
 use anyhow::{Context, Result};
 use clap::{Args, Subcommand, ValueEnum};
-use exo_models::{equilibrium, ForearmModel, TaweParams, WristModel};
-use multibody::Plant;
-use nalgebra::{Matrix2, Vector2, Vector4};
+use exo_models::workspace::{scan, WorkspaceReport};
+use exo_models::{
+    equilibrium, info_eigenvalues, Bounds, Evaluation, ForearmModel, PoseFrame, ReducedWrist,
+    TaweModel, TaweParams, WristModel, WristStateLimits, WristTorqueLimits,
+};
+use multibody::{Constraints, Plant};
+use nalgebra::{Complex, Matrix2, Vector2, Vector4};
 use serde_json::{json, Value};
 use std::fmt::Write as _;
+use std::path::PathBuf;
 
 /// Which wrist model.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum ModelKind {
     /// Forearm and hand only (the paper's section 4.1): coordinates RUD, FE, SP.
     Forearm,
+    /// Forearm, hand and the TAWE exoskeleton (section 4.2): RUD, FE, SP, w1..w6.
+    Tawe,
 }
 
 /// Which parameter set.
@@ -33,8 +41,13 @@ pub enum ModelCommand {
     /// (convention M qdd + bias = B u + B_h h; angles in rad, torques in N m).
     Eval(EvalArgs),
     /// Print a readable summary: parameters, M and gravity bias at the origin, equilibrium,
-    /// linearised eigenvalues.
+    /// linearised eigenvalues, torque maps and limits.
     Info(ModelArgs),
+    /// Draw the pose at RUD,FE [rad] as an SVG (two orthographic views).
+    Draw(DrawArgs),
+    /// Scan the (RUD, FE) range for where the dependent coordinates can be projected and how
+    /// well conditioned the closed chain is.
+    Workspace(WorkspaceArgs),
 }
 
 /// Model selection shared by the subcommands.
@@ -56,7 +69,7 @@ pub struct EvalArgs {
     /// State RUD,FE,dRUD,dFE [rad, rad/s].
     #[arg(long, allow_hyphen_values = true)]
     state: String,
-    /// Device torques u1,u2 [N m].
+    /// Device torques u1,u2 [N m] (forearm: u_RUD,u_FE; tawe: u21,u22).
     #[arg(long, allow_hyphen_values = true, default_value = "0,0")]
     input: String,
     /// Human torques h1,h2 at RUD, FE [N m].
@@ -64,53 +77,83 @@ pub struct EvalArgs {
     human: String,
 }
 
-fn build(args: &ModelArgs) -> Result<Box<dyn WristModelDyn>> {
-    let params = match args.params {
-        ParamSet::Simulation => TaweParams::simulation(),
-        ParamSet::Controller => TaweParams::controller(),
-    };
-    match args.model {
-        ModelKind::Forearm => Ok(Box::new(
-            ForearmModel::new(&params).context("building the forearm model")?,
-        )),
-    }
+/// Arguments of `model draw`.
+#[derive(Debug, Args)]
+pub struct DrawArgs {
+    #[command(flatten)]
+    model: ModelArgs,
+    /// Wrist angles RUD,FE [rad].
+    #[arg(long, allow_hyphen_values = true, default_value = "0,0")]
+    state: String,
+    /// Output SVG file.
+    #[arg(long, default_value = "pose.svg")]
+    out: PathBuf,
+    /// Also draw the hand's virtual load points (the tetrahedron markers).
+    #[arg(long)]
+    markers: bool,
 }
 
-/// Object-safe view of a [`WristModel`] for the CLI's dispatch.
+/// Arguments of `model workspace`.
+#[derive(Debug, Args)]
+pub struct WorkspaceArgs {
+    #[command(flatten)]
+    model: ModelArgs,
+    /// Grid points per axis.
+    #[arg(long, default_value_t = 25)]
+    grid: usize,
+    /// How far beyond the paper's limits to scan [rad].
+    #[arg(long, default_value_t = 0.2)]
+    margin: f64,
+}
+
+/// Object-safe view of a wrist model for the CLI's dispatch.
 trait WristModelDyn {
     fn name(&self) -> &str;
     fn names(&self) -> &'static [&'static str];
-    fn evaluate(
-        &self,
-        x: &Vector4<f64>,
-        u: &Vector2<f64>,
-        h: &Vector2<f64>,
-    ) -> Result<exo_models::Evaluation>;
+    fn evaluate(&self, x: &Vector4<f64>, u: &Vector2<f64>, h: &Vector2<f64>) -> Result<Evaluation>;
     fn summary(&self) -> Result<String>;
-    fn params(&self) -> TaweParams;
+    fn pose(&self, x: &Vector4<f64>) -> Result<Vec<PoseFrame>>;
+    fn workspace(&self, rud: Bounds, fe: Bounds, n: usize) -> Result<WorkspaceReport>;
 }
 
-impl WristModelDyn for ForearmModel {
+impl<C, const NQ: usize, const NF: usize, const NC: usize> WristModelDyn
+    for ReducedWrist<C, NQ, NF, NC>
+where
+    C: Constraints<NQ, NF, NC>,
+{
     fn name(&self) -> &str {
         Plant::name(self)
     }
     fn names(&self) -> &'static [&'static str] {
         self.coordinate_names()
     }
-    fn evaluate(
-        &self,
-        x: &Vector4<f64>,
-        u: &Vector2<f64>,
-        h: &Vector2<f64>,
-    ) -> Result<exo_models::Evaluation> {
+    fn evaluate(&self, x: &Vector4<f64>, u: &Vector2<f64>, h: &Vector2<f64>) -> Result<Evaluation> {
         Ok(WristModel::evaluate(self, x, u, h)?)
     }
     fn summary(&self) -> Result<String> {
         summary(self)
     }
-    fn params(&self) -> TaweParams {
-        *ForearmModel::params(self)
+    fn pose(&self, x: &Vector4<f64>) -> Result<Vec<PoseFrame>> {
+        Ok(ReducedWrist::pose(self, x)?)
     }
+    fn workspace(&self, rud: Bounds, fe: Bounds, n: usize) -> Result<WorkspaceReport> {
+        Ok(scan(self, rud, fe, n)?)
+    }
+}
+
+fn build(args: &ModelArgs) -> Result<Box<dyn WristModelDyn>> {
+    let params = match args.params {
+        ParamSet::Simulation => TaweParams::simulation(),
+        ParamSet::Controller => TaweParams::controller(),
+    };
+    Ok(match args.model {
+        ModelKind::Forearm => {
+            Box::new(ForearmModel::new(&params).context("building the forearm model")?)
+        }
+        ModelKind::Tawe => {
+            Box::new(TaweModel::new(&params).context("building the forearm + TAWE model")?)
+        }
+    })
 }
 
 fn rows(m: &Matrix2<f64>) -> Value {
@@ -142,12 +185,87 @@ pub fn run(cmd: ModelCommand) -> Result<()> {
             });
             println!("{}", serde_json::to_string_pretty(&out)?);
         }
-        ModelCommand::Info(a) => {
-            let model = build(&a)?;
-            print!("{}", model.summary()?);
+        ModelCommand::Info(a) => print!("{}", build(&a)?.summary()?),
+        ModelCommand::Draw(a) => {
+            let [rud, fe] = parse_vector::<2>("state", &a.state)?;
+            let model = build(&a.model)?;
+            let frames = model
+                .pose(&Vector4::new(rud, fe, 0.0, 0.0))
+                .with_context(|| {
+                    format!("posing the {} model at RUD {rud}, FE {fe}", model.name())
+                })?;
+            let title = format!(
+                "{} model, RUD = {rud:+.3} rad, FE = {fe:+.3} rad",
+                model.name()
+            );
+            std::fs::write(&a.out, pose_svg(&title, &frames, a.markers))
+                .with_context(|| format!("writing {}", a.out.display()))?;
+            eprintln!("wrote {} ({} frames)", a.out.display(), frames.len());
+        }
+        ModelCommand::Workspace(a) => {
+            anyhow::ensure!(
+                a.margin.is_finite() && a.margin >= 0.0,
+                "--margin must be finite and >= 0 (got {})",
+                a.margin
+            );
+            let model = build(&a.model)?;
+            print!("{}", workspace_report(model.as_ref(), a.grid, a.margin)?);
         }
     }
     Ok(())
+}
+
+fn workspace_report(model: &dyn WristModelDyn, grid: usize, margin: f64) -> Result<String> {
+    let paper = WristStateLimits::paper();
+    let cap = exo_models::chain::WRIST_RANGE;
+    let widen = |b: Bounds| Bounds::new((b.min - margin).max(-cap), (b.max + margin).min(cap));
+    let (rud, fe) = (widen(paper.rud), widen(paper.fe));
+    let report = model.workspace(rud, fe, grid)?;
+    let inside: Vec<_> = report
+        .points
+        .iter()
+        .filter(|p| paper.rud.contains(p.rud) && paper.fe.contains(p.fe))
+        .collect();
+    let inside_ok = inside.iter().filter(|p| p.sigma_min.is_some()).count();
+    let mut s = String::new();
+    writeln!(s, "workspace of the {} model: {grid} x {grid} grid, RUD [{:.2}, {:.2}], FE [{:.2}, {:.2}] rad", model.name(), rud.min, rud.max, fe.min, fe.max)?;
+    writeln!(
+        s,
+        "projection succeeds at {} of {} points ({} of {} inside the paper's limits)",
+        report.reachable(),
+        report.points.len(),
+        inside_ok,
+        inside.len()
+    )?;
+    if let Some(w) = report.worst() {
+        writeln!(
+            s,
+            "closest to singular: sigma_min(J_d) = {:.3e} (condition {:.3e}) at RUD {:+.3}, FE {:+.3} rad",
+            w.sigma_min.unwrap_or(f64::NAN),
+            w.condition.unwrap_or(f64::NAN),
+            w.rud,
+            w.fe
+        )?;
+    }
+    writeln!(s, "map (rows FE high to low, columns RUD low to high): '.' regular, '!' sigma_min < 1e-3, 'x' projection failed")?;
+    for j in (0..grid).rev() {
+        let fe_j = fe.min + (fe.max - fe.min) * j as f64 / (grid - 1) as f64;
+        let mut line = format!("FE {fe_j:+.2} ");
+        for i in 0..grid {
+            let rud_i = rud.min + (rud.max - rud.min) * i as f64 / (grid - 1) as f64;
+            let p = report
+                .points
+                .iter()
+                .find(|p| (p.rud - rud_i).abs() < 1e-12 && (p.fe - fe_j).abs() < 1e-12);
+            line.push(match p.and_then(|p| p.sigma_min) {
+                None => 'x',
+                Some(v) if v < 1e-3 => '!',
+                Some(_) => '.',
+            });
+        }
+        writeln!(s, "{line}")?;
+    }
+    Ok(s)
 }
 
 fn fmt_m(m: &Matrix2<f64>) -> String {
@@ -170,23 +288,25 @@ fn fmt_q(names: &[&str], q: &[f64]) -> String {
 }
 
 /// A readable report of any wrist model.
-fn summary<M: WristModel + WristModelDyn>(model: &M) -> Result<String> {
-    let p = WristModelDyn::params(model);
+fn summary<C, const NQ: usize, const NF: usize, const NC: usize>(
+    model: &ReducedWrist<C, NQ, NF, NC>,
+) -> Result<String>
+where
+    C: Constraints<NQ, NF, NC>,
+{
+    let p = model.params();
     let names = model.coordinate_names();
     let zero = Vector2::zeros();
     let mut s = String::new();
     writeln!(
         s,
-        "model: {} ({} coordinates: {})",
+        "model: {} ({} coordinates: {}; {} constraints)",
         Plant::name(model),
         names.len(),
-        names.join(", ")
+        names.join(", "),
+        NC
     )?;
-    writeln!(
-        s,
-        "state x = [RUD, FE, dRUD, dFE] (rad, rad/s); inputs {:?} (N m)",
-        model.input_names()
-    )?;
+    writeln!(s, "state x = [RUD, FE, dRUD, dFE] (rad, rad/s); device inputs {:?}, human torques at RUD, FE (N m)", model.input_names())?;
     writeln!(s, "\nparameters")?;
     writeln!(s, "  gravity g = {} m/s^2 (hand: {} m/s^2)", p.g, p.g_hand)?;
     writeln!(
@@ -196,8 +316,9 @@ fn summary<M: WristModel + WristModelDyn>(model: &M) -> Result<String> {
     )?;
     writeln!(
         s,
-        "  hand mass = {} kg, COM = {:?} m",
-        p.hand.mass, p.hand.com
+        "  hand mass = {} kg, total body mass in the model = {:.3} kg",
+        p.hand.mass,
+        model.tree().total_mass()
     )?;
     let origin = WristModel::evaluate(model, &Vector4::zeros(), &zero, &zero)?;
     writeln!(s, "\nat the origin (RUD, FE) = (0, 0), at rest")?;
@@ -208,7 +329,7 @@ fn summary<M: WristModel + WristModelDyn>(model: &M) -> Result<String> {
         "  gravity bias = [{:.5}, {:.5}] N m",
         origin.bias[0], origin.bias[1]
     )?;
-    writeln!(s, "  B = {}", fmt_m(&origin.b))?;
+    writeln!(s, "  B (device -> wrist torque) = {}", fmt_m(&origin.b))?;
     writeln!(
         s,
         "  qdd (no input) = [{:.3}, {:.3}] rad/s^2",
@@ -218,7 +339,7 @@ fn summary<M: WristModel + WristModelDyn>(model: &M) -> Result<String> {
     writeln!(
         s,
         "  linearised eigenvalues: {}",
-        fmt_eig(&exo_models::info_eigenvalues(&lin0))
+        fmt_eig(&info_eigenvalues(&lin0))
     )?;
     let eq =
         equilibrium(model, Vector2::zeros(), &zero, &zero).context("searching the equilibrium")?;
@@ -232,10 +353,29 @@ fn summary<M: WristModel + WristModelDyn>(model: &M) -> Result<String> {
     writeln!(s, "  q: {}", fmt_q(names, &at.q))?;
     writeln!(s, "  M_red = {} kg m^2", fmt_m(&at.mass))?;
     writeln!(s, "  linearised eigenvalues: {}", fmt_eig(&eq.eigenvalues))?;
+    let limits = WristTorqueLimits::paper();
+    let state = WristStateLimits::paper();
+    writeln!(s, "\nlimits (sign convention: +FE extension, +RUD radial)")?;
+    writeln!(
+        s,
+        "  state: RUD [{}, {}] rad, FE [{}, {}] rad, rates [{:.3}, {:.3}] rad/s",
+        state.rud.min, state.rud.max, state.fe.min, state.fe.max, state.rate.min, state.rate.max
+    )?;
+    writeln!(
+        s,
+        "  wrist torque: RUD [{}, {}] N m, FE [{}, {}] N m",
+        limits.rud.min, limits.rud.max, limits.fe.min, limits.fe.max
+    )?;
+    let hold = model.input_for_wrist_torque(&Vector4::zeros(), &origin.bias)?;
+    writeln!(
+        s,
+        "  device input that holds the origin against gravity: [{:.4}, {:.4}] N m",
+        hold[0], hold[1]
+    )?;
     Ok(s)
 }
 
-fn fmt_eig(ev: &[nalgebra::Complex<f64>]) -> String {
+fn fmt_eig(ev: &[Complex<f64>]) -> String {
     ev.iter()
         .map(|e| {
             if e.im.abs() < 1e-9 {

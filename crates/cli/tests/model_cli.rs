@@ -104,3 +104,67 @@ fn info_reports_the_equilibrium() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("hand.mass"));
 }
+
+#[test]
+fn tawe_eval_draw_and_workspace() {
+    let out = cli()
+        .args([
+            "model",
+            "eval",
+            "--model",
+            "tawe",
+            "--state",
+            "-0.2,0.3,0.1,-0.4",
+            "--input",
+            "0.3,-0.2",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["model"], "tawe");
+    assert_eq!(v["q"].as_array().unwrap().len(), 9);
+    assert_eq!(v["B"].as_array().unwrap().len(), 2);
+    assert!(v["constraint_residual"].as_f64().unwrap() < 1e-12);
+
+    let dir = std::env::temp_dir().join(format!("tremor-mpc-draw-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let svg = dir.join("pose.svg");
+    let out = cli()
+        .args([
+            "model", "draw", "--model", "tawe", "--state", "-0.3,0.5", "--out",
+        ])
+        .arg(&svg)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(text.starts_with("<svg") && text.contains("link joint") && text.contains("hand"));
+    std::fs::remove_dir_all(&dir).ok();
+
+    let out = cli()
+        .args(["model", "workspace", "--model", "tawe", "--grid", "5"])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("projection succeeds at 25 of 25 points"),
+        "{text}"
+    );
+
+    let out = cli()
+        .args(["model", "draw", "--model", "tawe", "--state", "2.0,0"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("outside the model's range"));
+}

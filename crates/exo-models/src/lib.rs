@@ -15,6 +15,7 @@ mod forearm;
 mod info;
 pub mod limits;
 pub mod params;
+mod pose;
 mod reduced_wrist;
 mod tawe;
 pub mod workspace;
@@ -28,5 +29,6 @@ pub use limits::{
     ActuatorLimits, Bounds, WristStateLimits, WristTorqueConstraint, WristTorqueLimits,
 };
 pub use params::{BodyParams, TaweParams};
+pub use pose::PoseFrame;
 pub use reduced_wrist::{ReducedWrist, WristKind};
 pub use tawe::{TaweConstraints, TaweModel, DEVICE_INPUTS, TAWE_FRAMES};
