@@ -9,10 +9,7 @@ use crate::chain::{add_forearm, FE, HUMAN_INPUTS, RUD, SP};
 use crate::params::TaweParams;
 use crate::reduced_wrist::{ReducedWrist, WristKind};
 use crate::wrist;
-use multibody::{
-    ConstraintEval, Constraints, Kinematics, ModelError, ProjectionSettings, ReducedModel, Scalar,
-    Tree, TreeBuilder,
-};
+use multibody::{ConstraintEval, Constraints, Kinematics, ModelError, Scalar, Tree, TreeBuilder};
 use nalgebra::{SMatrix, SVector, Vector1};
 
 /// Number of frames of the forearm tree (WORLD, 8 chain frames, 4 tetrahedron corners).
@@ -84,23 +81,16 @@ impl ReducedWrist<WristConstraint, 3, FOREARM_FRAMES, 1> {
         }
         let mut b = TreeBuilder::new();
         add_forearm(&mut b, params)?;
-        let tree = b.build()?;
-        let reduced = ReducedModel::new(
-            tree,
+        Self::assemble(
+            b.build()?,
             WristConstraint,
             HUMAN_INPUTS,
-            HUMAN_INPUTS,
-            Vector1::zeros(),
-            ProjectionSettings::default(),
-        )?;
-        Ok(Self {
-            reduced,
-            params: *params,
-            kind: WristKind {
+            params,
+            WristKind {
                 name: "forearm",
                 coordinates: &["RUD", "FE", "SP"],
                 inputs: ["u_RUD", "u_FE"],
             },
-        })
+        )
     }
 }

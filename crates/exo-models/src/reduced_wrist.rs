@@ -1,13 +1,13 @@
 //! The reduced 2-DOF wrist model shared by the forearm and forearm + TAWE models: a
 //! constrained tree reduced onto `[RUD, FE]`, exposed as a [`Plant`] and a [`WristModel`].
 
-use crate::chain::check_wrist_range;
+use crate::chain::{check_wrist_range, HUMAN_INPUTS};
 use crate::evaluation::{Evaluation, WristModel};
 use crate::limits::{WristTorqueConstraint, WristTorqueLimits};
 use crate::params::TaweParams;
 use multibody::{
-    check_finite, Constraints, ControlAffine, ModelError, Plant, ReducedDynamics, ReducedModel,
-    Scalar, Tree, NU, NX,
+    check_finite, Constraints, ControlAffine, ModelError, Plant, ProjectionSettings,
+    ReducedDynamics, ReducedModel, Scalar, Tree, NU, NX,
 };
 use nalgebra::{SVector, Vector2};
 
@@ -35,6 +35,31 @@ impl<C, const NQ: usize, const NF: usize, const NC: usize> ReducedWrist<C, NQ, N
 where
     C: Constraints<NQ, NF, NC>,
 {
+    /// Reduces `tree` with `constraints` onto `[RUD, FE]`; the human torque acts through the
+    /// tree's inputs 0 and 1 (u_RUD, u_FE), the device through `device_inputs`. Newton starts
+    /// from zero dependent coordinates.
+    pub(crate) fn assemble(
+        tree: Tree<NQ, NF>,
+        constraints: C,
+        device_inputs: [usize; 2],
+        params: &TaweParams,
+        kind: WristKind,
+    ) -> Result<Self, ModelError> {
+        let reduced = ReducedModel::new(
+            tree,
+            constraints,
+            device_inputs,
+            HUMAN_INPUTS,
+            SVector::zeros(),
+            ProjectionSettings::default(),
+        )?;
+        Ok(Self {
+            reduced,
+            params: *params,
+            kind,
+        })
+    }
+
     /// The parameters the model was built from.
     pub fn params(&self) -> &TaweParams {
         &self.params

@@ -9,14 +9,14 @@
 //! acts at the wrist. Gravity on all bodies, damping `b_h` on the wrist and `b_e` on the TAWE
 //! joints.
 
-use crate::chain::{add_forearm, HUMAN_INPUTS};
+use crate::chain::add_forearm;
 use crate::forearm::WristConstraint;
 use crate::params::TaweParams;
 use crate::reduced_wrist::{ReducedWrist, WristKind};
 use multibody::quaternion::{from_rotation, pure, qconj, qmul, vec_part, Quat};
 use multibody::{
-    cst, ypr, Axis, ConstraintEval, Constraints, Joint, Kinematics, ModelError, ProjectionSettings,
-    ReducedModel, Scalar, TorqueInput, Tree, TreeBuilder,
+    cst, ypr, Axis, ConstraintEval, Constraints, Joint, Kinematics, ModelError, Scalar,
+    TorqueInput, Tree, TreeBuilder,
 };
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
@@ -187,22 +187,16 @@ impl ReducedWrist<TaweConstraints, 9, TAWE_FRAMES, 7> {
             exo,
             forearm_t,
         };
-        let reduced = ReducedModel::new(
+        Self::assemble(
             tree,
             constraints,
             DEVICE_INPUTS,
-            HUMAN_INPUTS,
-            SVector::zeros(),
-            ProjectionSettings::default(),
-        )?;
-        Ok(Self {
-            reduced,
-            params: *params,
-            kind: WristKind {
+            params,
+            WristKind {
                 name: "tawe",
                 coordinates: &["RUD", "FE", "SP", "w1", "w2", "w3", "w4", "w5", "w6"],
                 inputs: ["u21", "u22"],
             },
-        })
+        )
     }
 }

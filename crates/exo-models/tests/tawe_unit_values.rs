@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{check_rel, UnitValues};
+use common::{block_scale as scale, check_rel, check_tree, UnitValues};
 use exo_models::{TaweModel, TaweParams};
 use multibody::{Constraints, Plant};
 use nalgebra::SVector;
@@ -38,16 +38,6 @@ const FRAMES: [&str; 26] = [
     "ExoLinkJointCOM",
 ];
 
-fn scale(uv: &UnitValues, state: &str, qty: &str, rows: usize, cols: usize) -> f64 {
-    let mut s: f64 = 1e-12;
-    for i in 0..rows {
-        for j in 0..cols {
-            s = s.max(uv.get(state, qty, i, j).abs());
-        }
-    }
-    s
-}
-
 #[test]
 fn tawe_tree_matches_the_authors_unit_values() {
     let uv = UnitValues::load();
@@ -58,74 +48,7 @@ fn tawe_tree_matches_the_authors_unit_values() {
     for state in UnitValues::STATES {
         let q = SVector::<f64, 9>::from_fn(|i, _| uv.get(state, "x", i, 0));
         let qd = SVector::<f64, 9>::from_fn(|i, _| uv.get(state, "x", 9 + i, 0));
-        let kin = tree.kinematics(&q, &qd);
-        for name in FRAMES {
-            let f = kin.frame(
-                tree.frame_index(name)
-                    .unwrap_or_else(|| panic!("frame {name}")),
-            );
-            for i in 0..3 {
-                check_rel(
-                    &format!("{state} p_{name}[{i}]"),
-                    f.origin[i],
-                    uv.get(state, &format!("p_{name}"), i, 0),
-                    0.3,
-                    1e-12,
-                );
-                for j in 0..3 {
-                    let r = uv.get(state, &format!("R_{name}"), i, j);
-                    check_rel(
-                        &format!("{state} R_{name}[{i},{j}]"),
-                        f.rotation[(i, j)],
-                        r,
-                        1.0,
-                        1e-12,
-                    );
-                }
-            }
-        }
-        let terms = tree.dynamics_terms(&kin, &qd);
-        let qf = terms.gravity + terms.damping;
-        let (ms, fs, is) = (
-            scale(&uv, state, "M", 9, 9),
-            scale(&uv, state, "Q_F", 9, 1),
-            scale(&uv, state, "Q_I", 9, 1),
-        );
-        for i in 0..9 {
-            for j in 0..9 {
-                check_rel(
-                    &format!("{state} M[{i},{j}]"),
-                    terms.mass[(i, j)],
-                    uv.get(state, "M", i, j),
-                    ms,
-                    1e-9,
-                );
-            }
-            check_rel(
-                &format!("{state} Q_F[{i}]"),
-                qf[i],
-                uv.get(state, "Q_F", i, 0),
-                fs,
-                1e-9,
-            );
-            check_rel(
-                &format!("{state} Q_I[{i}]"),
-                terms.inertial[i],
-                uv.get(state, "Q_I", i, 0),
-                is,
-                1e-9,
-            );
-            for c in 0..4 {
-                let col = tree.input_column(&kin, c);
-                check_rel(
-                    &format!("{state} J_u[{i},{c}]"),
-                    col[i],
-                    uv.get(state, "Ju", i, c),
-                    1.0,
-                    1e-12,
-                );
-            }
-        }
+        let kin = check_tree(&uv, state, tree, &FRAMES, 4);
         let e = cons.evaluate(tree, &kin, &q);
         let jdot = cons.velocity_product(tree, &kin, &q, &qd);
         let (js, ks, rs) = (

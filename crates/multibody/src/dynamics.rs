@@ -52,38 +52,25 @@ impl<const NQ: usize, const NF: usize> Tree<NQ, NF> {
     }
 
     /// Mass matrix, inertial, gravity and damping forces at the kinematic state `kin`
-    /// (computed with [`Tree::kinematics`] at `(q, qd)`).
+    /// (computed with [`Tree::kinematics`] at `(q, qd)`): the full-coordinate form of
+    /// [`Tree::projected_dynamics`] (identity map), with gravity and damping split out.
     pub fn dynamics_terms<T: Scalar>(
         &self,
         kin: &Kinematics<T, NF>,
         qd: &SVector<T, NQ>,
     ) -> DynamicsTerms<T, NQ> {
-        let mut mass = SMatrix::<T, NQ, NQ>::zeros();
-        let mut inertial = SVector::<T, NQ>::zeros();
+        let identity = SMatrix::<T, NQ, NQ>::identity();
+        let (mass, bias) = self.projected_dynamics(kin, &identity, &SVector::zeros(), qd);
         let mut gravity = SVector::<T, NQ>::zeros();
         for body in &self.bodies {
-            if body.mass == 0.0 && body.inertia.amax() == 0.0 {
-                continue;
-            }
-            let m: T = cst(body.mass);
-            let fs = kin.frame(body.frame);
-            let (jv, jw) = self.frame_jacobians(kin, body.frame);
-            // Rotational terms in body axes, where the inertia is constant:
-            // Jw^T I_w Jw = (R^T Jw)^T I (R^T Jw), and likewise for the moment.
-            let rt = fs.rotation.transpose();
-            let jw_b = rt * jw;
-            let (w_b, alpha_b) = (rt * fs.omega, rt * fs.alpha_bias);
-            let inertia = &body.inertia;
-            mass += jv.transpose() * jv * m + jw_b.transpose() * const_times(inertia, &jw_b);
-            let moment = const_times(inertia, &alpha_b) + w_b.cross(&const_times(inertia, &w_b));
-            inertial -= jv.transpose() * (fs.acc_bias * m) + jw_b.transpose() * moment;
-            let weight = Vector3::new(T::zero(), T::zero(), -m * cst::<T>(body.gravity));
-            gravity += jv.transpose() * weight;
+            let weight = Vector3::new(T::zero(), T::zero(), -cst::<T>(body.mass * body.gravity));
+            gravity += self.frame_jacobians(kin, body.frame).0.transpose() * weight;
         }
         let damping = SVector::<T, NQ>::from_fn(|i, _| -qd[i] * cst::<T>(self.damping[i]));
         DynamicsTerms {
             mass,
-            inertial,
+            // bias = -(Q_I + Q_gravity + Q_damping) at zero loop acceleration.
+            inertial: -bias - gravity - damping,
             gravity,
             damping,
         }

@@ -117,3 +117,96 @@ pub fn check_rel(what: &str, a: f64, b: f64, scale: f64, rel: f64) {
         "{what}: ours {a:e}, reference {b:e}, relative error {err:e} > {rel:e}"
     );
 }
+
+/// Largest |value| of a block of a unit-values quantity (at least 1e-12).
+pub fn block_scale(uv: &UnitValues, state: &str, qty: &str, rows: usize, cols: usize) -> f64 {
+    let mut s: f64 = 1e-12;
+    for i in 0..rows {
+        for j in 0..cols {
+            s = s.max(uv.get(state, qty, i, j).abs());
+        }
+    }
+    s
+}
+
+/// Checks a tree at the unit-value state `state` against the authors' values: positions and
+/// rotations of `frames` (1e-12), the leading NQ x NQ block of M and the first NQ entries of
+/// Q_I and Q_F (1e-9 relative to the block's largest entry) and the first `inputs` columns of
+/// J_u (1e-12). Returns the kinematics at the state.
+pub fn check_tree<const NQ: usize, const NF: usize>(
+    uv: &UnitValues,
+    state: &str,
+    tree: &multibody::Tree<NQ, NF>,
+    frames: &[&str],
+    inputs: usize,
+) -> multibody::Kinematics<f64, NF> {
+    let q = SVector::<f64, NQ>::from_fn(|i, _| uv.get(state, "x", i, 0));
+    let qd = SVector::<f64, NQ>::from_fn(|i, _| uv.get(state, "x", 9 + i, 0));
+    let kin = tree.kinematics(&q, &qd);
+    for name in frames {
+        let f = kin.frame(
+            tree.frame_index(name)
+                .unwrap_or_else(|| panic!("frame {name}")),
+        );
+        for i in 0..3 {
+            check_rel(
+                &format!("{state} p_{name}[{i}]"),
+                f.origin[i],
+                uv.get(state, &format!("p_{name}"), i, 0),
+                0.3,
+                1e-12,
+            );
+            for j in 0..3 {
+                let r = uv.get(state, &format!("R_{name}"), i, j);
+                check_rel(
+                    &format!("{state} R_{name}[{i},{j}]"),
+                    f.rotation[(i, j)],
+                    r,
+                    1.0,
+                    1e-12,
+                );
+            }
+        }
+    }
+    let terms = tree.dynamics_terms(&kin, &qd);
+    let qf = terms.gravity + terms.damping;
+    let ms = block_scale(uv, state, "M", NQ, NQ);
+    let fs = block_scale(uv, state, "Q_F", NQ, 1);
+    let is = block_scale(uv, state, "Q_I", NQ, 1);
+    for i in 0..NQ {
+        for j in 0..NQ {
+            check_rel(
+                &format!("{state} M[{i},{j}]"),
+                terms.mass[(i, j)],
+                uv.get(state, "M", i, j),
+                ms,
+                1e-9,
+            );
+        }
+        check_rel(
+            &format!("{state} Q_F[{i}]"),
+            qf[i],
+            uv.get(state, "Q_F", i, 0),
+            fs,
+            1e-9,
+        );
+        check_rel(
+            &format!("{state} Q_I[{i}]"),
+            terms.inertial[i],
+            uv.get(state, "Q_I", i, 0),
+            is,
+            1e-9,
+        );
+        for c in 0..inputs {
+            let col = tree.input_column(&kin, c);
+            check_rel(
+                &format!("{state} J_u[{i},{c}]"),
+                col[i],
+                uv.get(state, "Ju", i, c),
+                1.0,
+                1e-12,
+            );
+        }
+    }
+    kin
+}
