@@ -11,7 +11,7 @@ fn model() -> ForearmModel {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(24))]
+    #![proptest_config(proptest::prelude::ProptestConfig { cases: 24, rng_seed: proptest::test_runner::RngSeed::Fixed(20261213), failure_persistence: None, ..Default::default() })]
 
     #[test]
     fn linearization_matches_central_differences(

@@ -91,6 +91,8 @@ mod tests {
     }
 
     proptest! {
+        #![proptest_config(ProptestConfig { cases: 64, rng_seed: proptest::test_runner::RngSeed::Fixed(7), failure_persistence: None, ..Default::default() })]
+
         #[test]
         fn solves_well_conditioned_systems(v in proptest::collection::vec(-1.0f64..1.0, 15)) {
             let a = Matrix3::from_iterator(v[..9].iter().copied()) + Matrix3::identity() * 4.0;

@@ -76,7 +76,7 @@ fn vec4(v: &[f64]) -> SVector<f64, 4> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(64))]
+    #![proptest_config(proptest::prelude::ProptestConfig { cases: 64, rng_seed: proptest::test_runner::RngSeed::Fixed(20261213), failure_persistence: None, ..Default::default() })]
 
     #[test]
     fn mass_matrix_and_bias_match_inverse_dynamics(
@@ -204,7 +204,7 @@ fn undamped_double_pendulum_conserves_energy_under_rk4() {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(32))]
+    #![proptest_config(proptest::prelude::ProptestConfig { cases: 32, rng_seed: proptest::test_runner::RngSeed::Fixed(20261213), failure_persistence: None, ..Default::default() })]
 
     #[test]
     fn projected_dynamics_equals_projecting_the_full_terms(
