@@ -1,0 +1,114 @@
+//! Allocation-free dense kernels on column-major matrices: Cholesky factorisation and solves.
+//! (nalgebra's `cholesky()` consumes and returns new matrices; the solver needs in-place
+//! kernels on preallocated storage.)
+
+use nalgebra::{DMatrix, DVector};
+
+/// In-place Cholesky `A = L L^T` of the leading `n x n` block; the lower triangle holds `L`.
+/// `reg` is added to the diagonal. A pivot that cancels to (almost) zero — below `1e-15` of
+/// its diagonal entry, as happens to an interior-point system near the solution — is replaced
+/// by that threshold (static pivot regularisation); a clearly negative pivot (the matrix is not
+/// positive semi-definite) or a non-finite one returns `false`.
+pub fn cholesky(a: &mut DMatrix<f64>, n: usize, reg: f64) -> bool {
+    for j in 0..n {
+        let diag = a[(j, j)] + reg;
+        let mut d = diag;
+        for k in 0..j {
+            d -= a[(j, k)] * a[(j, k)];
+        }
+        let floor = 1e-15 * diag.abs().max(1e-300);
+        if !d.is_finite() || d < -1e-8 * diag.abs().max(1.0) {
+            return false;
+        }
+        if d < floor {
+            d = floor;
+        }
+        let l = libm::sqrt(d);
+        a[(j, j)] = l;
+        for i in j + 1..n {
+            let mut s = a[(i, j)];
+            for k in 0..j {
+                s -= a[(i, k)] * a[(j, k)];
+            }
+            a[(i, j)] = s / l;
+        }
+    }
+    true
+}
+
+/// Solves `L L^T x = b` in place for a vector (first `n` entries).
+pub fn chol_solve_vec(l: &DMatrix<f64>, n: usize, b: &mut DVector<f64>) {
+    for i in 0..n {
+        let mut s = b[i];
+        for k in 0..i {
+            s -= l[(i, k)] * b[k];
+        }
+        b[i] = s / l[(i, i)];
+    }
+    for i in (0..n).rev() {
+        let mut s = b[i];
+        for k in i + 1..n {
+            s -= l[(k, i)] * b[k];
+        }
+        b[i] = s / l[(i, i)];
+    }
+}
+
+/// Solves `L^T X = B` in place (back substitution), `B` is `n x m`.
+pub fn lt_solve_mat(l: &DMatrix<f64>, n: usize, b: &mut DMatrix<f64>) {
+    for c in 0..b.ncols() {
+        for i in (0..n).rev() {
+            let mut s = b[(i, c)];
+            for k in i + 1..n {
+                s -= l[(k, i)] * b[(k, c)];
+            }
+            b[(i, c)] = s / l[(i, i)];
+        }
+    }
+}
+
+/// Solves `L L^T X = B` in place, column by column (`B` is `n x m`).
+pub fn chol_solve_mat(l: &DMatrix<f64>, n: usize, b: &mut DMatrix<f64>) {
+    for c in 0..b.ncols() {
+        for i in 0..n {
+            let mut s = b[(i, c)];
+            for k in 0..i {
+                s -= l[(i, k)] * b[(k, c)];
+            }
+            b[(i, c)] = s / l[(i, i)];
+        }
+        for i in (0..n).rev() {
+            let mut s = b[(i, c)];
+            for k in i + 1..n {
+                s -= l[(k, i)] * b[(k, c)];
+            }
+            b[(i, c)] = s / l[(i, i)];
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn factor_and_solve() {
+        let a = DMatrix::from_row_slice(3, 3, &[4.0, 1.0, 0.5, 1.0, 3.0, 0.2, 0.5, 0.2, 2.0]);
+        let mut l = a.clone();
+        assert!(cholesky(&mut l, 3, 0.0));
+        let mut b = DVector::from_vec(alloc::vec![1.0, -2.0, 0.5]);
+        let rhs = b.clone();
+        chol_solve_vec(&l, 3, &mut b);
+        assert!((&a * &b - rhs).amax() < 1e-14);
+        let mut m = DMatrix::from_row_slice(3, 2, &[1.0, 0.0, 0.0, 1.0, 2.0, 3.0]);
+        let m0 = m.clone();
+        chol_solve_mat(&l, 3, &mut m);
+        assert!((&a * &m - m0).amax() < 1e-14);
+        let mut bad = DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 1.0]);
+        assert!(!cholesky(&mut bad, 2, 0.0));
+        // A singular PSD matrix is factored with a regularised pivot.
+        let mut singular = DMatrix::from_row_slice(2, 2, &[1.0, 1.0, 1.0, 1.0]);
+        assert!(cholesky(&mut singular, 2, 0.0));
+        assert!(singular[(1, 1)] > 0.0);
+    }
+}

@@ -1,0 +1,842 @@
+//! `RiccatiIpm`: a primal-dual interior-point method with Mehrotra's predictor-corrector whose
+//! Newton systems are solved by a Riccati recursion over the stages (the approach of HPIPM).
+//!
+//! Written by hand because no crate solves OCP-structured QPs: general sparse solvers (Clarabel,
+//! OSQP, qpSWIFT) factor the whole KKT matrix, while the recursion costs
+//! O(N (nx + nu)^3) per iteration and runs on preallocated memory.
+//!
+//! Each inequality row `a'y <= b` (y = [u; x] of one stage) has a slack `t >= 0` and a
+//! multiplier `lam >= 0`; a soft row is `a'y - s <= b` with `s >= 0` (multiplier `lam_s`) and
+//! the cost `l1 s + 1/2 l2 s^2`. Eliminating `t`, `lam`, `s`, `lam_s` from the Newton system
+//! leaves an equality-constrained LQ problem in `(du, dx)` with per-row weights
+//! `W = lam / t` (soft rows: `W (l2 + W_s) / (l2 + W + W_s)`), solved by
+//!
+//! ```text
+//! backward:  R_bar = R~ + B'P B,  S_bar = S~ + B'P A,  K = -R_bar^-1 S_bar,
+//!            P = Q~ + A'P A + S_bar' K,        p = q_bar + K' r_bar
+//! forward:   du = K dx + k,  dx+ = A dx + B du + e,  pi = P+ dx+ + p+
+//! ```
+//!
+//! The factorisation (matrix pass) is done once per iteration; the predictor and the corrector
+//! only repeat the vector pass. Primal infeasibility is detected by a Farkas certificate test
+//! on the normalised multipliers; unboundedness by diverging iterates.
+
+use crate::dense::{chol_solve_vec, cholesky, lt_solve_mat};
+use crate::error::OcpError;
+use crate::problem::{OcpDims, OcpQp, SoftPenalty};
+use crate::settings::IpmSettings;
+use crate::solution::{OcpQpSol, SolveInfo, SolveStatus};
+use alloc::vec;
+use alloc::vec::Vec;
+use nalgebra::{DMatrix, DVector};
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum RowKind {
+    /// Entry `j` of `y = [u; x]`.
+    Var(usize),
+    /// General constraint row `i` (of `[D C] y`).
+    General(usize),
+}
+
+/// One one-sided inequality `sign * (a'y) <= bound` (`- s` for a soft row).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Row {
+    kind: RowKind,
+    sign: f64,
+    bound: f64,
+    soft: Option<SoftPenalty>,
+}
+
+/// Per-stage scratch, sized in `new`.
+#[derive(Debug, Clone)]
+struct StageWork {
+    nu: usize,
+    nx: usize,
+    rows: Vec<Row>,
+    /// `[D C]` (ng x ny).
+    g: DMatrix<f64>,
+    t: Vec<f64>,
+    lam: Vec<f64>,
+    s: Vec<f64>,
+    lam_s: Vec<f64>,
+    dt: Vec<f64>,
+    dlam: Vec<f64>,
+    ds: Vec<f64>,
+    dlam_s: Vec<f64>,
+    dt_aff: Vec<f64>,
+    dlam_aff: Vec<f64>,
+    ds_aff: Vec<f64>,
+    dlam_s_aff: Vec<f64>,
+    /// Row values `a'y`, primal residual, effective weight and rhs, soft `nu` and `D`.
+    ay: Vec<f64>,
+    rp: Vec<f64>,
+    rs: Vec<f64>,
+    w: Vec<f64>,
+    v: Vec<f64>,
+    nu_soft: Vec<f64>,
+    d_soft: Vec<f64>,
+    rc: Vec<f64>,
+    rc_s: Vec<f64>,
+    hess: DMatrix<f64>,
+    grad: DVector<f64>,
+    /// `H y + g` and `G' lam` (stationarity parts).
+    hyg: DVector<f64>,
+    glam: DVector<f64>,
+    res: DVector<f64>,
+    y: DVector<f64>,
+    dy: DVector<f64>,
+    pi: DVector<f64>,
+    pi_new: DVector<f64>,
+    e: DVector<f64>,
+    rchol: DMatrix<f64>,
+    kmat: DMatrix<f64>,
+    kff: DVector<f64>,
+    pmat: DMatrix<f64>,
+    pvec: DVector<f64>,
+    pb: DMatrix<f64>,
+    pa: DMatrix<f64>,
+    blk: DMatrix<f64>,
+    pe: DVector<f64>,
+    rbar: DVector<f64>,
+    tmp_nx: DVector<f64>,
+}
+
+impl StageWork {
+    fn new(nx: usize, nu: usize, ng: usize, terminal: bool) -> Self {
+        let ny = nx + nu;
+        let cap = 2 * ny + 2 * ng;
+        let z = || vec![0.0; cap];
+        let dyn_nx = if terminal { 0 } else { nx };
+        Self {
+            nu,
+            nx,
+            rows: Vec::with_capacity(cap),
+            g: DMatrix::zeros(ng, ny),
+            t: z(),
+            lam: z(),
+            s: z(),
+            lam_s: z(),
+            dt: z(),
+            dlam: z(),
+            ds: z(),
+            dlam_s: z(),
+            dt_aff: z(),
+            dlam_aff: z(),
+            ds_aff: z(),
+            dlam_s_aff: z(),
+            ay: z(),
+            rp: z(),
+            rs: z(),
+            w: z(),
+            v: z(),
+            nu_soft: z(),
+            d_soft: z(),
+            rc: z(),
+            rc_s: z(),
+            hess: DMatrix::zeros(ny, ny),
+            grad: DVector::zeros(ny),
+            hyg: DVector::zeros(ny),
+            glam: DVector::zeros(ny),
+            res: DVector::zeros(ny),
+            y: DVector::zeros(ny),
+            dy: DVector::zeros(ny),
+            pi: DVector::zeros(dyn_nx),
+            pi_new: DVector::zeros(dyn_nx),
+            e: DVector::zeros(dyn_nx),
+            rchol: DMatrix::zeros(nu, nu),
+            kmat: DMatrix::zeros(nu, nx),
+            kff: DVector::zeros(nu),
+            pmat: DMatrix::zeros(nx, nx),
+            pvec: DVector::zeros(nx),
+            pb: DMatrix::zeros(nx, nu),
+            pa: DMatrix::zeros(nx, nx),
+            blk: DMatrix::zeros(ny, ny),
+            pe: DVector::zeros(nx),
+            rbar: DVector::zeros(nu),
+            tmp_nx: DVector::zeros(nx),
+        }
+    }
+
+}
+
+/// `a'v` of row `r` for a stage vector `v = [u; x]` (`g` = the stage's `[D C]`).
+fn row_dot(g: &DMatrix<f64>, r: &Row, v: &DVector<f64>) -> f64 {
+    match r.kind {
+        RowKind::Var(j) => r.sign * v[j],
+        RowKind::General(i) => r.sign * (0..v.len()).map(|j| g[(i, j)] * v[j]).sum::<f64>(),
+    }
+}
+
+/// `out += scale * a` of row `r`.
+fn add_row(g: &DMatrix<f64>, r: &Row, scale: f64, out: &mut DVector<f64>) {
+    match r.kind {
+        RowKind::Var(j) => out[j] += scale * r.sign,
+        RowKind::General(i) => {
+            for j in 0..out.len() {
+                out[j] += scale * r.sign * g[(i, j)];
+            }
+        }
+    }
+}
+
+/// The fixed `x_0` part `a_x . x_0` of a stage-0 row.
+fn fixed_x0_part(w: &StageWork, row: &Row) -> f64 {
+    let (nu, nx) = (w.nu, w.nx);
+    match row.kind {
+        RowKind::Var(j) if j >= nu => row.sign * w.y[j],
+        RowKind::Var(_) => 0.0,
+        RowKind::General(i) => row.sign * (0..nx).map(|j| w.g[(i, nu + j)] * w.y[nu + j]).sum::<f64>(),
+    }
+}
+
+/// The Riccati interior-point solver for one set of dimensions.
+#[derive(Debug, Clone)]
+pub struct RiccatiIpm {
+    dims: OcpDims,
+    settings: IpmSettings,
+    work: Vec<StageWork>,
+}
+
+fn max_step(v: &[f64], dv: &[f64], alpha: f64) -> f64 {
+    v.iter().zip(dv).fold(alpha, |a, (&x, &d)| if d < 0.0 { a.min(-x / d) } else { a })
+}
+
+impl RiccatiIpm {
+    /// Sizes all memory for `dims`; `solve` allocates nothing afterwards.
+    pub fn new(dims: &OcpDims, settings: IpmSettings) -> Result<Self, OcpError> {
+        dims.validate()?;
+        settings.validate()?;
+        let work = (0..=dims.n)
+            .map(|k| StageWork::new(dims.nx, dims.nu_at(k), dims.ng[k], k == dims.n))
+            .collect();
+        Ok(Self {
+            dims: dims.clone(),
+            settings,
+            work,
+        })
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &IpmSettings {
+        &self.settings
+    }
+
+    /// Replaces the settings (validated).
+    pub fn set_settings(&mut self, settings: IpmSettings) -> Result<(), OcpError> {
+        settings.validate()?;
+        self.settings = settings;
+        Ok(())
+    }
+
+    /// Solves `qp`, writing the solution into `sol` (whose primal part is the start point when
+    /// `warm_start` is set). Errors only on mismatched dimensions; everything else is a status.
+    pub fn solve(&mut self, qp: &OcpQp, sol: &mut OcpQpSol) -> Result<SolveInfo, OcpError> {
+        #[cfg(feature = "std")]
+        let start = std::time::Instant::now();
+        if qp.dims != self.dims || sol.x.len() != self.dims.n + 1 || sol.u.len() != self.dims.n || sol.pi.len() != self.dims.n {
+            return Err(OcpError::DimsMismatch);
+        }
+        if sol.x.iter().any(|v| v.len() != self.dims.nx) || sol.u.iter().any(|v| v.len() != self.dims.nu) {
+            return Err(OcpError::DimsMismatch);
+        }
+        self.setup(qp, sol);
+        let mut info = self.iterate(qp);
+        self.write_solution(sol);
+        info.objective = self.objective(qp);
+        #[cfg(feature = "std")]
+        {
+            info.solve_time_us = start.elapsed().as_secs_f64() * 1e6;
+        }
+        Ok(info)
+    }
+
+    /// Builds the rows, the start point and the multipliers.
+    fn setup(&mut self, qp: &OcpQp, sol: &OcpQpSol) {
+        let n = self.dims.n;
+        let warm = self.settings.warm_start;
+        for k in 0..=n {
+            let st = &qp.stages[k];
+            let w = &mut self.work[k];
+            let (nu, nx) = (w.nu, w.nx);
+            w.rows.clear();
+            for j in 0..nu {
+                for (sign, b) in [(-1.0, -st.lbu[j]), (1.0, st.ubu[j])] {
+                    if b.is_finite() {
+                        w.rows.push(Row { kind: RowKind::Var(j), sign, bound: b, soft: None });
+                    }
+                }
+            }
+            if k > 0 {
+                for j in 0..nx {
+                    for (sign, b) in [(-1.0, -st.lbx[j]), (1.0, st.ubx[j])] {
+                        if b.is_finite() {
+                            w.rows.push(Row { kind: RowKind::Var(nu + j), sign, bound: b, soft: st.soft[j] });
+                        }
+                    }
+                }
+            }
+            let ng = w.g.nrows();
+            for i in 0..ng {
+                for j in 0..nu {
+                    w.g[(i, j)] = st.dg[(i, j)];
+                }
+                for j in 0..nx {
+                    w.g[(i, nu + j)] = st.cg[(i, j)];
+                }
+                for (sign, b) in [(-1.0, -st.lg[i]), (1.0, st.ug[i])] {
+                    if b.is_finite() {
+                        w.rows.push(Row { kind: RowKind::General(i), sign, bound: b, soft: None });
+                    }
+                }
+            }
+            if k == 0 {
+                for j in 0..nx {
+                    w.y[nu + j] = qp.x0[j];
+                }
+            }
+        }
+        // Primal start: the warm start, or zero inputs rolled out through the dynamics.
+        for k in 0..n {
+            let (lo, hi) = self.work.split_at_mut(k + 1);
+            let (cur, next) = (&mut lo[k], &mut hi[0]);
+            let nu = cur.nu;
+            if warm {
+                for j in 0..nu {
+                    cur.y[j] = sol.u[k][j];
+                }
+                for j in 0..cur.nx {
+                    next.y[next.nu + j] = sol.x[k + 1][j];
+                }
+                cur.pi.copy_from(&sol.pi[k]);
+            } else {
+                for j in 0..nu {
+                    cur.y[j] = 0.0;
+                }
+                let st = &qp.stages[k];
+                let x = cur.y.rows(nu, cur.nx);
+                let mut xn = next.y.rows_mut(next.nu, next.nx);
+                xn.copy_from(&st.c);
+                xn.gemv(1.0, &st.a, &x, 1.0);
+                cur.pi.fill(0.0);
+            }
+        }
+        let floor = if warm { 1e-2 } else { 1.0 };
+        for w in self.work.iter_mut() {
+            for r in 0..w.rows.len() {
+                let row = w.rows[r];
+                let ay = row_dot(&w.g, &row, &w.y);
+                match row.soft {
+                    None => {
+                        w.t[r] = (row.bound - ay).max(floor);
+                        w.s[r] = 0.0;
+                    }
+                    Some(_) => {
+                        w.s[r] = (ay - row.bound).max(0.0) + floor;
+                        w.t[r] = (row.bound - ay + w.s[r]).max(floor);
+                        w.lam_s[r] = 1.0;
+                    }
+                }
+                w.lam[r] = 1.0;
+            }
+        }
+    }
+
+    /// Residuals at the current iterate; returns (stationarity, dynamics, inequality, mu,
+    /// stationarity scale). The scale is `1 +` the largest term the stationarity residual is
+    /// summed from (`H y + g`, `G' lam`, the dynamics multipliers): round-off in the residual is
+    /// relative to it.
+    fn residuals(&mut self, qp: &OcpQp) -> (f64, f64, f64, f64, f64) {
+        let n = self.dims.n;
+        let (mut rs, mut re, mut ri, mut comp, mut m) = (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0usize);
+        for k in 0..=n {
+            let st = &qp.stages[k];
+            let w = &mut self.work[k];
+            let (nu, nx) = (w.nu, w.nx);
+            // H y + g with H = [R S; S' Q], y = [u; x].
+            {
+                let (u, x) = (w.y.rows(0, nu), w.y.rows(nu, nx));
+                let mut hu = w.hyg.rows_mut(0, nu);
+                hu.copy_from(&st.r);
+                hu.gemv(1.0, &st.r_mat, &u, 1.0);
+                hu.gemv(1.0, &st.s_mat, &x, 1.0);
+            }
+            {
+                let (u, x) = (w.y.rows(0, nu), w.y.rows(nu, nx));
+                let mut hx = w.hyg.rows_mut(nu, nx);
+                hx.copy_from(&st.q);
+                hx.gemv(1.0, &st.q_mat, &x, 1.0);
+                hx.gemv_tr(1.0, &st.s_mat, &u, 1.0);
+            }
+            w.glam.fill(0.0);
+            for r in 0..w.rows.len() {
+                let row = w.rows[r];
+                let ay = row_dot(&w.g, &row, &w.y);
+                w.ay[r] = ay;
+                add_row(&w.g, &row, w.lam[r], &mut w.glam);
+                w.rp[r] = ay - w.s[r] + w.t[r] - row.bound;
+                ri = ri.max((ay - w.s[r] - row.bound).max(0.0));
+                comp += w.lam[r] * w.t[r];
+                m += 1;
+                if let Some(p) = row.soft {
+                    w.rs[r] = p.l1 + p.l2 * w.s[r] - w.lam[r] - w.lam_s[r];
+                    rs = rs.max(w.rs[r].abs());
+                    comp += w.lam_s[r] * w.s[r];
+                    m += 1;
+                }
+            }
+            w.res.copy_from(&w.hyg);
+            w.res += &w.glam;
+        }
+        // Dynamics terms of the stationarity residual and the dynamics defect.
+        for k in 0..n {
+            let (lo, hi) = self.work.split_at_mut(k + 1);
+            let (cur, next) = (&mut lo[k], &mut hi[0]);
+            let st = &qp.stages[k];
+            let nu = cur.nu;
+            {
+                let mut ru = cur.res.rows_mut(0, nu);
+                ru.gemv_tr(1.0, &st.b, &cur.pi, 1.0);
+            }
+            {
+                let nx = cur.nx;
+                let mut rx = cur.res.rows_mut(nu, nx);
+                rx.gemv_tr(1.0, &st.a, &cur.pi, 1.0);
+            }
+            {
+                let (nnu, nnx) = (next.nu, next.nx);
+                let mut rxn = next.res.rows_mut(nnu, nnx);
+                rxn -= &cur.pi;
+            }
+            let (u, x) = (cur.y.rows(0, nu), cur.y.rows(nu, cur.nx));
+            cur.e.copy_from(&st.c);
+            cur.e.gemv(1.0, &st.a, &x, 1.0);
+            cur.e.gemv(1.0, &st.b, &u, 1.0);
+            cur.e -= next.y.rows(next.nu, next.nx);
+            re = re.max(cur.e.amax());
+        }
+        let mut scale: f64 = 1.0;
+        for (k, w) in self.work.iter().enumerate() {
+            let len = if k == 0 { w.nu } else { w.res.len() };
+            for j in 0..len {
+                rs = rs.max(w.res[j].abs());
+                let dyn_part = w.res[j] - w.hyg[j] - w.glam[j];
+                scale = scale.max(1.0 + w.hyg[j].abs().max(w.glam[j].abs()).max(dyn_part.abs()));
+            }
+        }
+        let mu = if m > 0 { comp / m as f64 } else { 0.0 };
+        (rs, re, ri, mu, scale)
+    }
+
+    /// The Farkas test: normalised multipliers with `G'lam + E'pi ~ 0` and `h'lam + f'pi < 0`.
+    fn infeasibility_certificate(&self, qp: &OcpQp) -> bool {
+        let mut scale: f64 = 0.0;
+        for w in &self.work {
+            for r in 0..w.rows.len() {
+                if w.rows[r].soft.is_none() {
+                    scale = scale.max(w.lam[r]);
+                }
+            }
+            scale = scale.max(w.pi.amax());
+        }
+        if !(scale > 1.0) {
+            return false;
+        }
+        let tol = self.settings.tol_infeasibility * scale;
+        let mut value = 0.0;
+        for (k, w) in self.work.iter().enumerate() {
+            let len = if k == 0 { w.nu } else { w.res.len() };
+            for j in 0..len {
+                // res - (H y + g) = G'lam + E'pi.
+                if (w.res[j] - w.hyg[j]).abs() > tol || w.hyg[j].abs() > tol {
+                    return false;
+                }
+            }
+            for r in 0..w.rows.len() {
+                let row = w.rows[r];
+                if row.soft.is_some() {
+                    continue;
+                }
+                let mut b = row.bound;
+                if k == 0 {
+                    // The fixed x_0 part of the row moves to the bound.
+                    b -= fixed_x0_part(w, &row);
+                }
+                value += b * w.lam[r];
+            }
+        }
+        for k in 0..self.dims.n {
+            let st = &qp.stages[k];
+            let pi = &self.work[k].pi;
+            value -= pi.dot(&st.c);
+            if k == 0 {
+                for i in 0..st.a.nrows() {
+                    let mut ax = 0.0;
+                    for j in 0..st.a.ncols() {
+                        ax += st.a[(i, j)] * qp.x0[j];
+                    }
+                    value -= pi[i] * ax;
+                }
+            }
+        }
+        value < -tol
+    }
+
+    /// Effective row weights, the stage Hessians and the Riccati factorisation.
+    fn factorize(&mut self, qp: &OcpQp) -> bool {
+        let n = self.dims.n;
+        let reg = self.settings.regularization;
+        for k in 0..=n {
+            let st = &qp.stages[k];
+            let w = &mut self.work[k];
+            let (nu, nx) = (w.nu, w.nx);
+            w.hess.view_mut((0, 0), (nu, nu)).copy_from(&st.r_mat);
+            w.hess.view_mut((0, nu), (nu, nx)).copy_from(&st.s_mat);
+            w.hess.view_mut((nu, 0), (nx, nu)).tr_copy_from(&st.s_mat);
+            w.hess.view_mut((nu, nu), (nx, nx)).copy_from(&st.q_mat);
+            for r in 0..w.rows.len() {
+                let row = w.rows[r];
+                let wt = w.lam[r] / w.t[r];
+                let eff = match row.soft {
+                    None => wt,
+                    Some(p) => {
+                        let ws = w.lam_s[r] / w.s[r];
+                        w.d_soft[r] = p.l2 + wt + ws;
+                        wt * (p.l2 + ws) / w.d_soft[r]
+                    }
+                };
+                w.w[r] = eff;
+                match row.kind {
+                    RowKind::Var(j) => w.hess[(j, j)] += eff,
+                    RowKind::General(i) => {
+                        let ny = nu + nx;
+                        for a in 0..ny {
+                            let ga = w.g[(i, a)] * eff;
+                            if ga != 0.0 {
+                                for b in 0..ny {
+                                    w.hess[(a, b)] += ga * w.g[(i, b)];
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        // Terminal cost-to-go.
+        {
+            let w = &mut self.work[n];
+            let nx = w.nx;
+            let hess = &w.hess;
+            w.pmat.copy_from(&hess.view((0, 0), (nx, nx)));
+        }
+        for k in (0..n).rev() {
+            let (lo, hi) = self.work.split_at_mut(k + 1);
+            let (cur, next) = (&mut lo[k], &hi[0]);
+            let st = &qp.stages[k];
+            let (nu, nx) = (cur.nu, cur.nx);
+            // The stage block [R_bar S_bar; S_bar' Q_bar] = hess + [B A]' P+ [B A], factored
+            // whole: its Schur complement P = Q_bar - S_bar' R_bar^-1 S_bar comes out as
+            // L22 L22' and stays positive semi-definite even when the weights are huge.
+            cur.pb.gemm(1.0, &next.pmat, &st.b, 0.0);
+            cur.pa.gemm(1.0, &next.pmat, &st.a, 0.0);
+            cur.blk.copy_from(&cur.hess);
+            cur.blk.view_mut((0, 0), (nu, nu)).gemm_tr(1.0, &st.b, &cur.pb, 1.0);
+            // The factorisation reads the lower triangle: S_bar' = S' + A' P+ B.
+            cur.blk.view_mut((nu, 0), (nx, nu)).gemm_tr(1.0, &st.a, &cur.pb, 1.0);
+            cur.blk.view_mut((nu, nu), (nx, nx)).gemm_tr(1.0, &st.a, &cur.pa, 1.0);
+            if !cholesky(&mut cur.blk, nu + nx, reg) {
+                return false;
+            }
+            cur.rchol.copy_from(&cur.blk.view((0, 0), (nu, nu)));
+            // K = -R_bar^-1 S_bar = -L11^-T L21^T.
+            cur.kmat.tr_copy_from(&cur.blk.view((nu, 0), (nx, nu)));
+            lt_solve_mat(&cur.rchol, nu, &mut cur.kmat);
+            cur.kmat.neg_mut();
+            // P = L22 L22^T.
+            let l22 = cur.blk.view((nu, nu), (nx, nx));
+            for a in 0..nx {
+                for b in 0..=a {
+                    let mut v = 0.0;
+                    for c in 0..=b {
+                        v += l22[(a, c)] * l22[(b, c)];
+                    }
+                    cur.pmat[(a, b)] = v;
+                    cur.pmat[(b, a)] = v;
+                }
+            }
+            if cur.pmat.iter().any(|v| !v.is_finite()) {
+                return false;
+            }
+        }
+        true
+    }
+
+    /// Newton direction for complementarity targets `rc`, `rc_s` (already in the work arrays).
+    fn direction(&mut self, qp: &OcpQp) {
+        let n = self.dims.n;
+        for w in self.work.iter_mut() {
+            w.grad.copy_from(&w.hyg);
+            w.grad += &w.glam;
+            for r in 0..w.rows.len() {
+                let row = w.rows[r];
+                let mut v = (w.lam[r] * w.rp[r] - w.rc[r]) / w.t[r];
+                if row.soft.is_some() {
+                    let wt = w.lam[r] / w.t[r];
+                    let vs = -w.rc_s[r] / w.s[r];
+                    w.nu_soft[r] = v + vs - w.rs[r];
+                    v -= wt * w.nu_soft[r] / w.d_soft[r];
+                }
+                w.v[r] = v;
+                add_row(&w.g, &row, v, &mut w.grad);
+            }
+        }
+        // Backward vector pass.
+        {
+            let w = &mut self.work[n];
+            let nx = w.nx;
+            let grad = &w.grad;
+            w.pvec.copy_from(&grad.rows(0, nx));
+        }
+        for k in (0..n).rev() {
+            let (lo, hi) = self.work.split_at_mut(k + 1);
+            let (cur, next) = (&mut lo[k], &hi[0]);
+            let st = &qp.stages[k];
+            let (nu, nx) = (cur.nu, cur.nx);
+            cur.pe.copy_from(&next.pvec);
+            cur.pe.gemv(1.0, &next.pmat, &cur.e, 1.0);
+            cur.rbar.copy_from(&cur.grad.rows(0, nu));
+            cur.rbar.gemv_tr(1.0, &st.b, &cur.pe, 1.0);
+            cur.pvec.copy_from(&cur.grad.rows(nu, nx));
+            cur.pvec.gemv_tr(1.0, &st.a, &cur.pe, 1.0);
+            cur.pvec.gemv_tr(1.0, &cur.kmat, &cur.rbar, 1.0);
+            cur.kff.copy_from(&cur.rbar);
+            chol_solve_vec(&cur.rchol, nu, &mut cur.kff);
+            cur.kff.neg_mut();
+        }
+        // Forward pass.
+        {
+            let w = &mut self.work[0];
+            let nu = w.nu;
+            w.dy.rows_mut(nu, w.nx).fill(0.0);
+        }
+        for k in 0..n {
+            let (lo, hi) = self.work.split_at_mut(k + 1);
+            let (cur, next) = (&mut lo[k], &mut hi[0]);
+            let st = &qp.stages[k];
+            let (nu, nx) = (cur.nu, cur.nx);
+            cur.tmp_nx.copy_from(&cur.dy.rows(nu, nx));
+            {
+                let mut du = cur.dy.rows_mut(0, nu);
+                du.copy_from(&cur.kff);
+                du.gemv(1.0, &cur.kmat, &cur.tmp_nx, 1.0);
+            }
+            let (nnu, nnx) = (next.nu, next.nx);
+            {
+                let du = cur.dy.rows(0, nu);
+                let mut dxn = next.dy.rows_mut(nnu, nnx);
+                dxn.copy_from(&cur.e);
+                dxn.gemv(1.0, &st.a, &cur.tmp_nx, 1.0);
+                dxn.gemv(1.0, &st.b, &du, 1.0);
+            }
+            cur.pi_new.copy_from(&next.pvec);
+            let dxn = next.dy.rows(nnu, nnx);
+            cur.pi_new.gemv(1.0, &next.pmat, &dxn, 1.0);
+        }
+        // Recover slacks and multipliers.
+        for w in self.work.iter_mut() {
+            for r in 0..w.rows.len() {
+                let row = w.rows[r];
+                let ady = row_dot(&w.g, &row, &w.dy);
+                let wt = w.lam[r] / w.t[r];
+                let ds = match row.soft {
+                    None => 0.0,
+                    Some(_) => (wt * ady + w.nu_soft[r]) / w.d_soft[r],
+                };
+                let vh = (w.lam[r] * w.rp[r] - w.rc[r]) / w.t[r];
+                w.ds[r] = ds;
+                w.dlam[r] = wt * (ady - ds) + vh;
+                w.dt[r] = -(ady - ds + w.rp[r]);
+                w.dlam_s[r] = if row.soft.is_some() {
+                    -(w.lam_s[r] / w.s[r]) * ds - w.rc_s[r] / w.s[r]
+                } else {
+                    0.0
+                };
+            }
+        }
+    }
+
+    /// The largest step keeping slacks and multipliers non-negative (may exceed 1).
+    fn step_length(&self) -> f64 {
+        let mut a = f64::INFINITY;
+        for w in &self.work {
+            let m = w.rows.len();
+            a = max_step(&w.t[..m], &w.dt[..m], a);
+            a = max_step(&w.lam[..m], &w.dlam[..m], a);
+            for r in 0..m {
+                if w.rows[r].soft.is_some() {
+                    if w.ds[r] < 0.0 {
+                        a = a.min(-w.s[r] / w.ds[r]);
+                    }
+                    if w.dlam_s[r] < 0.0 {
+                        a = a.min(-w.lam_s[r] / w.dlam_s[r]);
+                    }
+                }
+            }
+        }
+        a
+    }
+
+    fn iterate(&mut self, qp: &OcpQp) -> SolveInfo {
+        let s = self.settings;
+        let mut info = SolveInfo {
+            status: SolveStatus::MaxIterations,
+            iterations: 0,
+            res_stationarity: f64::INFINITY,
+            res_dynamics: f64::INFINITY,
+            res_inequality: f64::INFINITY,
+            mu: f64::INFINITY,
+            objective: f64::NAN,
+            solve_time_us: 0.0,
+        };
+        for it in 0..=s.max_iterations {
+            let (rs, re, ri, mu, scale) = self.residuals(qp);
+            info.res_stationarity = rs;
+            info.res_dynamics = re;
+            info.res_inequality = ri;
+            info.mu = mu;
+            info.iterations = it;
+            if !(rs.is_finite() && re.is_finite() && ri.is_finite() && mu.is_finite()) {
+                info.status = SolveStatus::NumericalError;
+                return info;
+            }
+            if rs <= s.tol_stationarity * scale
+                && re <= s.tol_feasibility
+                && ri <= s.tol_feasibility
+                && mu <= s.tol_complementarity
+            {
+                info.status = SolveStatus::Solved;
+                return info;
+            }
+            if self.infeasibility_certificate(qp) {
+                info.status = SolveStatus::PrimalInfeasible;
+                return info;
+            }
+            if self.work.iter().any(|w| w.y.amax() > 1e12) {
+                info.status = SolveStatus::DualInfeasible;
+                return info;
+            }
+            if it == s.max_iterations {
+                break;
+            }
+            if !self.factorize(qp) {
+                info.status = SolveStatus::NumericalError;
+                return info;
+            }
+            // Predictor (affine scaling).
+            for w in self.work.iter_mut() {
+                for r in 0..w.rows.len() {
+                    w.rc[r] = w.lam[r] * w.t[r];
+                    w.rc_s[r] = w.lam_s[r] * w.s[r];
+                }
+            }
+            self.direction(qp);
+            let alpha_aff = self.step_length().min(1.0);
+            let mut comp = 0.0;
+            let mut m = 0usize;
+            for w in self.work.iter_mut() {
+                for r in 0..w.rows.len() {
+                    comp += (w.lam[r] + alpha_aff * w.dlam[r]) * (w.t[r] + alpha_aff * w.dt[r]);
+                    m += 1;
+                    if w.rows[r].soft.is_some() {
+                        comp += (w.lam_s[r] + alpha_aff * w.dlam_s[r]) * (w.s[r] + alpha_aff * w.ds[r]);
+                        m += 1;
+                    }
+                    w.dt_aff[r] = w.dt[r];
+                    w.dlam_aff[r] = w.dlam[r];
+                    w.ds_aff[r] = w.ds[r];
+                    w.dlam_s_aff[r] = w.dlam_s[r];
+                }
+            }
+            let sigma = if m > 0 && mu > 0.0 {
+                let ratio = (comp / m as f64) / mu;
+                (ratio * ratio * ratio).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            // Corrector. The centring target never drops below a tenth of the complementarity
+            // tolerance: pushing mu further only ill-conditions the Newton systems.
+            let target = (sigma * mu).max(0.1 * s.tol_complementarity);
+            for w in self.work.iter_mut() {
+                for r in 0..w.rows.len() {
+                    w.rc[r] = w.lam[r] * w.t[r] + w.dlam_aff[r] * w.dt_aff[r] - target;
+                    w.rc_s[r] = w.lam_s[r] * w.s[r] + w.dlam_s_aff[r] * w.ds_aff[r] - target;
+                }
+            }
+            self.direction(qp);
+            let alpha = (s.step_fraction * self.step_length()).min(1.0);
+            if !(alpha > 0.0) {
+                info.status = SolveStatus::NumericalError;
+                return info;
+            }
+            for w in self.work.iter_mut() {
+                w.y.axpy(alpha, &w.dy, 1.0);
+                let (pi_new, pi) = (&w.pi_new, &mut w.pi);
+                for j in 0..pi.len() {
+                    pi[j] += alpha * (pi_new[j] - pi[j]);
+                }
+                for r in 0..w.rows.len() {
+                    w.t[r] += alpha * w.dt[r];
+                    w.lam[r] += alpha * w.dlam[r];
+                    if w.rows[r].soft.is_some() {
+                        w.s[r] += alpha * w.ds[r];
+                        w.lam_s[r] += alpha * w.dlam_s[r];
+                    }
+                }
+            }
+        }
+        info
+    }
+
+    fn write_solution(&self, sol: &mut OcpQpSol) {
+        for (k, w) in self.work.iter().enumerate() {
+            sol.x[k].copy_from(&w.y.rows(w.nu, w.nx));
+            if k < self.dims.n {
+                sol.u[k].copy_from(&w.y.rows(0, w.nu));
+                sol.pi[k].copy_from(&w.pi);
+            }
+        }
+    }
+
+    /// Objective at the iterate (allocation-free; soft penalties included).
+    fn objective(&self, qp: &OcpQp) -> f64 {
+        let mut j = 0.0;
+        for (k, w) in self.work.iter().enumerate() {
+            let st = &qp.stages[k];
+            let (nu, nx) = (w.nu, w.nx);
+            let y = &w.y;
+            for a in 0..nx {
+                let xa = y[nu + a];
+                j += st.q[a] * xa;
+                for b in 0..nx {
+                    j += 0.5 * xa * st.q_mat[(a, b)] * y[nu + b];
+                }
+            }
+            for a in 0..nu {
+                j += st.r[a] * y[a];
+                for b in 0..nu {
+                    j += 0.5 * y[a] * st.r_mat[(a, b)] * y[b];
+                }
+                for b in 0..nx {
+                    j += y[a] * st.s_mat[(a, b)] * y[nu + b];
+                }
+            }
+            for r in 0..w.rows.len() {
+                if let Some(p) = w.rows[r].soft {
+                    let viol = (row_dot(&w.g, &w.rows[r], y) - w.rows[r].bound).max(0.0);
+                    j += p.l1 * viol + 0.5 * p.l2 * viol * viol;
+                }
+            }
+        }
+        j
+    }
+}
+

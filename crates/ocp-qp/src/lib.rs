@@ -1,0 +1,27 @@
+//! # ocp-qp
+//!
+//! Optimal-control quadratic programs (the paper's eq. 7-10 in general form): problem types
+//! ([`OcpDims`], [`OcpQp`], [`OcpQpSol`]), the structure-exploiting [`RiccatiIpm`], a
+//! [`ClarabelBackend`](crate::clarabel_backend::ClarabelBackend) for validation (feature
+//! `clarabel`), and the `ocp-qp-json/1` file format (feature `json`). Knows nothing about wrists.
+//!
+//! With default features off the crate is `#![no_std]` + `alloc` (+ `libm`).
+
+#![cfg_attr(not(feature = "std"), no_std)]
+
+extern crate alloc;
+
+#[cfg(feature = "clarabel")]
+pub mod clarabel_backend;
+mod dense;
+mod error;
+mod ipm;
+mod problem;
+mod settings;
+mod solution;
+
+pub use error::OcpError;
+pub use ipm::RiccatiIpm;
+pub use problem::{OcpDims, OcpQp, SoftPenalty, Stage};
+pub use settings::IpmSettings;
+pub use solution::{OcpQpSol, SolveInfo, SolveStatus};

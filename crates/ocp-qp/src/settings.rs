@@ -1,0 +1,90 @@
+//! Settings of the interior-point solver: a plain struct with documented defaults, presets and
+//! `validate()`.
+
+use crate::error::OcpError;
+
+/// Settings of [`RiccatiIpm`](crate::RiccatiIpm).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IpmSettings {
+    /// Max-norm tolerance on the stationarity residual, relative to `1 +` the largest term it
+    /// is summed from (default 1e-8).
+    pub tol_stationarity: f64,
+    /// Max-norm tolerance on the dynamics and inequality residuals (default 1e-8).
+    pub tol_feasibility: f64,
+    /// Tolerance on the mean complementarity `mu` (default 1e-8).
+    pub tol_complementarity: f64,
+    /// Iteration limit (default 50).
+    pub max_iterations: usize,
+    /// Fraction of the distance to the boundary a step may take (default 0.995).
+    pub step_fraction: f64,
+    /// Start from the primal solution already in the solution struct (default false).
+    pub warm_start: bool,
+    /// Diagonal regularisation added to the Riccati input Hessians (default 1e-12).
+    pub regularization: f64,
+    /// Threshold of the primal-infeasibility certificate test (default 1e-7).
+    pub tol_infeasibility: f64,
+}
+
+impl Default for IpmSettings {
+    fn default() -> Self {
+        Self {
+            tol_stationarity: 1e-8,
+            tol_feasibility: 1e-8,
+            tol_complementarity: 1e-8,
+            max_iterations: 50,
+            step_fraction: 0.995,
+            warm_start: false,
+            regularization: 1e-12,
+            tol_infeasibility: 1e-7,
+        }
+    }
+}
+
+impl IpmSettings {
+    /// All tolerances 1e-6: the accuracy of the real-time MPC benchmarks.
+    pub fn realtime() -> Self {
+        Self {
+            tol_stationarity: 1e-6,
+            tol_feasibility: 1e-6,
+            tol_complementarity: 1e-6,
+            max_iterations: 30,
+            ..Self::default()
+        }
+    }
+
+    /// All tolerances 1e-9, 100 iterations: for reference solutions.
+    pub fn accurate() -> Self {
+        Self {
+            tol_stationarity: 1e-9,
+            tol_feasibility: 1e-9,
+            tol_complementarity: 1e-9,
+            max_iterations: 100,
+            ..Self::default()
+        }
+    }
+
+    /// Checks ranges: tolerances in (0, 1), at least one iteration, step fraction in (0, 1).
+    pub fn validate(&self) -> Result<(), OcpError> {
+        let tols = [
+            ("tol_stationarity", self.tol_stationarity),
+            ("tol_feasibility", self.tol_feasibility),
+            ("tol_complementarity", self.tol_complementarity),
+            ("tol_infeasibility", self.tol_infeasibility),
+        ];
+        for (name, v) in tols {
+            if !(v > 0.0 && v < 1.0) {
+                return Err(OcpError::Settings(alloc::format!("{name} = {v}: must be in (0, 1)")));
+            }
+        }
+        if self.max_iterations == 0 {
+            return Err(OcpError::Settings("max_iterations must be >= 1".into()));
+        }
+        if !(self.step_fraction > 0.0 && self.step_fraction < 1.0) {
+            return Err(OcpError::Settings(alloc::format!("step_fraction = {}: must be in (0, 1)", self.step_fraction)));
+        }
+        if !(self.regularization >= 0.0 && self.regularization < 1.0) {
+            return Err(OcpError::Settings(alloc::format!("regularization = {}: must be in [0, 1)", self.regularization)));
+        }
+        Ok(())
+    }
+}

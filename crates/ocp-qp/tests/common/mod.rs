@@ -1,0 +1,108 @@
+//! Random feasible OCP-QPs for the solver tests (deterministic from a seed).
+#![allow(dead_code)]
+
+use nalgebra::{DMatrix, DVector};
+use ocp_qp::{OcpDims, OcpQp, SoftPenalty};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// What to put into a random QP.
+#[derive(Debug, Clone, Copy)]
+pub struct Spec {
+    pub n: usize,
+    pub nx: usize,
+    pub nu: usize,
+    /// Bounds tight enough around a feasible trajectory that many are active.
+    pub active: bool,
+    /// Up to two general constraint rows per stage.
+    pub general: bool,
+    /// Some state bounds soft (and then possibly violated by the reference).
+    pub soft: bool,
+}
+
+fn mat(rng: &mut ChaCha8Rng, r: usize, c: usize, scale: f64) -> DMatrix<f64> {
+    DMatrix::from_fn(r, c, |_, _| rng.gen_range(-scale..scale))
+}
+
+fn vecr(rng: &mut ChaCha8Rng, n: usize, scale: f64) -> DVector<f64> {
+    DVector::from_fn(n, |_, _| rng.gen_range(-scale..scale))
+}
+
+/// A strictly convex QP, feasible by construction (a random trajectory satisfies every hard
+/// constraint).
+pub fn random_qp(spec: Spec, seed: u64) -> OcpQp {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let Spec { n, nx, nu, .. } = spec;
+    let mut dims = OcpDims::new(n, nx, nu).unwrap();
+    if spec.general {
+        for k in 0..=n {
+            dims = dims.with_general(k, rng.gen_range(0..=2)).unwrap();
+        }
+    }
+    let mut qp = OcpQp::new(dims.clone()).unwrap();
+    qp.x0 = vecr(&mut rng, nx, 1.0);
+    // Reference trajectory.
+    let mut xs = vec![qp.x0.clone()];
+    let mut us = Vec::new();
+    for k in 0..n {
+        let st = &mut qp.stages[k];
+        st.a = DMatrix::identity(nx, nx) + mat(&mut rng, nx, nx, 0.15);
+        st.b = mat(&mut rng, nx, nu, 1.0);
+        st.c = vecr(&mut rng, nx, 0.1);
+        let u = vecr(&mut rng, nu, 1.0);
+        let x = &st.a * &xs[k] + &st.b * &u + &st.c;
+        us.push(u);
+        xs.push(x);
+    }
+    let width = |rng: &mut ChaCha8Rng| if spec.active { rng.gen_range(0.01..0.3) } else { rng.gen_range(0.5..3.0) };
+    for k in 0..=n {
+        let nuk = dims.nu_at(k);
+        let ny = nx + nuk;
+        let l = mat(&mut rng, ny, ny, 1.0);
+        let h = l.transpose() * &l + DMatrix::identity(ny, ny) * 0.05;
+        let st = &mut qp.stages[k];
+        st.r_mat = h.view((0, 0), (nuk, nuk)).into_owned();
+        st.s_mat = h.view((0, nuk), (nuk, nx)).into_owned();
+        st.q_mat = h.view((nuk, nuk), (nx, nx)).into_owned();
+        st.q = vecr(&mut rng, nx, 2.0);
+        st.r = vecr(&mut rng, nuk, 2.0);
+        for j in 0..nuk {
+            if rng.gen_bool(0.7) {
+                st.lbu[j] = us[k][j] - width(&mut rng);
+            }
+            if rng.gen_bool(0.7) {
+                st.ubu[j] = us[k][j] + width(&mut rng);
+            }
+        }
+        for j in 0..nx {
+            let soft = spec.soft && k > 0 && rng.gen_bool(0.4);
+            // A soft bound may cut the reference (its violation is paid for).
+            let shift = if soft { rng.gen_range(-0.5..0.2) } else { 0.0 };
+            if rng.gen_bool(0.6) {
+                st.lbx[j] = xs[k][j] - width(&mut rng) - shift;
+            }
+            if rng.gen_bool(0.6) {
+                st.ubx[j] = xs[k][j] + width(&mut rng) + shift;
+            }
+            if st.lbx[j] > st.ubx[j] {
+                std::mem::swap(&mut st.lbx[j], &mut st.ubx[j]);
+            }
+            if soft {
+                st.soft[j] = Some(SoftPenalty { l1: rng.gen_range(0.5..20.0), l2: rng.gen_range(0.0..5.0) });
+            }
+        }
+        let ng = dims.ng[k];
+        st.cg = mat(&mut rng, ng, nx, 1.0);
+        st.dg = mat(&mut rng, ng, nuk, 1.0);
+        for i in 0..ng {
+            let mut v = st.cg.row(i).dot(&xs[k].transpose());
+            if nuk > 0 {
+                v += st.dg.row(i).dot(&us[k].transpose());
+            }
+            st.lg[i] = v - width(&mut rng);
+            st.ug[i] = v + width(&mut rng);
+        }
+    }
+    qp.validate().unwrap();
+    qp
+}
