@@ -59,7 +59,7 @@ pub fn random_qp(spec: Spec, seed: u64) -> OcpQp {
         let nuk = dims.nu_at(k);
         let ny = nx + nuk;
         let l = mat(&mut rng, ny, ny, 1.0);
-        let h = l.transpose() * &l + DMatrix::identity(ny, ny) * 0.05;
+        let h = l.transpose() * &l + DMatrix::identity(ny, ny) * 0.1;
         let st = &mut qp.stages[k];
         st.r_mat = h.view((0, 0), (nuk, nuk)).into_owned();
         st.s_mat = h.view((0, nuk), (nuk, nx)).into_owned();
