@@ -54,29 +54,35 @@ pub fn chol_solve_vec(l: &DMatrix<f64>, n: usize, b: &mut DVector<f64>) {
     }
 }
 
-/// Solves `L^T X = B` in place (back substitution), `B` is `n x m`.
-pub fn lt_solve_mat(l: &DMatrix<f64>, n: usize, b: &mut DMatrix<f64>) {
-    for c in 0..b.ncols() {
-        for i in (0..n).rev() {
-            let mut s = b[(i, c)];
-            for k in i + 1..n {
-                s -= l[(k, i)] * b[(k, c)];
+/// `c = a b` (nalgebra's own `gemm` packs through a heap buffer for `f64`).
+pub fn mul_into(c: &mut DMatrix<f64>, a: &DMatrix<f64>, b: &DMatrix<f64>) {
+    for j in 0..b.ncols() {
+        for i in 0..a.nrows() {
+            let mut s = 0.0;
+            for k in 0..a.ncols() {
+                s += a[(i, k)] * b[(k, j)];
             }
-            b[(i, c)] = s / l[(i, i)];
+            c[(i, j)] = s;
         }
     }
 }
 
-/// Solves `L L^T X = B` in place, column by column (`B` is `n x m`).
-pub fn chol_solve_mat(l: &DMatrix<f64>, n: usize, b: &mut DMatrix<f64>) {
-    for c in 0..b.ncols() {
-        for i in 0..n {
-            let mut s = b[(i, c)];
-            for k in 0..i {
-                s -= l[(i, k)] * b[(k, c)];
+/// `c[r0 + i, c0 + j] += (a^T b)[i, j]`.
+pub fn add_atb(c: &mut DMatrix<f64>, r0: usize, c0: usize, a: &DMatrix<f64>, b: &DMatrix<f64>) {
+    for j in 0..b.ncols() {
+        for i in 0..a.ncols() {
+            let mut s = 0.0;
+            for k in 0..a.nrows() {
+                s += a[(k, i)] * b[(k, j)];
             }
-            b[(i, c)] = s / l[(i, i)];
+            c[(r0 + i, c0 + j)] += s;
         }
+    }
+}
+
+/// Solves `L^T X = B` in place (back substitution), `B` is `n x m`.
+pub fn lt_solve_mat(l: &DMatrix<f64>, n: usize, b: &mut DMatrix<f64>) {
+    for c in 0..b.ncols() {
         for i in (0..n).rev() {
             let mut s = b[(i, c)];
             for k in i + 1..n {
@@ -100,10 +106,18 @@ mod tests {
         let rhs = b.clone();
         chol_solve_vec(&l, 3, &mut b);
         assert!((&a * &b - rhs).amax() < 1e-14);
+        // L^T X = M by back substitution.
         let mut m = DMatrix::from_row_slice(3, 2, &[1.0, 0.0, 0.0, 1.0, 2.0, 3.0]);
         let m0 = m.clone();
-        chol_solve_mat(&l, 3, &mut m);
-        assert!((&a * &m - m0).amax() < 1e-14);
+        lt_solve_mat(&l, 3, &mut m);
+        assert!((l.lower_triangle().transpose() * &m - m0).amax() < 1e-14);
+        let (x, y) = (DMatrix::from_fn(3, 2, |i, j| (i + 2 * j) as f64), DMatrix::from_fn(2, 4, |i, j| (i * j) as f64 - 1.0));
+        let mut c = DMatrix::zeros(3, 4);
+        mul_into(&mut c, &x, &y);
+        assert!((&c - &x * &y).amax() < 1e-14);
+        let mut d = DMatrix::from_element(5, 6, 1.0);
+        add_atb(&mut d, 1, 2, &x, &x);
+        assert!((d.view((1, 2), (2, 2)) - (x.transpose() * &x).add_scalar(1.0)).amax() < 1e-14);
         let mut bad = DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 1.0]);
         assert!(!cholesky(&mut bad, 2, 0.0));
         // A singular PSD matrix is factored with a regularised pivot.

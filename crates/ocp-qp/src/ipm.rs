@@ -21,7 +21,7 @@
 //! only repeat the vector pass. Primal infeasibility is detected by a Farkas certificate test
 //! on the normalised multipliers; unboundedness by diverging iterates.
 
-use crate::dense::{chol_solve_vec, cholesky, lt_solve_mat};
+use crate::dense::{add_atb, chol_solve_vec, cholesky, lt_solve_mat, mul_into};
 use crate::error::OcpError;
 use crate::problem::{OcpDims, OcpQp, SoftPenalty};
 use crate::settings::IpmSettings;
@@ -536,13 +536,13 @@ impl RiccatiIpm {
             // The stage block [R_bar S_bar; S_bar' Q_bar] = hess + [B A]' P+ [B A], factored
             // whole: its Schur complement P = Q_bar - S_bar' R_bar^-1 S_bar comes out as
             // L22 L22' and stays positive semi-definite even when the weights are huge.
-            cur.pb.gemm(1.0, &next.pmat, &st.b, 0.0);
-            cur.pa.gemm(1.0, &next.pmat, &st.a, 0.0);
+            mul_into(&mut cur.pb, &next.pmat, &st.b);
+            mul_into(&mut cur.pa, &next.pmat, &st.a);
             cur.blk.copy_from(&cur.hess);
-            cur.blk.view_mut((0, 0), (nu, nu)).gemm_tr(1.0, &st.b, &cur.pb, 1.0);
+            add_atb(&mut cur.blk, 0, 0, &st.b, &cur.pb);
             // The factorisation reads the lower triangle: S_bar' = S' + A' P+ B.
-            cur.blk.view_mut((nu, 0), (nx, nu)).gemm_tr(1.0, &st.a, &cur.pb, 1.0);
-            cur.blk.view_mut((nu, nu), (nx, nx)).gemm_tr(1.0, &st.a, &cur.pa, 1.0);
+            add_atb(&mut cur.blk, nu, 0, &st.a, &cur.pb);
+            add_atb(&mut cur.blk, nu, nu, &st.a, &cur.pa);
             if !cholesky(&mut cur.blk, nu + nx, reg) {
                 return false;
             }
