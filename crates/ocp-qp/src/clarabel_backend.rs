@@ -10,7 +10,9 @@ use crate::error::OcpError;
 use crate::problem::OcpQp;
 use crate::solution::{OcpQpSol, SolveInfo, SolveStatus};
 use clarabel::algebra::CscMatrix;
-use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+use clarabel::solver::{
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
 use nalgebra::DVector;
 
 /// Settings of the Clarabel backend.
@@ -39,7 +41,11 @@ struct Triplets {
 
 impl Triplets {
     fn new() -> Self {
-        Self { i: Vec::new(), j: Vec::new(), v: Vec::new() }
+        Self {
+            i: Vec::new(),
+            j: Vec::new(),
+            v: Vec::new(),
+        }
     }
     fn push(&mut self, i: usize, j: usize, v: f64) {
         if v != 0.0 {
@@ -63,7 +69,8 @@ impl ClarabelBackend {
         for st in qp.stages.iter().skip(1) {
             for (i, p) in st.soft.iter().enumerate() {
                 if p.is_some() {
-                    n_slack += usize::from(st.lbx[i].is_finite()) + usize::from(st.ubx[i].is_finite());
+                    n_slack +=
+                        usize::from(st.lbx[i].is_finite()) + usize::from(st.ubx[i].is_finite());
                 }
             }
         }
@@ -197,7 +204,10 @@ impl ClarabelBackend {
         b.extend(b_in);
         let pm = CscMatrix::new_from_triplets(nz, nz, p.i, p.j, p.v);
         let am = CscMatrix::new_from_triplets(m_eq + m_in, nz, ai, aj, av);
-        let cones = [SupportedConeT::ZeroConeT(m_eq), SupportedConeT::NonnegativeConeT(m_in)];
+        let cones = [
+            SupportedConeT::ZeroConeT(m_eq),
+            SupportedConeT::NonnegativeConeT(m_in),
+        ];
         let settings = DefaultSettingsBuilder::default()
             .verbose(false)
             .max_iter(self.max_iterations)
@@ -213,8 +223,12 @@ impl ClarabelBackend {
         let s = &solver.solution;
         let status = match s.status {
             SolverStatus::Solved | SolverStatus::AlmostSolved => SolveStatus::Solved,
-            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => SolveStatus::PrimalInfeasible,
-            SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => SolveStatus::DualInfeasible,
+            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+                SolveStatus::PrimalInfeasible
+            }
+            SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => {
+                SolveStatus::DualInfeasible
+            }
             SolverStatus::MaxIterations | SolverStatus::MaxTime => SolveStatus::MaxIterations,
             _ => SolveStatus::NumericalError,
         };

@@ -111,7 +111,10 @@ mod tests {
         let m0 = m.clone();
         lt_solve_mat(&l, 3, &mut m);
         assert!((l.lower_triangle().transpose() * &m - m0).amax() < 1e-14);
-        let (x, y) = (DMatrix::from_fn(3, 2, |i, j| (i + 2 * j) as f64), DMatrix::from_fn(2, 4, |i, j| (i * j) as f64 - 1.0));
+        let (x, y) = (
+            DMatrix::from_fn(3, 2, |i, j| (i + 2 * j) as f64),
+            DMatrix::from_fn(2, 4, |i, j| (i * j) as f64 - 1.0),
+        );
         let mut c = DMatrix::zeros(3, 4);
         mul_into(&mut c, &x, &y);
         assert!((&c - &x * &y).amax() < 1e-14);

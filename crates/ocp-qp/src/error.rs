@@ -26,7 +26,9 @@ impl fmt::Display for OcpError {
             OcpError::Data(s) => write!(f, "invalid data: {s}"),
             OcpError::Settings(s) => write!(f, "invalid settings: {s}"),
             OcpError::Format(s) => write!(f, "invalid QP file: {s}"),
-            OcpError::DimsMismatch => write!(f, "the problem's dimensions differ from the solver's"),
+            OcpError::DimsMismatch => {
+                write!(f, "the problem's dimensions differ from the solver's")
+            }
         }
     }
 }

@@ -156,7 +156,6 @@ impl StageWork {
             tmp_nx: DVector::zeros(nx),
         }
     }
-
 }
 
 /// `a'v` of row `r` for a stage vector `v = [u; x]` (`g` = the stage's `[D C]`).
@@ -185,7 +184,9 @@ fn fixed_x0_part(w: &StageWork, row: &Row) -> f64 {
     match row.kind {
         RowKind::Var(j) if j >= nu => row.sign * w.y[j],
         RowKind::Var(_) => 0.0,
-        RowKind::General(i) => row.sign * (0..nx).map(|j| w.g[(i, nu + j)] * w.y[nu + j]).sum::<f64>(),
+        RowKind::General(i) => {
+            row.sign * (0..nx).map(|j| w.g[(i, nu + j)] * w.y[nu + j]).sum::<f64>()
+        }
     }
 }
 
@@ -198,7 +199,9 @@ pub struct RiccatiIpm {
 }
 
 fn max_step(v: &[f64], dv: &[f64], alpha: f64) -> f64 {
-    v.iter().zip(dv).fold(alpha, |a, (&x, &d)| if d < 0.0 { a.min(-x / d) } else { a })
+    v.iter()
+        .zip(dv)
+        .fold(alpha, |a, (&x, &d)| if d < 0.0 { a.min(-x / d) } else { a })
 }
 
 impl RiccatiIpm {
@@ -233,10 +236,16 @@ impl RiccatiIpm {
     pub fn solve(&mut self, qp: &OcpQp, sol: &mut OcpQpSol) -> Result<SolveInfo, OcpError> {
         #[cfg(feature = "std")]
         let start = std::time::Instant::now();
-        if qp.dims != self.dims || sol.x.len() != self.dims.n + 1 || sol.u.len() != self.dims.n || sol.pi.len() != self.dims.n {
+        if qp.dims != self.dims
+            || sol.x.len() != self.dims.n + 1
+            || sol.u.len() != self.dims.n
+            || sol.pi.len() != self.dims.n
+        {
             return Err(OcpError::DimsMismatch);
         }
-        if sol.x.iter().any(|v| v.len() != self.dims.nx) || sol.u.iter().any(|v| v.len() != self.dims.nu) {
+        if sol.x.iter().any(|v| v.len() != self.dims.nx)
+            || sol.u.iter().any(|v| v.len() != self.dims.nu)
+        {
             return Err(OcpError::DimsMismatch);
         }
         self.setup(qp, sol);
@@ -262,7 +271,12 @@ impl RiccatiIpm {
             for j in 0..nu {
                 for (sign, b) in [(-1.0, -st.lbu[j]), (1.0, st.ubu[j])] {
                     if b.is_finite() {
-                        w.rows.push(Row { kind: RowKind::Var(j), sign, bound: b, soft: None });
+                        w.rows.push(Row {
+                            kind: RowKind::Var(j),
+                            sign,
+                            bound: b,
+                            soft: None,
+                        });
                     }
                 }
             }
@@ -270,7 +284,12 @@ impl RiccatiIpm {
                 for j in 0..nx {
                     for (sign, b) in [(-1.0, -st.lbx[j]), (1.0, st.ubx[j])] {
                         if b.is_finite() {
-                            w.rows.push(Row { kind: RowKind::Var(nu + j), sign, bound: b, soft: st.soft[j] });
+                            w.rows.push(Row {
+                                kind: RowKind::Var(nu + j),
+                                sign,
+                                bound: b,
+                                soft: st.soft[j],
+                            });
                         }
                     }
                 }
@@ -285,7 +304,12 @@ impl RiccatiIpm {
                 }
                 for (sign, b) in [(-1.0, -st.lg[i]), (1.0, st.ug[i])] {
                     if b.is_finite() {
-                        w.rows.push(Row { kind: RowKind::General(i), sign, bound: b, soft: None });
+                        w.rows.push(Row {
+                            kind: RowKind::General(i),
+                            sign,
+                            bound: b,
+                            soft: None,
+                        });
                     }
                 }
             }
@@ -438,7 +462,7 @@ impl RiccatiIpm {
             }
             scale = scale.max(w.pi.amax());
         }
-        if !(scale > 1.0) {
+        if scale.is_nan() || scale <= 1.0 {
             return false;
         }
         let tol = self.settings.tol_infeasibility * scale;
@@ -747,7 +771,8 @@ impl RiccatiIpm {
                     comp += (w.lam[r] + alpha_aff * w.dlam[r]) * (w.t[r] + alpha_aff * w.dt[r]);
                     m += 1;
                     if w.rows[r].soft.is_some() {
-                        comp += (w.lam_s[r] + alpha_aff * w.dlam_s[r]) * (w.s[r] + alpha_aff * w.ds[r]);
+                        comp +=
+                            (w.lam_s[r] + alpha_aff * w.dlam_s[r]) * (w.s[r] + alpha_aff * w.ds[r]);
                         m += 1;
                     }
                     w.dt_aff[r] = w.dt[r];
@@ -773,7 +798,7 @@ impl RiccatiIpm {
             }
             self.direction(qp);
             let alpha = (s.step_fraction * self.step_length()).min(1.0);
-            if !(alpha > 0.0) {
+            if alpha.is_nan() || alpha <= 0.0 {
                 info.status = SolveStatus::NumericalError;
                 return info;
             }
@@ -839,4 +864,3 @@ impl RiccatiIpm {
         j
     }
 }
-

@@ -16,6 +16,8 @@ pub mod clarabel_backend;
 mod dense;
 mod error;
 mod ipm;
+#[cfg(feature = "json")]
+pub mod json;
 mod problem;
 mod settings;
 mod solution;

@@ -42,7 +42,10 @@ impl OcpDims {
     /// Sets the number of general constraint rows of stage `k`.
     pub fn with_general(mut self, k: usize, ng: usize) -> Result<Self, OcpError> {
         if k > self.n {
-            return Err(OcpError::Dimension(alloc::format!("stage {k} > N = {}", self.n)));
+            return Err(OcpError::Dimension(alloc::format!(
+                "stage {k} > N = {}",
+                self.n
+            )));
         }
         self.ng[k] = ng;
         Ok(self)
@@ -163,7 +166,13 @@ pub struct OcpQp {
     pub stages: Vec<Stage>,
 }
 
-fn check_shape(what: &str, k: usize, m: &DMatrix<f64>, rows: usize, cols: usize) -> Result<(), OcpError> {
+fn check_shape(
+    what: &str,
+    k: usize,
+    m: &DMatrix<f64>,
+    rows: usize,
+    cols: usize,
+) -> Result<(), OcpError> {
     if m.nrows() != rows || m.ncols() != cols {
         return Err(OcpError::Dimension(alloc::format!(
             "stage {k}: {what} is {}x{}, expected {rows}x{cols}",
@@ -172,7 +181,9 @@ fn check_shape(what: &str, k: usize, m: &DMatrix<f64>, rows: usize, cols: usize)
         )));
     }
     if m.iter().any(|v| !v.is_finite()) {
-        return Err(OcpError::Data(alloc::format!("stage {k}: {what} has a non-finite entry")));
+        return Err(OcpError::Data(alloc::format!(
+            "stage {k}: {what} has a non-finite entry"
+        )));
     }
     Ok(())
 }
@@ -187,7 +198,13 @@ fn check_len(what: &str, k: usize, v: &DVector<f64>, len: usize) -> Result<(), O
     Ok(())
 }
 
-fn check_bounds(what: &str, k: usize, lo: &DVector<f64>, hi: &DVector<f64>, len: usize) -> Result<(), OcpError> {
+fn check_bounds(
+    what: &str,
+    k: usize,
+    lo: &DVector<f64>,
+    hi: &DVector<f64>,
+    len: usize,
+) -> Result<(), OcpError> {
     check_len(what, k, lo, len)?;
     check_len(what, k, hi, len)?;
     for i in 0..len {
@@ -247,7 +264,9 @@ impl OcpQp {
             check_len("r", k, &st.r, nu)?;
             for v in [&st.c, &st.q, &st.r] {
                 if v.iter().any(|x| !x.is_finite()) {
-                    return Err(OcpError::Data(alloc::format!("stage {k}: a vector (c, q or r) has a non-finite entry")));
+                    return Err(OcpError::Data(alloc::format!(
+                        "stage {k}: a vector (c, q or r) has a non-finite entry"
+                    )));
                 }
             }
             check_bounds("u", k, &st.lbu, &st.ubu, nu)?;
@@ -256,15 +275,25 @@ impl OcpQp {
             for (what, m) in [("Q", &st.q_mat), ("R", &st.r_mat)] {
                 let scale = m.amax().max(1.0);
                 if (m - m.transpose()).amax() > 1e-12 * scale {
-                    return Err(OcpError::Data(alloc::format!("stage {k}: {what} is not symmetric")));
+                    return Err(OcpError::Data(alloc::format!(
+                        "stage {k}: {what} is not symmetric"
+                    )));
                 }
             }
             if st.soft.len() != nx {
-                return Err(OcpError::Dimension(alloc::format!("stage {k}: soft has {} entries, expected {nx}", st.soft.len())));
+                return Err(OcpError::Dimension(alloc::format!(
+                    "stage {k}: soft has {} entries, expected {nx}",
+                    st.soft.len()
+                )));
             }
             for (i, p) in st.soft.iter().enumerate() {
                 if let Some(p) = p {
-                    if !(p.l1.is_finite() && p.l2.is_finite() && p.l1 >= 0.0 && p.l2 >= 0.0 && p.l1 + p.l2 > 0.0) {
+                    if !(p.l1.is_finite()
+                        && p.l2.is_finite()
+                        && p.l1 >= 0.0
+                        && p.l2 >= 0.0
+                        && p.l1 + p.l2 > 0.0)
+                    {
                         return Err(OcpError::Data(alloc::format!(
                             "stage {k}: soft penalty of x[{i}] must be finite, >= 0 and not both zero"
                         )));

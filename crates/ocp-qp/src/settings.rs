@@ -73,17 +73,25 @@ impl IpmSettings {
         ];
         for (name, v) in tols {
             if !(v > 0.0 && v < 1.0) {
-                return Err(OcpError::Settings(alloc::format!("{name} = {v}: must be in (0, 1)")));
+                return Err(OcpError::Settings(alloc::format!(
+                    "{name} = {v}: must be in (0, 1)"
+                )));
             }
         }
         if self.max_iterations == 0 {
             return Err(OcpError::Settings("max_iterations must be >= 1".into()));
         }
         if !(self.step_fraction > 0.0 && self.step_fraction < 1.0) {
-            return Err(OcpError::Settings(alloc::format!("step_fraction = {}: must be in (0, 1)", self.step_fraction)));
+            return Err(OcpError::Settings(alloc::format!(
+                "step_fraction = {}: must be in (0, 1)",
+                self.step_fraction
+            )));
         }
         if !(self.regularization >= 0.0 && self.regularization < 1.0) {
-            return Err(OcpError::Settings(alloc::format!("regularization = {}: must be in [0, 1)", self.regularization)));
+            return Err(OcpError::Settings(alloc::format!(
+                "regularization = {}: must be in [0, 1)",
+                self.regularization
+            )));
         }
         Ok(())
     }

@@ -45,8 +45,22 @@ static GLOBAL: Counting = Counting;
 #[test]
 fn solve_allocates_nothing() {
     for (k, spec) in [
-        Spec { n: 20, nx: 4, nu: 2, active: true, general: true, soft: true },
-        Spec { n: 7, nx: 6, nu: 3, active: false, general: true, soft: false },
+        Spec {
+            n: 20,
+            nx: 4,
+            nu: 2,
+            active: true,
+            general: true,
+            soft: true,
+        },
+        Spec {
+            n: 7,
+            nx: 6,
+            nu: 3,
+            active: false,
+            general: true,
+            soft: false,
+        },
     ]
     .into_iter()
     .enumerate()
@@ -62,10 +76,22 @@ fn solve_allocates_nothing() {
         let _ = OcpQpSol::new(&qp.dims);
         assert!(allocations() > probe);
         assert_eq!(info.status, SolveStatus::Solved);
-        assert!(info.iterations > 3, "the test must exercise real iterations");
-        assert_eq!(after - before, 0, "solve allocated {} times", after - before);
+        assert!(
+            info.iterations > 3,
+            "the test must exercise real iterations"
+        );
+        assert_eq!(
+            after - before,
+            0,
+            "solve allocated {} times",
+            after - before
+        );
         // A warm-started re-solve allocates nothing either.
-        ipm.set_settings(IpmSettings { warm_start: true, ..IpmSettings::default() }).unwrap();
+        ipm.set_settings(IpmSettings {
+            warm_start: true,
+            ..IpmSettings::default()
+        })
+        .unwrap();
         let before = allocations();
         ipm.solve(&qp, &mut sol).unwrap();
         assert_eq!(allocations() - before, 0);

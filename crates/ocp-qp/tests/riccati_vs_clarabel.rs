@@ -9,25 +9,61 @@ use ocp_qp::{IpmSettings, OcpQpSol, RiccatiIpm, SolveStatus};
 use proptest::prelude::*;
 
 fn max_diff(a: &[DVector<f64>], b: &[DVector<f64>]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| (x - y).amax()).fold(0.0, f64::max)
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).amax())
+        .fold(0.0, f64::max)
 }
 
 fn compare(spec: Spec, seed: u64) -> Result<(), TestCaseError> {
     let qp = random_qp(spec, seed);
     // Tight tolerances: an interior point's distance to the optimum scales with the remaining
     // complementarity, and the comparison is on the solution itself.
-    let tight = IpmSettings { tol_stationarity: 1e-10, tol_feasibility: 1e-10, tol_complementarity: 1e-11, ..IpmSettings::accurate() };
+    let tight = IpmSettings {
+        tol_stationarity: 1e-10,
+        tol_feasibility: 1e-10,
+        tol_complementarity: 1e-11,
+        ..IpmSettings::accurate()
+    };
     let mut ipm = RiccatiIpm::new(&qp.dims, tight).unwrap();
     let mut sol = OcpQpSol::new(&qp.dims);
     let info = ipm.solve(&qp, &mut sol).unwrap();
-    let (ref_sol, ref_info) = ClarabelBackend { tolerance: 1e-12, max_iterations: 500 }.solve(&qp).unwrap();
-    prop_assert_eq!(ref_info.status, SolveStatus::Solved, "clarabel: {:?}", ref_info);
-    prop_assert_eq!(info.status, SolveStatus::Solved, "riccati: {:?} spec {:?} seed {}", info, spec, seed);
+    let (ref_sol, ref_info) = ClarabelBackend {
+        tolerance: 1e-12,
+        max_iterations: 500,
+    }
+    .solve(&qp)
+    .unwrap();
+    prop_assert_eq!(
+        ref_info.status,
+        SolveStatus::Solved,
+        "clarabel: {:?}",
+        ref_info
+    );
+    prop_assert_eq!(
+        info.status,
+        SolveStatus::Solved,
+        "riccati: {:?} spec {:?} seed {}",
+        info,
+        spec,
+        seed
+    );
     let gap = (info.objective - ref_info.objective).abs() / ref_info.objective.abs().max(1.0);
     let dx = max_diff(&sol.x, &ref_sol.x);
     let du = max_diff(&sol.u, &ref_sol.u);
-    prop_assert!(gap < 1e-6, "objective gap {:e} ({} vs {})", gap, info.objective, ref_info.objective);
-    prop_assert!(dx < 1e-6 && du < 1e-6, "|x - x*| = {:e}, |u - u*| = {:e}", dx, du);
+    prop_assert!(
+        gap < 1e-6,
+        "objective gap {:e} ({} vs {})",
+        gap,
+        info.objective,
+        ref_info.objective
+    );
+    prop_assert!(
+        dx < 1e-6 && du < 1e-6,
+        "|x - x*| = {:e}, |u - u*| = {:e}",
+        dx,
+        du
+    );
     let recomputed = qp.objective(&sol.x, &sol.u);
     prop_assert!((recomputed - info.objective).abs() < 1e-8 * recomputed.abs().max(1.0));
     Ok(())
@@ -49,7 +85,14 @@ proptest! {
 /// The unconstrained QP's KKT system, assembled densely and solved by LU.
 #[test]
 fn unconstrained_case_matches_a_dense_kkt_solve() {
-    let spec = Spec { n: 6, nx: 3, nu: 2, active: false, general: false, soft: false };
+    let spec = Spec {
+        n: 6,
+        nx: 3,
+        nu: 2,
+        active: false,
+        general: false,
+        soft: false,
+    };
     let mut qp = random_qp(spec, 7);
     for st in qp.stages.iter_mut() {
         st.lbu.fill(f64::NEG_INFINITY);
@@ -79,7 +122,8 @@ fn unconstrained_case_matches_a_dense_kkt_solve() {
             } else {
                 let xo = x_at(s);
                 k.view_mut((uo, xo), (nu, nx)).copy_from(&st.s_mat);
-                k.view_mut((xo, uo), (nx, nu)).copy_from(&st.s_mat.transpose());
+                k.view_mut((xo, uo), (nx, nu))
+                    .copy_from(&st.s_mat.transpose());
             }
         }
         if s > 0 {
@@ -100,14 +144,16 @@ fn unconstrained_case_matches_a_dense_kkt_solve() {
         }
         let mb = -&st.b;
         k.view_mut((row, u_at(s)), (nx, nu)).copy_from(&mb);
-        k.view_mut((u_at(s), row), (nu, nx)).copy_from(&mb.transpose());
+        k.view_mut((u_at(s), row), (nu, nx))
+            .copy_from(&mb.transpose());
         let mut c = st.c.clone();
         if s == 0 {
             c += &st.a * &qp.x0;
         } else {
             let ma = -&st.a;
             k.view_mut((row, x_at(s)), (nx, nx)).copy_from(&ma);
-            k.view_mut((x_at(s), row), (nx, nx)).copy_from(&ma.transpose());
+            k.view_mut((x_at(s), row), (nx, nx))
+                .copy_from(&ma.transpose());
         }
         rhs.rows_mut(row, nx).copy_from(&c);
     }
@@ -116,7 +162,11 @@ fn unconstrained_case_matches_a_dense_kkt_solve() {
     let mut sol = OcpQpSol::new(&qp.dims);
     let info = ipm.solve(&qp, &mut sol).unwrap();
     assert_eq!(info.status, SolveStatus::Solved);
-    assert!(info.iterations <= 2, "an unconstrained QP takes one Newton step ({} iterations)", info.iterations);
+    assert!(
+        info.iterations <= 2,
+        "an unconstrained QP takes one Newton step ({} iterations)",
+        info.iterations
+    );
     for s in 0..n {
         assert!((sol.u[s].clone() - z.rows(u_at(s), nu)).amax() < 1e-9);
         assert!((sol.x[s + 1].clone() - z.rows(x_at(s + 1), nx)).amax() < 1e-9);
@@ -128,7 +178,14 @@ fn unconstrained_case_matches_a_dense_kkt_solve() {
 #[test]
 fn infeasible_qp_is_reported_by_both_solvers() {
     // u_0 in [1, 2] but the dynamics force x_1 = u_0 while x_1 <= 0.
-    let spec = Spec { n: 3, nx: 2, nu: 1, active: false, general: false, soft: false };
+    let spec = Spec {
+        n: 3,
+        nx: 2,
+        nu: 1,
+        active: false,
+        general: false,
+        soft: false,
+    };
     let mut qp = random_qp(spec, 3);
     for st in qp.stages.iter_mut() {
         st.lbx.fill(f64::NEG_INFINITY);

@@ -54,7 +54,13 @@ pub fn random_qp(spec: Spec, seed: u64) -> OcpQp {
         us.push(u);
         xs.push(x);
     }
-    let width = |rng: &mut ChaCha8Rng| if spec.active { rng.gen_range(0.01..0.3) } else { rng.gen_range(0.5..3.0) };
+    let width = |rng: &mut ChaCha8Rng| {
+        if spec.active {
+            rng.gen_range(0.01..0.3)
+        } else {
+            rng.gen_range(0.5..3.0)
+        }
+    };
     for k in 0..=n {
         let nuk = dims.nu_at(k);
         let ny = nx + nuk;
@@ -88,7 +94,10 @@ pub fn random_qp(spec: Spec, seed: u64) -> OcpQp {
                 std::mem::swap(&mut st.lbx[j], &mut st.ubx[j]);
             }
             if soft {
-                st.soft[j] = Some(SoftPenalty { l1: rng.gen_range(0.5..20.0), l2: rng.gen_range(0.0..5.0) });
+                st.soft[j] = Some(SoftPenalty {
+                    l1: rng.gen_range(0.5..20.0),
+                    l2: rng.gen_range(0.0..5.0),
+                });
             }
         }
         let ng = dims.ng[k];
@@ -106,3 +115,5 @@ pub fn random_qp(spec: Spec, seed: u64) -> OcpQp {
     qp.validate().unwrap();
     qp
 }
+
+pub mod paper;
