@@ -5,6 +5,7 @@
 mod args;
 mod draw;
 mod model_cmd;
+mod qp_cmd;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -22,12 +23,16 @@ enum Command {
     /// Inspect a wrist model: evaluate it at a state, or print a summary.
     #[command(subcommand)]
     Model(model_cmd::ModelCommand),
+    /// Solve or time optimal-control QP files (ocp-qp-json/1).
+    #[command(subcommand)]
+    Qp(qp_cmd::QpCommand),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Model(cmd) => model_cmd::run(cmd),
+        Command::Qp(cmd) => qp_cmd::run(cmd),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -54,6 +54,31 @@ pub fn chol_solve_vec(l: &DMatrix<f64>, n: usize, b: &mut DVector<f64>) {
     }
 }
 
+/// `y += A x` on slices (`A` column-major, `y.len()` rows, `x.len()` columns). Hand-written:
+/// at these sizes nalgebra's view and dispatch overhead dominates the arithmetic.
+#[inline]
+pub fn gemv_acc(y: &mut [f64], a: &DMatrix<f64>, x: &[f64]) {
+    let m = y.len();
+    let data = a.as_slice();
+    for (j, &xj) in x.iter().enumerate() {
+        let col = &data[j * m..(j + 1) * m];
+        for (yi, &aij) in y.iter_mut().zip(col) {
+            *yi += aij * xj;
+        }
+    }
+}
+
+/// `y += A^T x` on slices (`A` has `x.len()` rows and `y.len()` columns, column-major).
+#[inline]
+pub fn gemv_t_acc(y: &mut [f64], a: &DMatrix<f64>, x: &[f64]) {
+    let m = x.len();
+    let data = a.as_slice();
+    for (j, yj) in y.iter_mut().enumerate() {
+        let col = &data[j * m..(j + 1) * m];
+        *yj += col.iter().zip(x).map(|(a, b)| a * b).sum::<f64>();
+    }
+}
+
 /// `c = a b` (nalgebra's own `gemm` packs through a heap buffer for `f64`).
 pub fn mul_into(c: &mut DMatrix<f64>, a: &DMatrix<f64>, b: &DMatrix<f64>) {
     for j in 0..b.ncols() {

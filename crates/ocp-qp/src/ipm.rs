@@ -21,7 +21,9 @@
 //! only repeat the vector pass. Primal infeasibility is detected by a Farkas certificate test
 //! on the normalised multipliers; unboundedness by diverging iterates.
 
-use crate::dense::{add_atb, chol_solve_vec, cholesky, lt_solve_mat, mul_into};
+use crate::dense::{
+    add_atb, chol_solve_vec, cholesky, gemv_acc, gemv_t_acc, lt_solve_mat, mul_into,
+};
 use crate::error::OcpError;
 use crate::problem::{OcpDims, OcpQp, SoftPenalty};
 use crate::settings::IpmSettings;
@@ -98,7 +100,6 @@ struct StageWork {
     blk: DMatrix<f64>,
     pe: DVector<f64>,
     rbar: DVector<f64>,
-    tmp_nx: DVector<f64>,
 }
 
 impl StageWork {
@@ -153,7 +154,6 @@ impl StageWork {
             blk: DMatrix::zeros(ny, ny),
             pe: DVector::zeros(nx),
             rbar: DVector::zeros(nu),
-            tmp_nx: DVector::zeros(nx),
         }
     }
 }
@@ -337,10 +337,10 @@ impl RiccatiIpm {
                     cur.y[j] = 0.0;
                 }
                 let st = &qp.stages[k];
-                let x = cur.y.rows(nu, cur.nx);
-                let mut xn = next.y.rows_mut(next.nu, next.nx);
-                xn.copy_from(&st.c);
-                xn.gemv(1.0, &st.a, &x, 1.0);
+                let x = &cur.y.as_slice()[nu..];
+                let xn = &mut next.y.as_mut_slice()[next.nu..];
+                xn.copy_from_slice(st.c.as_slice());
+                gemv_acc(xn, &st.a, x);
                 cur.pi.fill(0.0);
             }
         }
@@ -375,21 +375,17 @@ impl RiccatiIpm {
         for k in 0..=n {
             let st = &qp.stages[k];
             let w = &mut self.work[k];
-            let (nu, nx) = (w.nu, w.nx);
+            let nu = w.nu;
             // H y + g with H = [R S; S' Q], y = [u; x].
             {
-                let (u, x) = (w.y.rows(0, nu), w.y.rows(nu, nx));
-                let mut hu = w.hyg.rows_mut(0, nu);
-                hu.copy_from(&st.r);
-                hu.gemv(1.0, &st.r_mat, &u, 1.0);
-                hu.gemv(1.0, &st.s_mat, &x, 1.0);
-            }
-            {
-                let (u, x) = (w.y.rows(0, nu), w.y.rows(nu, nx));
-                let mut hx = w.hyg.rows_mut(nu, nx);
-                hx.copy_from(&st.q);
-                hx.gemv(1.0, &st.q_mat, &x, 1.0);
-                hx.gemv_tr(1.0, &st.s_mat, &u, 1.0);
+                let (u, x) = w.y.as_slice().split_at(nu);
+                let (hu, hx) = w.hyg.as_mut_slice().split_at_mut(nu);
+                hu.copy_from_slice(st.r.as_slice());
+                gemv_acc(hu, &st.r_mat, u);
+                gemv_acc(hu, &st.s_mat, x);
+                hx.copy_from_slice(st.q.as_slice());
+                gemv_acc(hx, &st.q_mat, x);
+                gemv_t_acc(hx, &st.s_mat, u);
             }
             w.glam.fill(0.0);
             for r in 0..w.rows.len() {
@@ -418,25 +414,23 @@ impl RiccatiIpm {
             let st = &qp.stages[k];
             let nu = cur.nu;
             {
-                let mut ru = cur.res.rows_mut(0, nu);
-                ru.gemv_tr(1.0, &st.b, &cur.pi, 1.0);
+                let pi = cur.pi.as_slice();
+                let (ru, rx) = cur.res.as_mut_slice().split_at_mut(nu);
+                gemv_t_acc(ru, &st.b, pi);
+                gemv_t_acc(rx, &st.a, pi);
+                for (r, p) in next.res.as_mut_slice()[next.nu..].iter_mut().zip(pi) {
+                    *r -= p;
+                }
             }
-            {
-                let nx = cur.nx;
-                let mut rx = cur.res.rows_mut(nu, nx);
-                rx.gemv_tr(1.0, &st.a, &cur.pi, 1.0);
+            let (u, x) = cur.y.as_slice().split_at(nu);
+            let e = cur.e.as_mut_slice();
+            e.copy_from_slice(st.c.as_slice());
+            gemv_acc(e, &st.a, x);
+            gemv_acc(e, &st.b, u);
+            for (ei, xn) in e.iter_mut().zip(&next.y.as_slice()[next.nu..]) {
+                *ei -= xn;
+                re = re.max(ei.abs());
             }
-            {
-                let (nnu, nnx) = (next.nu, next.nx);
-                let mut rxn = next.res.rows_mut(nnu, nnx);
-                rxn -= &cur.pi;
-            }
-            let (u, x) = (cur.y.rows(0, nu), cur.y.rows(nu, cur.nx));
-            cur.e.copy_from(&st.c);
-            cur.e.gemv(1.0, &st.a, &x, 1.0);
-            cur.e.gemv(1.0, &st.b, &u, 1.0);
-            cur.e -= next.y.rows(next.nu, next.nx);
-            re = re.max(cur.e.amax());
         }
         let mut scale: f64 = 1.0;
         for (k, w) in self.work.iter().enumerate() {
@@ -624,14 +618,18 @@ impl RiccatiIpm {
             let (lo, hi) = self.work.split_at_mut(k + 1);
             let (cur, next) = (&mut lo[k], &hi[0]);
             let st = &qp.stages[k];
-            let (nu, nx) = (cur.nu, cur.nx);
-            cur.pe.copy_from(&next.pvec);
-            cur.pe.gemv(1.0, &next.pmat, &cur.e, 1.0);
-            cur.rbar.copy_from(&cur.grad.rows(0, nu));
-            cur.rbar.gemv_tr(1.0, &st.b, &cur.pe, 1.0);
-            cur.pvec.copy_from(&cur.grad.rows(nu, nx));
-            cur.pvec.gemv_tr(1.0, &st.a, &cur.pe, 1.0);
-            cur.pvec.gemv_tr(1.0, &cur.kmat, &cur.rbar, 1.0);
+            let nu = cur.nu;
+            let pe = cur.pe.as_mut_slice();
+            pe.copy_from_slice(next.pvec.as_slice());
+            gemv_acc(pe, &next.pmat, cur.e.as_slice());
+            let (gu, gx) = cur.grad.as_slice().split_at(nu);
+            let rbar = cur.rbar.as_mut_slice();
+            rbar.copy_from_slice(gu);
+            gemv_t_acc(rbar, &st.b, pe);
+            let pvec = cur.pvec.as_mut_slice();
+            pvec.copy_from_slice(gx);
+            gemv_t_acc(pvec, &st.a, pe);
+            gemv_t_acc(pvec, &cur.kmat, rbar);
             cur.kff.copy_from(&cur.rbar);
             chol_solve_vec(&cur.rchol, nu, &mut cur.kff);
             cur.kff.neg_mut();
@@ -640,30 +638,23 @@ impl RiccatiIpm {
         {
             let w = &mut self.work[0];
             let nu = w.nu;
-            w.dy.rows_mut(nu, w.nx).fill(0.0);
+            w.dy.as_mut_slice()[nu..].fill(0.0);
         }
         for k in 0..n {
             let (lo, hi) = self.work.split_at_mut(k + 1);
             let (cur, next) = (&mut lo[k], &mut hi[0]);
             let st = &qp.stages[k];
-            let (nu, nx) = (cur.nu, cur.nx);
-            cur.tmp_nx.copy_from(&cur.dy.rows(nu, nx));
-            {
-                let mut du = cur.dy.rows_mut(0, nu);
-                du.copy_from(&cur.kff);
-                du.gemv(1.0, &cur.kmat, &cur.tmp_nx, 1.0);
-            }
-            let (nnu, nnx) = (next.nu, next.nx);
-            {
-                let du = cur.dy.rows(0, nu);
-                let mut dxn = next.dy.rows_mut(nnu, nnx);
-                dxn.copy_from(&cur.e);
-                dxn.gemv(1.0, &st.a, &cur.tmp_nx, 1.0);
-                dxn.gemv(1.0, &st.b, &du, 1.0);
-            }
-            cur.pi_new.copy_from(&next.pvec);
-            let dxn = next.dy.rows(nnu, nnx);
-            cur.pi_new.gemv(1.0, &next.pmat, &dxn, 1.0);
+            let nu = cur.nu;
+            let (du, dx) = cur.dy.as_mut_slice().split_at_mut(nu);
+            du.copy_from_slice(cur.kff.as_slice());
+            gemv_acc(du, &cur.kmat, dx);
+            let dxn = &mut next.dy.as_mut_slice()[next.nu..];
+            dxn.copy_from_slice(cur.e.as_slice());
+            gemv_acc(dxn, &st.a, dx);
+            gemv_acc(dxn, &st.b, du);
+            let pi_new = cur.pi_new.as_mut_slice();
+            pi_new.copy_from_slice(next.pvec.as_slice());
+            gemv_acc(pi_new, &next.pmat, dxn);
         }
         // Recover slacks and multipliers.
         for w in self.work.iter_mut() {

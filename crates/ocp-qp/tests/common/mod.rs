@@ -117,3 +117,4 @@ pub fn random_qp(spec: Spec, seed: u64) -> OcpQp {
 }
 
 pub mod paper;
+pub mod sequence;

@@ -6,7 +6,7 @@
 #![allow(dead_code)]
 
 use nalgebra::{DMatrix, DVector, Matrix2};
-use ocp_qp::{OcpDims, OcpQp};
+use ocp_qp::{OcpDims, OcpQp, SoftPenalty};
 
 /// Control period [s].
 pub const DT: f64 = 0.002;
@@ -60,5 +60,16 @@ pub fn paper_qp(n: usize, x0: &DVector<f64>, x_ref: &[DVector<f64>]) -> OcpQp {
         }
     }
     qp.validate().unwrap();
+    qp
+}
+
+/// The paper's QP with exact-penalty soft state bounds (l1 = 1e3, l2 = 1e2 per violation): with
+/// Euler the angles at k = 1 do not depend on u_0, so hard angle bounds make the QP infeasible
+/// whenever the wrist is pushed past a limit.
+pub fn paper_qp_soft(n: usize, x0: &DVector<f64>, x_ref: &[DVector<f64>]) -> OcpQp {
+    let mut qp = paper_qp(n, x0, x_ref);
+    for st in qp.stages.iter_mut().skip(1) {
+        st.soft = vec![Some(SoftPenalty { l1: 1e3, l2: 1e2 }); 4];
+    }
     qp
 }

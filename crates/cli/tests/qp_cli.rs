@@ -1,0 +1,94 @@
+//! End-to-end tests of `tremor-mpc qp solve|bench`.
+
+use assert_cmd::Command;
+use nalgebra::{DMatrix, DVector};
+use ocp_qp::{json, OcpDims, OcpQp};
+use serde_json::Value;
+use std::path::PathBuf;
+
+fn cli() -> Command {
+    Command::cargo_bin("tremor-mpc").unwrap()
+}
+
+/// A double integrator driven to the origin with |u| <= 1 (the bound is active at the start).
+fn small_qp() -> OcpQp {
+    let mut qp = OcpQp::new(OcpDims::new(10, 2, 1).unwrap()).unwrap();
+    qp.x0 = DVector::from_vec(vec![1.0, 0.0]);
+    for (k, st) in qp.stages.iter_mut().enumerate() {
+        st.q_mat = DMatrix::identity(2, 2) * 10.0;
+        if k < 10 {
+            st.a = DMatrix::from_row_slice(2, 2, &[1.0, 0.1, 0.0, 1.0]);
+            st.b = DMatrix::from_row_slice(2, 1, &[0.0, 0.1]);
+            st.r_mat = DMatrix::identity(1, 1) * 0.1;
+            st.lbu[0] = -1.0;
+            st.ubu[0] = 1.0;
+        }
+    }
+    qp
+}
+
+fn write(name: &str, text: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("tremor-mpc-qp-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+#[test]
+fn solve_prints_the_solution_format_and_solvers_agree() {
+    let file = write("small.json", &json::to_value(&small_qp(), None).to_string());
+    let mut u0 = Vec::new();
+    for solver in ["riccati", "clarabel"] {
+        let out = cli()
+            .args(["qp", "solve"])
+            .arg(&file)
+            .args(["--solver", solver])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(v["status"], "solved");
+        assert_eq!(v["x"].as_array().unwrap().len(), 11);
+        assert_eq!(v["u"].as_array().unwrap().len(), 10);
+        for key in ["iterations", "objective", "solve_time_us", "solver"] {
+            assert!(v.get(key).is_some(), "{key}");
+        }
+        u0.push(v["u"][0][0].as_f64().unwrap());
+    }
+    assert!(
+        (u0[0] - u0[1]).abs() < 1e-5 && (u0[0] + 1.0).abs() < 1e-5,
+        "{u0:?}"
+    );
+}
+
+#[test]
+fn bench_prints_percentiles_and_bad_files_are_reported() {
+    let file = write("bench.json", &json::to_value(&small_qp(), None).to_string());
+    let out = cli()
+        .args(["qp", "bench"])
+        .arg(&file)
+        .args(["--repeat", "5"])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("median_us") && text.contains("riccati-ipm") && text.contains("clarabel"),
+        "{text}"
+    );
+    let mut v = json::to_value(&small_qp(), None);
+    v["stages"][2]["A"] = serde_json::json!([[1.0]]);
+    let bad = write("bad.json", &v.to_string());
+    let out = cli().args(["qp", "solve"]).arg(&bad).output().unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("stages[2].A") && err.contains("bad.json"),
+        "{err}"
+    );
+}
