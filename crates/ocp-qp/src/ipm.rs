@@ -77,6 +77,11 @@ struct StageWork {
     v: Vec<f64>,
     nu_soft: Vec<f64>,
     d_soft: Vec<f64>,
+    /// `1/t`, `1/s`, `1/D` and the plain weight `lam/t`, set by the factorisation.
+    inv_t: Vec<f64>,
+    inv_s: Vec<f64>,
+    inv_d: Vec<f64>,
+    w_raw: Vec<f64>,
     rc: Vec<f64>,
     rc_s: Vec<f64>,
     hess: DMatrix<f64>,
@@ -132,6 +137,10 @@ impl StageWork {
             v: z(),
             nu_soft: z(),
             d_soft: z(),
+            inv_t: z(),
+            inv_s: z(),
+            inv_d: z(),
+            w_raw: z(),
             rc: z(),
             rc_s: z(),
             hess: DMatrix::zeros(ny, ny),
@@ -513,13 +522,17 @@ impl RiccatiIpm {
             w.hess.view_mut((nu, nu), (nx, nx)).copy_from(&st.q_mat);
             for r in 0..w.rows.len() {
                 let row = w.rows[r];
-                let wt = w.lam[r] / w.t[r];
+                w.inv_t[r] = 1.0 / w.t[r];
+                let wt = w.lam[r] * w.inv_t[r];
+                w.w_raw[r] = wt;
                 let eff = match row.soft {
                     None => wt,
                     Some(p) => {
-                        let ws = w.lam_s[r] / w.s[r];
+                        w.inv_s[r] = 1.0 / w.s[r];
+                        let ws = w.lam_s[r] * w.inv_s[r];
                         w.d_soft[r] = p.l2 + wt + ws;
-                        wt * (p.l2 + ws) / w.d_soft[r]
+                        w.inv_d[r] = 1.0 / w.d_soft[r];
+                        wt * (p.l2 + ws) * w.inv_d[r]
                     }
                 };
                 w.w[r] = eff;
@@ -596,12 +609,11 @@ impl RiccatiIpm {
             w.grad += &w.glam;
             for r in 0..w.rows.len() {
                 let row = w.rows[r];
-                let mut v = (w.lam[r] * w.rp[r] - w.rc[r]) / w.t[r];
+                let mut v = (w.lam[r] * w.rp[r] - w.rc[r]) * w.inv_t[r];
                 if row.soft.is_some() {
-                    let wt = w.lam[r] / w.t[r];
-                    let vs = -w.rc_s[r] / w.s[r];
+                    let vs = -w.rc_s[r] * w.inv_s[r];
                     w.nu_soft[r] = v + vs - w.rs[r];
-                    v -= wt * w.nu_soft[r] / w.d_soft[r];
+                    v -= w.w_raw[r] * w.nu_soft[r] * w.inv_d[r];
                 }
                 w.v[r] = v;
                 add_row(&w.g, &row, v, &mut w.grad);
@@ -661,17 +673,17 @@ impl RiccatiIpm {
             for r in 0..w.rows.len() {
                 let row = w.rows[r];
                 let ady = row_dot(&w.g, &row, &w.dy);
-                let wt = w.lam[r] / w.t[r];
+                let wt = w.w_raw[r];
                 let ds = match row.soft {
                     None => 0.0,
-                    Some(_) => (wt * ady + w.nu_soft[r]) / w.d_soft[r],
+                    Some(_) => (wt * ady + w.nu_soft[r]) * w.inv_d[r],
                 };
-                let vh = (w.lam[r] * w.rp[r] - w.rc[r]) / w.t[r];
+                let vh = (w.lam[r] * w.rp[r] - w.rc[r]) * w.inv_t[r];
                 w.ds[r] = ds;
                 w.dlam[r] = wt * (ady - ds) + vh;
                 w.dt[r] = -(ady - ds + w.rp[r]);
                 w.dlam_s[r] = if row.soft.is_some() {
-                    -(w.lam_s[r] / w.s[r]) * ds - w.rc_s[r] / w.s[r]
+                    -(w.lam_s[r] * ds + w.rc_s[r]) * w.inv_s[r]
                 } else {
                     0.0
                 };
