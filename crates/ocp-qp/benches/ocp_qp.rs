@@ -43,6 +43,33 @@ fn report(name: &str, qps: &[OcpQp]) {
         t_c.push(ci.solve_time_us);
         it_c.push(ci.iterations as f64);
     }
+    // Warm-started from the previous QP's solution and multipliers (the primal is not shifted).
+    let mut warm = RiccatiIpm::new(
+        &qps[0].dims,
+        IpmSettings {
+            warm_start: true,
+            ..IpmSettings::realtime()
+        },
+    )
+    .unwrap();
+    let mut wsol = OcpQpSol::new(&qps[0].dims);
+    let (mut t_w, mut it_w) = (Vec::new(), Vec::new());
+    for qp in qps {
+        let start = Instant::now();
+        let info = warm.solve(qp, &mut wsol).unwrap();
+        t_w.push(start.elapsed().as_secs_f64() * 1e6);
+        it_w.push(info.iterations as f64);
+        assert_eq!(info.status, SolveStatus::Solved, "{name} (warm): {info:?}");
+    }
+    let w = percentiles(t_w);
+    eprintln!(
+        "{name}: riccati warm-started median {:.1} p90 {:.1} p99 {:.1} max {:.1} us ({} it)",
+        w[0],
+        w[1],
+        w[2],
+        w[3],
+        percentiles(it_w)[0]
+    );
     let (r, c) = (percentiles(t_r), percentiles(t_c));
     eprintln!(
         "{name}: riccati median {:.1} p90 {:.1} p99 {:.1} max {:.1} us ({} it) | clarabel median {:.1} p90 {:.1} p99 {:.1} max {:.1} us ({} it) | ratio of medians {:.1}x",

@@ -77,6 +77,8 @@ struct StageWork {
     v: Vec<f64>,
     nu_soft: Vec<f64>,
     d_soft: Vec<f64>,
+    /// Number of rows at the previous solve (multipliers are reused only if unchanged).
+    prev_rows: usize,
     /// `1/t`, `1/s`, `1/D` and the plain weight `lam/t`, set by the factorisation.
     inv_t: Vec<f64>,
     inv_s: Vec<f64>,
@@ -137,6 +139,7 @@ impl StageWork {
             v: z(),
             nu_soft: z(),
             d_soft: z(),
+            prev_rows: 0,
             inv_t: z(),
             inv_s: z(),
             inv_d: z(),
@@ -205,7 +208,12 @@ pub struct RiccatiIpm {
     dims: OcpDims,
     settings: IpmSettings,
     work: Vec<StageWork>,
+    /// Whether the workspace holds the multipliers of a previous solve.
+    solved_once: bool,
 }
+
+/// Distance from zero a warm start keeps slacks and multipliers at.
+const WARM_FLOOR: f64 = 1e-3;
 
 fn max_step(v: &[f64], dv: &[f64], alpha: f64) -> f64 {
     v.iter()
@@ -225,6 +233,7 @@ impl RiccatiIpm {
             dims: dims.clone(),
             settings,
             work,
+            solved_once: false,
         })
     }
 
@@ -276,6 +285,7 @@ impl RiccatiIpm {
             let st = &qp.stages[k];
             let w = &mut self.work[k];
             let (nu, nx) = (w.nu, w.nx);
+            w.prev_rows = w.rows.len();
             w.rows.clear();
             for j in 0..nu {
                 for (sign, b) in [(-1.0, -st.lbu[j]), (1.0, st.ubu[j])] {
@@ -353,8 +363,12 @@ impl RiccatiIpm {
                 cur.pi.fill(0.0);
             }
         }
-        let floor = if warm { 1e-2 } else { 1.0 };
+        // A warm start keeps the previous solve's multipliers (when the rows are the same) and
+        // moves slacks and multipliers a little away from zero.
+        let floor = if warm { WARM_FLOOR } else { 1.0 };
+        let reuse = warm && self.solved_once;
         for w in self.work.iter_mut() {
+            let keep = reuse && w.prev_rows == w.rows.len();
             for r in 0..w.rows.len() {
                 let row = w.rows[r];
                 let ay = row_dot(&w.g, &row, &w.y);
@@ -366,12 +380,13 @@ impl RiccatiIpm {
                     Some(_) => {
                         w.s[r] = (ay - row.bound).max(0.0) + floor;
                         w.t[r] = (row.bound - ay + w.s[r]).max(floor);
-                        w.lam_s[r] = 1.0;
+                        w.lam_s[r] = if keep { w.lam_s[r].max(floor) } else { 1.0 };
                     }
                 }
-                w.lam[r] = 1.0;
+                w.lam[r] = if keep { w.lam[r].max(floor) } else { 1.0 };
             }
         }
+        self.solved_once = true;
     }
 
     /// Residuals at the current iterate; returns (stationarity, dynamics, inequality, mu,

@@ -1,0 +1,146 @@
+//! Misuse is an error; non-convergence is a status and never reported as solved.
+
+mod common;
+
+use common::{random_qp, Spec};
+use ocp_qp::{IpmSettings, OcpDims, OcpError, OcpQp, OcpQpSol, RiccatiIpm, SolveStatus};
+
+#[test]
+fn bad_dimensions_and_settings_are_errors() {
+    assert!(matches!(OcpDims::new(0, 2, 1), Err(OcpError::Dimension(_))));
+    assert!(matches!(
+        OcpDims::new(3, 2, 1).unwrap().with_general(4, 1),
+        Err(OcpError::Dimension(_))
+    ));
+    let dims = OcpDims::new(3, 2, 1).unwrap();
+    for bad in [
+        IpmSettings {
+            tol_stationarity: 0.0,
+            ..IpmSettings::default()
+        },
+        IpmSettings {
+            max_iterations: 0,
+            ..IpmSettings::default()
+        },
+        IpmSettings {
+            step_fraction: 1.0,
+            ..IpmSettings::default()
+        },
+        IpmSettings {
+            tol_complementarity: f64::NAN,
+            ..IpmSettings::default()
+        },
+    ] {
+        assert!(matches!(
+            RiccatiIpm::new(&dims, bad),
+            Err(OcpError::Settings(_))
+        ));
+    }
+    let qp = random_qp(
+        Spec {
+            n: 4,
+            nx: 2,
+            nu: 1,
+            active: false,
+            general: false,
+            soft: false,
+        },
+        1,
+    );
+    let mut ipm = RiccatiIpm::new(&dims, IpmSettings::default()).unwrap();
+    let mut sol = OcpQpSol::new(&qp.dims);
+    assert_eq!(
+        ipm.solve(&qp, &mut sol).unwrap_err(),
+        OcpError::DimsMismatch
+    );
+    let mut bad = OcpQp::new(dims.clone()).unwrap();
+    bad.stages[1].lbx[0] = 2.0;
+    bad.stages[1].ubx[0] = 1.0;
+    assert!(matches!(bad.validate(), Err(OcpError::Data(_))));
+    bad.stages[1].lbx[0] = f64::NAN;
+    assert!(bad.validate().is_err());
+}
+
+#[test]
+fn an_iteration_cap_is_a_status_not_a_solution() {
+    let qp = random_qp(
+        Spec {
+            n: 15,
+            nx: 4,
+            nu: 2,
+            active: true,
+            general: true,
+            soft: true,
+        },
+        5,
+    );
+    let mut ipm = RiccatiIpm::new(
+        &qp.dims,
+        IpmSettings {
+            max_iterations: 2,
+            ..IpmSettings::default()
+        },
+    )
+    .unwrap();
+    let mut sol = OcpQpSol::new(&qp.dims);
+    let info = ipm.solve(&qp, &mut sol).unwrap();
+    assert_eq!(info.status, SolveStatus::MaxIterations);
+    assert_eq!(info.iterations, 2);
+    assert!(info.res_stationarity.is_finite());
+}
+
+#[test]
+fn non_finite_data_ends_in_a_status() {
+    let mut qp = random_qp(
+        Spec {
+            n: 5,
+            nx: 2,
+            nu: 1,
+            active: false,
+            general: false,
+            soft: false,
+        },
+        9,
+    );
+    qp.stages[2].q[0] = f64::NAN;
+    let mut ipm = RiccatiIpm::new(&qp.dims, IpmSettings::default()).unwrap();
+    let mut sol = OcpQpSol::new(&qp.dims);
+    let info = ipm.solve(&qp, &mut sol).unwrap();
+    assert_eq!(info.status, SolveStatus::NumericalError);
+}
+
+#[test]
+fn warm_start_from_the_previous_solution_needs_fewer_iterations() {
+    let qp = random_qp(
+        Spec {
+            n: 20,
+            nx: 4,
+            nu: 2,
+            active: true,
+            general: false,
+            soft: false,
+        },
+        21,
+    );
+    let mut ipm = RiccatiIpm::new(&qp.dims, IpmSettings::default()).unwrap();
+    let mut sol = OcpQpSol::new(&qp.dims);
+    let cold = ipm.solve(&qp, &mut sol).unwrap();
+    assert_eq!(cold.status, SolveStatus::Solved);
+    ipm.set_settings(IpmSettings {
+        warm_start: true,
+        ..IpmSettings::default()
+    })
+    .unwrap();
+    let warm = ipm.solve(&qp, &mut sol).unwrap();
+    assert_eq!(warm.status, SolveStatus::Solved);
+    println!(
+        "cold {} iterations, warm {}",
+        cold.iterations, warm.iterations
+    );
+    assert!(
+        warm.iterations * 2 <= cold.iterations,
+        "cold {} warm {}",
+        cold.iterations,
+        warm.iterations
+    );
+}
