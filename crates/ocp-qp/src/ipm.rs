@@ -49,6 +49,39 @@ struct Row {
     soft: Option<SoftPenalty>,
 }
 
+/// The iterate and Newton data of one inequality row (array of structs: one bounds check per
+/// row instead of one per quantity).
+#[derive(Debug, Clone, Copy, Default)]
+struct RowVars {
+    /// Slack `t >= 0` and multiplier `lam >= 0` of the row.
+    t: f64,
+    lam: f64,
+    /// Soft rows: the violation `s >= 0` and its multiplier.
+    s: f64,
+    lam_s: f64,
+    /// Newton steps, and those of the predictor.
+    dt: f64,
+    dlam: f64,
+    ds: f64,
+    dlam_s: f64,
+    dt_aff: f64,
+    dlam_aff: f64,
+    ds_aff: f64,
+    dlam_s_aff: f64,
+    /// Primal residual `a'y - s + t - b`, soft stationarity residual, complementarity targets.
+    rp: f64,
+    rs: f64,
+    rc: f64,
+    rc_s: f64,
+    /// Soft-row elimination data `nu` and `D`, reciprocals and the plain weight `lam / t`.
+    nu_soft: f64,
+    d_soft: f64,
+    inv_t: f64,
+    inv_s: f64,
+    inv_d: f64,
+    w_raw: f64,
+}
+
 /// Per-stage scratch, sized in `new`.
 #[derive(Debug, Clone)]
 struct StageWork {
@@ -57,35 +90,10 @@ struct StageWork {
     rows: Vec<Row>,
     /// `[D C]` (ng x ny).
     g: DMatrix<f64>,
-    t: Vec<f64>,
-    lam: Vec<f64>,
-    s: Vec<f64>,
-    lam_s: Vec<f64>,
-    dt: Vec<f64>,
-    dlam: Vec<f64>,
-    ds: Vec<f64>,
-    dlam_s: Vec<f64>,
-    dt_aff: Vec<f64>,
-    dlam_aff: Vec<f64>,
-    ds_aff: Vec<f64>,
-    dlam_s_aff: Vec<f64>,
-    /// Row values `a'y`, primal residual, effective weight and rhs, soft `nu` and `D`.
-    ay: Vec<f64>,
-    rp: Vec<f64>,
-    rs: Vec<f64>,
-    w: Vec<f64>,
-    v: Vec<f64>,
-    nu_soft: Vec<f64>,
-    d_soft: Vec<f64>,
+    /// Per-row slacks, multipliers, steps and their factorisation data.
+    vars: Vec<RowVars>,
     /// Number of rows at the previous solve (multipliers are reused only if unchanged).
     prev_rows: usize,
-    /// `1/t`, `1/s`, `1/D` and the plain weight `lam/t`, set by the factorisation.
-    inv_t: Vec<f64>,
-    inv_s: Vec<f64>,
-    inv_d: Vec<f64>,
-    w_raw: Vec<f64>,
-    rc: Vec<f64>,
-    rc_s: Vec<f64>,
     hess: DMatrix<f64>,
     grad: DVector<f64>,
     /// `H y + g` and `G' lam` (stationarity parts).
@@ -113,39 +121,14 @@ impl StageWork {
     fn new(nx: usize, nu: usize, ng: usize, terminal: bool) -> Self {
         let ny = nx + nu;
         let cap = 2 * ny + 2 * ng;
-        let z = || vec![0.0; cap];
         let dyn_nx = if terminal { 0 } else { nx };
         Self {
             nu,
             nx,
             rows: Vec::with_capacity(cap),
             g: DMatrix::zeros(ng, ny),
-            t: z(),
-            lam: z(),
-            s: z(),
-            lam_s: z(),
-            dt: z(),
-            dlam: z(),
-            ds: z(),
-            dlam_s: z(),
-            dt_aff: z(),
-            dlam_aff: z(),
-            ds_aff: z(),
-            dlam_s_aff: z(),
-            ay: z(),
-            rp: z(),
-            rs: z(),
-            w: z(),
-            v: z(),
-            nu_soft: z(),
-            d_soft: z(),
+            vars: vec![RowVars::default(); cap],
             prev_rows: 0,
-            inv_t: z(),
-            inv_s: z(),
-            inv_d: z(),
-            w_raw: z(),
-            rc: z(),
-            rc_s: z(),
             hess: DMatrix::zeros(ny, ny),
             grad: DVector::zeros(ny),
             hyg: DVector::zeros(ny),
@@ -215,11 +198,6 @@ pub struct RiccatiIpm {
 /// Distance from zero a warm start keeps slacks and multipliers at.
 const WARM_FLOOR: f64 = 1e-3;
 
-fn max_step(v: &[f64], dv: &[f64], alpha: f64) -> f64 {
-    v.iter()
-        .zip(dv)
-        .fold(alpha, |a, (&x, &d)| if d < 0.0 { a.min(-x / d) } else { a })
-}
 
 impl RiccatiIpm {
     /// Sizes all memory for `dims`; `solve` allocates nothing afterwards.
@@ -371,19 +349,20 @@ impl RiccatiIpm {
             let keep = reuse && w.prev_rows == w.rows.len();
             for r in 0..w.rows.len() {
                 let row = w.rows[r];
+                let rv = &mut w.vars[r];
                 let ay = row_dot(&w.g, &row, &w.y);
                 match row.soft {
                     None => {
-                        w.t[r] = (row.bound - ay).max(floor);
-                        w.s[r] = 0.0;
+                        rv.t = (row.bound - ay).max(floor);
+                        rv.s = 0.0;
                     }
                     Some(_) => {
-                        w.s[r] = (ay - row.bound).max(0.0) + floor;
-                        w.t[r] = (row.bound - ay + w.s[r]).max(floor);
-                        w.lam_s[r] = if keep { w.lam_s[r].max(floor) } else { 1.0 };
+                        rv.s = (ay - row.bound).max(0.0) + floor;
+                        rv.t = (row.bound - ay + rv.s).max(floor);
+                        rv.lam_s = if keep { rv.lam_s.max(floor) } else { 1.0 };
                     }
                 }
-                w.lam[r] = if keep { w.lam[r].max(floor) } else { 1.0 };
+                rv.lam = if keep { rv.lam.max(floor) } else { 1.0 };
             }
         }
         self.solved_once = true;
@@ -414,17 +393,17 @@ impl RiccatiIpm {
             w.glam.fill(0.0);
             for r in 0..w.rows.len() {
                 let row = w.rows[r];
+                let rv = &mut w.vars[r];
                 let ay = row_dot(&w.g, &row, &w.y);
-                w.ay[r] = ay;
-                add_row(&w.g, &row, w.lam[r], &mut w.glam);
-                w.rp[r] = ay - w.s[r] + w.t[r] - row.bound;
-                ri = ri.max((ay - w.s[r] - row.bound).max(0.0));
-                comp += w.lam[r] * w.t[r];
+                add_row(&w.g, &row, rv.lam, &mut w.glam);
+                rv.rp = ay - rv.s + rv.t - row.bound;
+                ri = ri.max((ay - rv.s - row.bound).max(0.0));
+                comp += rv.lam * rv.t;
                 m += 1;
                 if let Some(p) = row.soft {
-                    w.rs[r] = p.l1 + p.l2 * w.s[r] - w.lam[r] - w.lam_s[r];
-                    rs = rs.max(w.rs[r].abs());
-                    comp += w.lam_s[r] * w.s[r];
+                    rv.rs = p.l1 + p.l2 * rv.s - rv.lam - rv.lam_s;
+                    rs = rs.max(rv.rs.abs());
+                    comp += rv.lam_s * rv.s;
                     m += 1;
                 }
             }
@@ -473,9 +452,9 @@ impl RiccatiIpm {
     fn infeasibility_certificate(&self, qp: &OcpQp) -> bool {
         let mut scale: f64 = 0.0;
         for w in &self.work {
-            for r in 0..w.rows.len() {
-                if w.rows[r].soft.is_none() {
-                    scale = scale.max(w.lam[r]);
+            for (row, rv) in w.rows.iter().zip(&w.vars) {
+                if row.soft.is_none() {
+                    scale = scale.max(rv.lam);
                 }
             }
             scale = scale.max(w.pi.amax());
@@ -493,17 +472,16 @@ impl RiccatiIpm {
                     return false;
                 }
             }
-            for r in 0..w.rows.len() {
-                let row = w.rows[r];
+            for (row, rv) in w.rows.iter().zip(&w.vars) {
                 if row.soft.is_some() {
                     continue;
                 }
                 let mut b = row.bound;
                 if k == 0 {
                     // The fixed x_0 part of the row moves to the bound.
-                    b -= fixed_x0_part(w, &row);
+                    b -= fixed_x0_part(w, row);
                 }
-                value += b * w.lam[r];
+                value += b * rv.lam;
             }
         }
         for k in 0..self.dims.n {
@@ -537,20 +515,20 @@ impl RiccatiIpm {
             w.hess.view_mut((nu, nu), (nx, nx)).copy_from(&st.q_mat);
             for r in 0..w.rows.len() {
                 let row = w.rows[r];
-                w.inv_t[r] = 1.0 / w.t[r];
-                let wt = w.lam[r] * w.inv_t[r];
-                w.w_raw[r] = wt;
+                let rv = &mut w.vars[r];
+                rv.inv_t = 1.0 / rv.t;
+                let wt = rv.lam * rv.inv_t;
+                rv.w_raw = wt;
                 let eff = match row.soft {
                     None => wt,
                     Some(p) => {
-                        w.inv_s[r] = 1.0 / w.s[r];
-                        let ws = w.lam_s[r] * w.inv_s[r];
-                        w.d_soft[r] = p.l2 + wt + ws;
-                        w.inv_d[r] = 1.0 / w.d_soft[r];
-                        wt * (p.l2 + ws) * w.inv_d[r]
+                        rv.inv_s = 1.0 / rv.s;
+                        let ws = rv.lam_s * rv.inv_s;
+                        rv.d_soft = p.l2 + wt + ws;
+                        rv.inv_d = 1.0 / rv.d_soft;
+                        wt * (p.l2 + ws) * rv.inv_d
                     }
                 };
-                w.w[r] = eff;
                 match row.kind {
                     RowKind::Var(j) => w.hess[(j, j)] += eff,
                     RowKind::General(i) => {
@@ -624,13 +602,13 @@ impl RiccatiIpm {
             w.grad += &w.glam;
             for r in 0..w.rows.len() {
                 let row = w.rows[r];
-                let mut v = (w.lam[r] * w.rp[r] - w.rc[r]) * w.inv_t[r];
+                let rv = &mut w.vars[r];
+                let mut v = (rv.lam * rv.rp - rv.rc) * rv.inv_t;
                 if row.soft.is_some() {
-                    let vs = -w.rc_s[r] * w.inv_s[r];
-                    w.nu_soft[r] = v + vs - w.rs[r];
-                    v -= w.w_raw[r] * w.nu_soft[r] * w.inv_d[r];
+                    let vs = -rv.rc_s * rv.inv_s;
+                    rv.nu_soft = v + vs - rv.rs;
+                    v -= rv.w_raw * rv.nu_soft * rv.inv_d;
                 }
-                w.v[r] = v;
                 add_row(&w.g, &row, v, &mut w.grad);
             }
         }
@@ -687,18 +665,19 @@ impl RiccatiIpm {
         for w in self.work.iter_mut() {
             for r in 0..w.rows.len() {
                 let row = w.rows[r];
+                let rv = &mut w.vars[r];
                 let ady = row_dot(&w.g, &row, &w.dy);
-                let wt = w.w_raw[r];
+                let wt = rv.w_raw;
                 let ds = match row.soft {
                     None => 0.0,
-                    Some(_) => (wt * ady + w.nu_soft[r]) * w.inv_d[r],
+                    Some(_) => (wt * ady + rv.nu_soft) * rv.inv_d,
                 };
-                let vh = (w.lam[r] * w.rp[r] - w.rc[r]) * w.inv_t[r];
-                w.ds[r] = ds;
-                w.dlam[r] = wt * (ady - ds) + vh;
-                w.dt[r] = -(ady - ds + w.rp[r]);
-                w.dlam_s[r] = if row.soft.is_some() {
-                    -(w.lam_s[r] * ds + w.rc_s[r]) * w.inv_s[r]
+                let vh = (rv.lam * rv.rp - rv.rc) * rv.inv_t;
+                rv.ds = ds;
+                rv.dlam = wt * (ady - ds) + vh;
+                rv.dt = -(ady - ds + rv.rp);
+                rv.dlam_s = if row.soft.is_some() {
+                    -(rv.lam_s * ds + rv.rc_s) * rv.inv_s
                 } else {
                     0.0
                 };
@@ -709,18 +688,12 @@ impl RiccatiIpm {
     /// The largest step keeping slacks and multipliers non-negative (may exceed 1).
     fn step_length(&self) -> f64 {
         let mut a = f64::INFINITY;
+        let limit = |a: f64, v: f64, dv: f64| if dv < 0.0 { a.min(-v / dv) } else { a };
         for w in &self.work {
-            let m = w.rows.len();
-            a = max_step(&w.t[..m], &w.dt[..m], a);
-            a = max_step(&w.lam[..m], &w.dlam[..m], a);
-            for r in 0..m {
-                if w.rows[r].soft.is_some() {
-                    if w.ds[r] < 0.0 {
-                        a = a.min(-w.s[r] / w.ds[r]);
-                    }
-                    if w.dlam_s[r] < 0.0 {
-                        a = a.min(-w.lam_s[r] / w.dlam_s[r]);
-                    }
+            for (row, rv) in w.rows.iter().zip(&w.vars) {
+                a = limit(limit(a, rv.t, rv.dt), rv.lam, rv.dlam);
+                if row.soft.is_some() {
+                    a = limit(limit(a, rv.s, rv.ds), rv.lam_s, rv.dlam_s);
                 }
             }
         }
@@ -776,8 +749,9 @@ impl RiccatiIpm {
             // Predictor (affine scaling).
             for w in self.work.iter_mut() {
                 for r in 0..w.rows.len() {
-                    w.rc[r] = w.lam[r] * w.t[r];
-                    w.rc_s[r] = w.lam_s[r] * w.s[r];
+                    let rv = &mut w.vars[r];
+                    rv.rc = rv.lam * rv.t;
+                    rv.rc_s = rv.lam_s * rv.s;
                 }
             }
             self.direction(qp);
@@ -786,17 +760,18 @@ impl RiccatiIpm {
             let mut m = 0usize;
             for w in self.work.iter_mut() {
                 for r in 0..w.rows.len() {
-                    comp += (w.lam[r] + alpha_aff * w.dlam[r]) * (w.t[r] + alpha_aff * w.dt[r]);
+                    let rv = &mut w.vars[r];
+                    comp += (rv.lam + alpha_aff * rv.dlam) * (rv.t + alpha_aff * rv.dt);
                     m += 1;
                     if w.rows[r].soft.is_some() {
                         comp +=
-                            (w.lam_s[r] + alpha_aff * w.dlam_s[r]) * (w.s[r] + alpha_aff * w.ds[r]);
+                            (rv.lam_s + alpha_aff * rv.dlam_s) * (rv.s + alpha_aff * rv.ds);
                         m += 1;
                     }
-                    w.dt_aff[r] = w.dt[r];
-                    w.dlam_aff[r] = w.dlam[r];
-                    w.ds_aff[r] = w.ds[r];
-                    w.dlam_s_aff[r] = w.dlam_s[r];
+                    rv.dt_aff = rv.dt;
+                    rv.dlam_aff = rv.dlam;
+                    rv.ds_aff = rv.ds;
+                    rv.dlam_s_aff = rv.dlam_s;
                 }
             }
             let sigma = if m > 0 && mu > 0.0 {
@@ -810,8 +785,9 @@ impl RiccatiIpm {
             let target = (sigma * mu).max(0.1 * s.tol_complementarity);
             for w in self.work.iter_mut() {
                 for r in 0..w.rows.len() {
-                    w.rc[r] = w.lam[r] * w.t[r] + w.dlam_aff[r] * w.dt_aff[r] - target;
-                    w.rc_s[r] = w.lam_s[r] * w.s[r] + w.dlam_s_aff[r] * w.ds_aff[r] - target;
+                    let rv = &mut w.vars[r];
+                    rv.rc = rv.lam * rv.t + rv.dlam_aff * rv.dt_aff - target;
+                    rv.rc_s = rv.lam_s * rv.s + rv.dlam_s_aff * rv.ds_aff - target;
                 }
             }
             self.direction(qp);
@@ -827,11 +803,12 @@ impl RiccatiIpm {
                     pi[j] += alpha * (pi_new[j] - pi[j]);
                 }
                 for r in 0..w.rows.len() {
-                    w.t[r] += alpha * w.dt[r];
-                    w.lam[r] += alpha * w.dlam[r];
+                    let rv = &mut w.vars[r];
+                    rv.t += alpha * rv.dt;
+                    rv.lam += alpha * rv.dlam;
                     if w.rows[r].soft.is_some() {
-                        w.s[r] += alpha * w.ds[r];
-                        w.lam_s[r] += alpha * w.dlam_s[r];
+                        rv.s += alpha * rv.ds;
+                        rv.lam_s += alpha * rv.dlam_s;
                     }
                 }
             }
