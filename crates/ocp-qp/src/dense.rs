@@ -81,26 +81,32 @@ pub fn gemv_t_acc(y: &mut [f64], a: &DMatrix<f64>, x: &[f64]) {
 
 /// `c = a b` (nalgebra's own `gemm` packs through a heap buffer for `f64`).
 pub fn mul_into(c: &mut DMatrix<f64>, a: &DMatrix<f64>, b: &DMatrix<f64>) {
-    for j in 0..b.ncols() {
-        for i in 0..a.nrows() {
-            let mut s = 0.0;
-            for k in 0..a.ncols() {
-                s += a[(i, k)] * b[(k, j)];
+    let m = a.nrows();
+    let (ad, bd) = (a.as_slice(), b.as_slice());
+    let kdim = a.ncols();
+    for (cj, bj) in c
+        .as_mut_slice()
+        .chunks_exact_mut(m)
+        .zip(bd.chunks_exact(kdim))
+    {
+        cj.fill(0.0);
+        for (ak, &bkj) in ad.chunks_exact(m).zip(bj) {
+            for (ci, &aik) in cj.iter_mut().zip(ak) {
+                *ci += aik * bkj;
             }
-            c[(i, j)] = s;
         }
     }
 }
 
 /// `c[r0 + i, c0 + j] += (a^T b)[i, j]`.
 pub fn add_atb(c: &mut DMatrix<f64>, r0: usize, c0: usize, a: &DMatrix<f64>, b: &DMatrix<f64>) {
-    for j in 0..b.ncols() {
-        for i in 0..a.ncols() {
-            let mut s = 0.0;
-            for k in 0..a.nrows() {
-                s += a[(k, i)] * b[(k, j)];
-            }
-            c[(r0 + i, c0 + j)] += s;
+    let k = a.nrows();
+    let ldc = c.nrows();
+    let cd = c.as_mut_slice();
+    for (j, bj) in b.as_slice().chunks_exact(k).enumerate() {
+        let col = &mut cd[(c0 + j) * ldc + r0..];
+        for (ci, ai) in col.iter_mut().zip(a.as_slice().chunks_exact(k)) {
+            *ci += ai.iter().zip(bj).map(|(x, y)| x * y).sum::<f64>();
         }
     }
 }

@@ -198,7 +198,6 @@ pub struct RiccatiIpm {
 /// Distance from zero a warm start keeps slacks and multipliers at.
 const WARM_FLOOR: f64 = 1e-3;
 
-
 impl RiccatiIpm {
     /// Sizes all memory for `dims`; `solve` allocates nothing afterwards.
     pub fn new(dims: &OcpDims, settings: IpmSettings) -> Result<Self, OcpError> {
@@ -764,8 +763,7 @@ impl RiccatiIpm {
                     comp += (rv.lam + alpha_aff * rv.dlam) * (rv.t + alpha_aff * rv.dt);
                     m += 1;
                     if w.rows[r].soft.is_some() {
-                        comp +=
-                            (rv.lam_s + alpha_aff * rv.dlam_s) * (rv.s + alpha_aff * rv.ds);
+                        comp += (rv.lam_s + alpha_aff * rv.dlam_s) * (rv.s + alpha_aff * rv.ds);
                         m += 1;
                     }
                     rv.dt_aff = rv.dt;
