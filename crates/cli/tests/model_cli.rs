@@ -1,35 +1,23 @@
 //! End-to-end tests of `tremor-mpc model ...`.
 
-use assert_cmd::Command;
-use serde_json::Value;
+mod common;
 
-fn cli() -> Command {
-    Command::cargo_bin("tremor-mpc").unwrap()
-}
+use common::{cli, json_output, temp_path};
 
 #[test]
 fn eval_prints_the_documented_json() {
-    let out = cli()
-        .args([
-            "model",
-            "eval",
-            "--model",
-            "forearm",
-            "--state",
-            "-0.1,0.2,0,0.5",
-            "--input",
-            "0.5,-1",
-            "--human",
-            "-0.1,0.1",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = json_output([
+        "model",
+        "eval",
+        "--model",
+        "forearm",
+        "--state",
+        "-0.1,0.2,0,0.5",
+        "--input",
+        "0.5,-1",
+        "--human",
+        "-0.1,0.1",
+    ]);
     for key in [
         "model",
         "q",
@@ -107,33 +95,22 @@ fn info_reports_the_equilibrium() {
 
 #[test]
 fn tawe_eval_draw_and_workspace() {
-    let out = cli()
-        .args([
-            "model",
-            "eval",
-            "--model",
-            "tawe",
-            "--state",
-            "-0.2,0.3,0.1,-0.4",
-            "--input",
-            "0.3,-0.2",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = json_output([
+        "model",
+        "eval",
+        "--model",
+        "tawe",
+        "--state",
+        "-0.2,0.3,0.1,-0.4",
+        "--input",
+        "0.3,-0.2",
+    ]);
     assert_eq!(v["model"], "tawe");
     assert_eq!(v["q"].as_array().unwrap().len(), 9);
     assert_eq!(v["B"].as_array().unwrap().len(), 2);
     assert!(v["constraint_residual"].as_f64().unwrap() < 1e-12);
 
-    let dir = std::env::temp_dir().join(format!("tremor-mpc-draw-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let svg = dir.join("pose.svg");
+    let svg = temp_path("pose.svg");
     let out = cli()
         .args([
             "model", "draw", "--model", "tawe", "--state", "-0.3,0.5", "--out",
@@ -148,7 +125,7 @@ fn tawe_eval_draw_and_workspace() {
     );
     let text = std::fs::read_to_string(&svg).unwrap();
     assert!(text.starts_with("<svg") && text.contains("link joint") && text.contains("hand"));
-    std::fs::remove_dir_all(&dir).ok();
+    std::fs::remove_file(&svg).ok();
 
     let out = cli()
         .args(["model", "workspace", "--model", "tawe", "--grid", "5"])

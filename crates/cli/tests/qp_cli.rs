@@ -1,14 +1,11 @@
 //! End-to-end tests of `tremor-mpc qp solve|bench`.
 
-use assert_cmd::Command;
+mod common;
+
+use common::{cli, json_output, temp_path};
 use nalgebra::{DMatrix, DVector};
 use ocp_qp::{json, OcpDims, OcpQp};
-use serde_json::Value;
 use std::path::PathBuf;
-
-fn cli() -> Command {
-    Command::cargo_bin("tremor-mpc").unwrap()
-}
 
 /// A double integrator driven to the origin with |u| <= 1 (the bound is active at the start).
 fn small_qp() -> OcpQp {
@@ -28,9 +25,7 @@ fn small_qp() -> OcpQp {
 }
 
 fn write(name: &str, text: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("tremor-mpc-qp-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let p = dir.join(name);
+    let p = temp_path(name);
     std::fs::write(&p, text).unwrap();
     p
 }
@@ -40,18 +35,13 @@ fn solve_prints_the_solution_format_and_solvers_agree() {
     let file = write("small.json", &json::to_value(&small_qp(), None).to_string());
     let mut u0 = Vec::new();
     for solver in ["riccati", "clarabel"] {
-        let out = cli()
-            .args(["qp", "solve"])
-            .arg(&file)
-            .args(["--solver", solver])
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+        let v = json_output([
+            "qp".as_ref(),
+            "solve".as_ref(),
+            file.as_os_str(),
+            "--solver".as_ref(),
+            std::ffi::OsStr::new(solver),
+        ]);
         assert_eq!(v["status"], "solved");
         assert_eq!(v["x"].as_array().unwrap().len(), 11);
         assert_eq!(v["u"].as_array().unwrap().len(), 10);

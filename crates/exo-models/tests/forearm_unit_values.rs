@@ -5,23 +5,10 @@
 
 mod common;
 
-use common::{check_rel, check_tree, UnitValues};
+use common::{check_rel, check_tree, UnitValues, FOREARM_FRAMES};
 use exo_models::wrist;
 use exo_models::{ForearmModel, TaweParams};
 use nalgebra::Vector3;
-
-const FRAMES: [&str; 10] = [
-    "ArmIMU1Frame",
-    "ArmBaseDevFrame",
-    "ArmDevFlexFrame",
-    "ArmIMU2Frame",
-    "ArmIMU2AdjustFrame",
-    "ArmHandCOM",
-    "Handmpt1Frame",
-    "Handmpt2Frame",
-    "Handmpt3Frame",
-    "Handmpt4Frame",
-];
 
 #[test]
 fn forearm_chain_matches_the_authors_unit_values() {
@@ -31,7 +18,7 @@ fn forearm_chain_matches_the_authors_unit_values() {
     for state in UnitValues::STATES {
         let q = Vector3::from_fn(|i, _| uv.get(state, "x", i, 0));
         let qd = Vector3::from_fn(|i, _| uv.get(state, "x", 9 + i, 0));
-        check_tree(&uv, state, tree, &FRAMES, 2);
+        check_tree(&uv, state, tree, &FOREARM_FRAMES, 2);
         // The wrist row of the constraints (row 7, index 6): holonomic form, s = sigma(q),
         // which differs from the authors' integrated s by <= 2e-10 (tawe-model.md §8.3).
         let (r, g) = wrist::gradient([q[0], q[1], q[2]]);

@@ -4,39 +4,10 @@
 
 mod common;
 
-use common::{block_scale as scale, check_rel, check_tree, UnitValues};
+use common::{block_scale as scale, check_rel, check_tree, UnitValues, EXO_FRAMES, FOREARM_FRAMES};
 use exo_models::{TaweModel, TaweParams};
 use multibody::{Constraints, Plant};
 use nalgebra::SVector;
-
-const FRAMES: [&str; 26] = [
-    "WORLD",
-    "ArmIMU1Frame",
-    "ArmBaseDevFrame",
-    "ArmDevFlexFrame",
-    "ArmIMU2Frame",
-    "ArmIMU2AdjustFrame",
-    "ArmHandCOM",
-    "Handmpt1Frame",
-    "Handmpt2Frame",
-    "Handmpt3Frame",
-    "Handmpt4Frame",
-    "ExoIMU1Frame",
-    "ExoMedFrame",
-    "ExoPanFrame",
-    "ExoLink12Frame",
-    "ExoLink23Frame",
-    "ExoLink34Frame",
-    "ExoLink45Frame",
-    "ExoAttachFrame",
-    "ExoIMU2Frame",
-    "ExoPanCOM",
-    "ExoLink1COM",
-    "ExoLink2COM",
-    "ExoLink3COM",
-    "ExoLink4COM",
-    "ExoLinkJointCOM",
-];
 
 #[test]
 fn tawe_tree_matches_the_authors_unit_values() {
@@ -48,7 +19,8 @@ fn tawe_tree_matches_the_authors_unit_values() {
     for state in UnitValues::STATES {
         let q = SVector::<f64, 9>::from_fn(|i, _| uv.get(state, "x", i, 0));
         let qd = SVector::<f64, 9>::from_fn(|i, _| uv.get(state, "x", 9 + i, 0));
-        let kin = check_tree(&uv, state, tree, &FRAMES, 4);
+        let frames: Vec<&str> = FOREARM_FRAMES.iter().chain(&EXO_FRAMES).copied().collect();
+        let kin = check_tree(&uv, state, tree, &frames, 4);
         let e = cons.evaluate(tree, &kin, &q);
         let jdot = cons.velocity_product(tree, &kin, &q, &qd);
         let (js, ks, rs) = (

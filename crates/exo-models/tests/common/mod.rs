@@ -210,3 +210,37 @@ pub fn check_tree<const NQ: usize, const NF: usize>(
     }
     kin
 }
+
+/// The authors' frames of the forearm/hand chain (tawe-model.md §4.1).
+pub const FOREARM_FRAMES: [&str; 10] = [
+    "ArmIMU1Frame",
+    "ArmBaseDevFrame",
+    "ArmDevFlexFrame",
+    "ArmIMU2Frame",
+    "ArmIMU2AdjustFrame",
+    "ArmHandCOM",
+    "Handmpt1Frame",
+    "Handmpt2Frame",
+    "Handmpt3Frame",
+    "Handmpt4Frame",
+];
+
+/// WORLD and the authors' frames of the TAWE chain (tawe-model.md §4.2).
+pub const EXO_FRAMES: [&str; 16] = [
+    "WORLD",
+    "ExoIMU1Frame",
+    "ExoMedFrame",
+    "ExoPanFrame",
+    "ExoLink12Frame",
+    "ExoLink23Frame",
+    "ExoLink34Frame",
+    "ExoLink45Frame",
+    "ExoAttachFrame",
+    "ExoIMU2Frame",
+    "ExoPanCOM",
+    "ExoLink1COM",
+    "ExoLink2COM",
+    "ExoLink3COM",
+    "ExoLink4COM",
+    "ExoLinkJointCOM",
+];
