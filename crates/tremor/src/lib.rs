@@ -1,0 +1,25 @@
+//! # tremor
+//!
+//! Tremor and reference signals for wrist-exoskeleton studies: seeded sums of harmonics (the
+//! authors' tremor and reference generators, Parkinsonian 3-6 Hz and essential 4-12 Hz
+//! presets), band-limited noise, recorded tremor (CSV, feature `std`), and spectral metrics
+//! (Welch PSD, band power, reduction; feature `std`). All signals are two-axis `[RUD, FE]`:
+//! torques in N m, angles in rad.
+//!
+//! Without the `std` feature the crate is `#![no_std]` + `alloc` (synthesis only).
+
+#![cfg_attr(not(feature = "std"), no_std)]
+
+extern crate alloc;
+
+pub mod harmonics;
+pub mod noise;
+#[cfg(feature = "std")]
+pub mod recording;
+pub mod signal;
+#[cfg(feature = "std")]
+pub mod spectral;
+
+pub use harmonics::{Harmonic, HarmonicSum, TremorPreset};
+pub use noise::band_limited;
+pub use signal::{Scaled, Signal, Zero};
