@@ -16,7 +16,7 @@ pub struct Psd {
 /// periodograms, one-sided, scaled so that integrating the PSD gives the signal's variance.
 /// Returns `None` when the signal is shorter than one segment or `segment < 8`.
 pub fn welch(signal: &[f64], rate_hz: f64, segment: usize) -> Option<Psd> {
-    if segment < 8 || signal.len() < segment || !(rate_hz > 0.0) {
+    if segment < 8 || signal.len() < segment || rate_hz.is_nan() || rate_hz <= 0.0 {
         return None;
     }
     let window: Vec<f64> = (0..segment)
@@ -38,7 +38,7 @@ pub fn welch(signal: &[f64], rate_hz: f64, segment: usize) -> Option<Psd> {
         }
         fft.process(&mut buf);
         for (k, p) in power.iter_mut().enumerate() {
-            let one_sided = if k == 0 || (segment % 2 == 0 && k == segment / 2) {
+            let one_sided = if k == 0 || (segment.is_multiple_of(2) && k == segment / 2) {
                 1.0
             } else {
                 2.0
