@@ -243,8 +243,22 @@ impl RiccatiIpm {
         {
             return Err(OcpError::DimsMismatch);
         }
-        self.setup(qp, sol);
+        let warm = self.settings.warm_start;
+        self.setup(qp, sol, warm);
         let mut info = self.iterate(qp);
+        if warm
+            && matches!(
+                info.status,
+                SolveStatus::MaxIterations | SolveStatus::NumericalError
+            )
+        {
+            // A warm start can leave the iterate badly centred; fall back to a cold start
+            // (documented on `IpmSettings::warm_start`). Iterations add up.
+            let first = info.iterations;
+            self.setup(qp, sol, false);
+            info = self.iterate(qp);
+            info.iterations += first;
+        }
         self.write_solution(sol);
         info.objective = self.objective(qp);
         #[cfg(feature = "std")]
@@ -255,9 +269,8 @@ impl RiccatiIpm {
     }
 
     /// Builds the rows, the start point and the multipliers.
-    fn setup(&mut self, qp: &OcpQp, sol: &OcpQpSol) {
+    fn setup(&mut self, qp: &OcpQp, sol: &OcpQpSol, warm: bool) {
         let n = self.dims.n;
-        let warm = self.settings.warm_start;
         for k in 0..=n {
             let st = &qp.stages[k];
             let w = &mut self.work[k];

@@ -18,7 +18,8 @@ pub struct IpmSettings {
     /// Fraction of the distance to the boundary a step may take (default 0.995).
     pub step_fraction: f64,
     /// Start from the primal solution already in the solution struct and from the
-    /// multipliers of the previous solve kept in the workspace (default false).
+    /// multipliers of the previous solve kept in the workspace (default false). If the warm
+    /// start does not converge, the solve restarts cold (the iterations of both count).
     pub warm_start: bool,
     /// Diagonal regularisation added to the Riccati input Hessians (default 1e-12).
     pub regularization: f64,
