@@ -1,0 +1,16 @@
+//! # mpc
+//!
+//! The successive-linearisation MPC of "Model Predictive Control for Tremor Suppressing
+//! Exoskeleton", section 3: discretisation of the exact linearisation of any
+//! [`multibody::Plant`] ([`StageModel`], Euler as in eq. 4 or exact zero-order hold) and
+//! transcription of eq. 7-10 into an [`ocp_qp::OcpQp`] ([`transcribe_into`]). Knows nothing about
+//! which wrist it controls.
+//!
+//! Still to come (issue 5): the receding-horizon controller with its prepare/feedback split,
+//! warm start and fallback.
+
+mod discretize;
+mod transcribe;
+
+pub use discretize::{Discretization, StageModel};
+pub use transcribe::{allocate, transcribe_into, Limits, Weights};
