@@ -6,11 +6,13 @@
 //! transcription of eq. 7-10 into an [`ocp_qp::OcpQp`] ([`transcribe_into`]). Knows nothing about
 //! which wrist it controls.
 //!
-//! Still to come (issue 5): the receding-horizon controller with its prepare/feedback split,
-//! warm start and fallback.
+//! [`Mpc`] is the receding-horizon controller with its prepare/feedback split, warm start and
+//! fallback.
 
+mod controller;
 mod discretize;
 mod transcribe;
 
+pub use controller::{ControlError, ControlOutput, Mpc, MpcSettings, MpcStats};
 pub use discretize::{Discretization, StageModel};
 pub use transcribe::{allocate, transcribe_into, Limits, Weights};

@@ -39,6 +39,10 @@ impl Weights {
 }
 
 /// Box limits of the MPC (rad, rad/s, N m) and the penalty that makes state limits soft.
+///
+/// The input bounds apply to the device inputs `u`: the wrist torques for the forearm model, the
+/// motor torques `u21`, `u22` for TAWE. Wrist-space torque limits on TAWE (`lo <= B(q) u <= hi`,
+/// see `exo_models::WristTorqueConstraint`) are not transcribed yet.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Limits {
     /// State lower / upper bounds `[RUD, FE, dRUD, dFE]`.

@@ -1,0 +1,330 @@
+//! The receding-horizon controller (the paper's section 3) with a prepare/feedback split:
+//!
+//! * [`Mpc::prepare`] (before the measurement): every `linearize_every` steps re-linearise the
+//!   plant at the predicted state and the last applied input, discretise, and write the QP for
+//!   the coming horizon (references, predicted human torque);
+//! * [`Mpc::feedback`] (when the measurement arrives): set `x_0`, solve (warm-started), apply
+//!   `u_0` clamped to the torque limits.
+//!
+//! If the QP is not solved, a documented fallback is applied and counted: the previous plan
+//! shifted by one step (while it lasts), else the last applied torque; either is clamped to the
+//! limits. The torque returned is always inside the limits. `feedback` allocates nothing.
+
+use crate::discretize::{Discretization, StageModel};
+use crate::transcribe::{allocate, transcribe_into, Limits, Weights};
+use multibody::{ModelError, Plant, NU, NX};
+use nalgebra::{Vector2, Vector4};
+use ocp_qp::{IpmSettings, OcpError, OcpQp, OcpQpSol, RiccatiIpm, SolveStatus};
+
+/// Settings of the MPC (documented defaults: the paper's).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MpcSettings {
+    /// Horizon N (default 20).
+    pub horizon: usize,
+    /// Control period [s] (default 0.002: 500 Hz).
+    pub dt: f64,
+    /// Re-linearise every this many control steps (default 5: 100 Hz).
+    pub linearize_every: usize,
+    /// Discretisation (default Euler, eq. 4).
+    pub discretization: Discretization,
+    /// Cost weights (default the paper's).
+    pub weights: Weights,
+    /// Limits (default the paper's, soft state bounds).
+    pub limits: Limits,
+    /// QP solver settings (default 1e-6 tolerances, warm start on).
+    pub solver: IpmSettings,
+}
+
+impl Default for MpcSettings {
+    fn default() -> Self {
+        Self {
+            horizon: 20,
+            dt: 0.002,
+            linearize_every: 5,
+            discretization: Discretization::Euler,
+            weights: Weights::paper(),
+            limits: Limits::paper(),
+            solver: IpmSettings {
+                warm_start: true,
+                ..IpmSettings::realtime()
+            },
+        }
+    }
+}
+
+impl MpcSettings {
+    /// Checks ranges.
+    pub fn validate(&self) -> Result<(), ControlError> {
+        let bad = |what: &str| Err(ControlError::Settings(what.to_string()));
+        if self.horizon == 0 {
+            return bad("horizon must be >= 1");
+        }
+        if !(self.dt.is_finite() && self.dt > 0.0) {
+            return bad("dt must be finite and > 0 s");
+        }
+        if self.linearize_every == 0 {
+            return bad("linearize_every must be >= 1");
+        }
+        let w = &self.weights;
+        if w.q
+            .iter()
+            .chain(&w.p)
+            .chain(&w.r)
+            .any(|v| !(v.is_finite() && *v >= 0.0))
+            || w.r.iter().any(|r| *r <= 0.0)
+        {
+            return bad("weights must be finite and >= 0, input weights > 0");
+        }
+        let l = &self.limits;
+        if (0..NX).any(|i| l.x_min[i].partial_cmp(&l.x_max[i]) != Some(core::cmp::Ordering::Less))
+            || (0..NU)
+                .any(|i| l.u_min[i].partial_cmp(&l.u_max[i]) != Some(core::cmp::Ordering::Less))
+        {
+            return bad("limits must satisfy min < max");
+        }
+        if l.u_min.iter().chain(&l.u_max).any(|v| !v.is_finite()) {
+            return bad("torque limits must be finite");
+        }
+        self.solver
+            .validate()
+            .map_err(|e| ControlError::Settings(e.to_string()))
+    }
+}
+
+/// Misuse and bad input of the controller.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ControlError {
+    /// Settings out of range.
+    Settings(String),
+    /// A measurement, reference or predicted torque is NaN or infinite.
+    NonFinite(&'static str),
+    /// References or predicted torques of the wrong length.
+    Dimension(String),
+    /// The plant could not be linearised at the predicted state.
+    Model(ModelError),
+    /// The QP could not be built.
+    Qp(OcpError),
+}
+
+impl core::fmt::Display for ControlError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            ControlError::Settings(s) => write!(f, "invalid MPC settings: {s}"),
+            ControlError::NonFinite(w) => write!(f, "non-finite {w}"),
+            ControlError::Dimension(s) => write!(f, "{s}"),
+            ControlError::Model(e) => write!(f, "model: {e}"),
+            ControlError::Qp(e) => write!(f, "QP: {e}"),
+        }
+    }
+}
+
+impl std::error::Error for ControlError {}
+
+/// What `feedback` did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ControlOutput {
+    /// Device torque to apply [N m], inside the limits.
+    pub u: Vector2<f64>,
+    /// QP status of this step.
+    pub status: SolveStatus,
+    /// `true` if the fallback torque was applied instead of the QP's.
+    pub fallback: bool,
+    /// QP iterations.
+    pub iterations: usize,
+    /// QP solve time [us].
+    pub solve_time_us: f64,
+}
+
+/// Counters over the controller's life.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct MpcStats {
+    /// Feedback steps.
+    pub steps: usize,
+    /// QPs not solved.
+    pub qp_failures: usize,
+    /// Fallback torques applied.
+    pub fallbacks: usize,
+    /// Linearisations.
+    pub linearizations: usize,
+}
+
+/// The successive-linearisation MPC for a plant `P`.
+#[derive(Debug)]
+pub struct Mpc<P: Plant> {
+    plant: P,
+    settings: MpcSettings,
+    qp: OcpQp,
+    ipm: RiccatiIpm,
+    sol: OcpQpSol,
+    stages: Vec<StageModel>,
+    step: usize,
+    u_last: Vector2<f64>,
+    /// The inputs of the last solved plan, and the steps since it was solved.
+    plan: Vec<Vector2<f64>>,
+    plan_age: usize,
+    have_plan: bool,
+    stats: MpcStats,
+}
+
+fn clamp(u: &Vector2<f64>, l: &Limits) -> Vector2<f64> {
+    Vector2::from_fn(|i, _| {
+        if u[i].is_nan() {
+            0.0f64.clamp(l.u_min[i], l.u_max[i])
+        } else {
+            u[i].clamp(l.u_min[i], l.u_max[i])
+        }
+    })
+}
+
+impl<P: Plant> Mpc<P> {
+    /// Builds the controller; all memory is allocated here.
+    pub fn new(plant: P, settings: MpcSettings) -> Result<Self, ControlError> {
+        settings.validate()?;
+        let qp = allocate(settings.horizon).map_err(ControlError::Qp)?;
+        let ipm = RiccatiIpm::new(&qp.dims, settings.solver).map_err(ControlError::Qp)?;
+        let sol = OcpQpSol::new(&qp.dims);
+        let zero = StageModel {
+            a: nalgebra::Matrix4::identity(),
+            b: nalgebra::Matrix4x2::zeros(),
+            e: nalgebra::Matrix4x2::zeros(),
+            c: Vector4::zeros(),
+        };
+        Ok(Self {
+            plant,
+            stages: vec![zero; settings.horizon],
+            plan: vec![Vector2::zeros(); settings.horizon],
+            settings,
+            qp,
+            ipm,
+            sol,
+            step: 0,
+            u_last: Vector2::zeros(),
+            plan_age: 0,
+            have_plan: false,
+            stats: MpcStats::default(),
+        })
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &MpcSettings {
+        &self.settings
+    }
+
+    /// The counters.
+    pub fn stats(&self) -> &MpcStats {
+        &self.stats
+    }
+
+    /// The QP of the current step (for dumping to a file).
+    pub fn qp(&self) -> &OcpQp {
+        &self.qp
+    }
+
+    /// The plant.
+    pub fn plant(&self) -> &P {
+        &self.plant
+    }
+
+    /// Prepares the next step at the predicted state `x_pred` with references `x_ref[0..=N]`
+    /// and predicted human torques `h_pred[0..N]`: re-linearises when due and writes the QP.
+    pub fn prepare(
+        &mut self,
+        x_pred: &Vector4<f64>,
+        x_ref: &[Vector4<f64>],
+        h_pred: &[Vector2<f64>],
+    ) -> Result<(), ControlError> {
+        let n = self.settings.horizon;
+        if x_ref.len() != n + 1 || h_pred.len() != n {
+            return Err(ControlError::Dimension(format!(
+                "prepare needs {} references and {n} predicted torques (got {} and {})",
+                n + 1,
+                x_ref.len(),
+                h_pred.len()
+            )));
+        }
+        if x_pred.iter().any(|v| !v.is_finite()) {
+            return Err(ControlError::NonFinite("predicted state"));
+        }
+        if x_ref
+            .iter()
+            .flat_map(|r| r.iter())
+            .chain(h_pred.iter().flat_map(|h| h.iter()))
+            .any(|v| !v.is_finite())
+        {
+            return Err(ControlError::NonFinite("reference or predicted torque"));
+        }
+        if self.step.is_multiple_of(self.settings.linearize_every) || self.stats.linearizations == 0
+        {
+            let lin = self
+                .plant
+                .linearize(x_pred, &self.u_last, &h_pred[0])
+                .map_err(ControlError::Model)?;
+            let stage = StageModel::new(
+                &lin,
+                x_pred,
+                &self.u_last,
+                &h_pred[0],
+                self.settings.dt,
+                self.settings.discretization,
+            );
+            self.stages.fill(stage);
+            self.stats.linearizations += 1;
+        }
+        transcribe_into(
+            &mut self.qp,
+            x_pred,
+            &self.stages,
+            x_ref,
+            h_pred,
+            &self.settings.weights,
+            &self.settings.limits,
+        )
+        .map_err(ControlError::Qp)
+    }
+
+    /// Solves for the measured state `x` and returns the torque to apply (always inside the
+    /// limits; see the module docs for the fallback).
+    pub fn feedback(&mut self, x: &Vector4<f64>) -> Result<ControlOutput, ControlError> {
+        if x.iter().any(|v| !v.is_finite()) {
+            return Err(ControlError::NonFinite("measured state"));
+        }
+        for i in 0..NX {
+            self.qp.x0[i] = x[i];
+        }
+        self.step += 1;
+        self.stats.steps += 1;
+        let limits = self.settings.limits;
+        let info = self
+            .ipm
+            .solve(&self.qp, &mut self.sol)
+            .map_err(ControlError::Qp)?;
+        let solved =
+            info.status == SolveStatus::Solved && self.sol.u[0].iter().all(|v| v.is_finite());
+        let (u, fallback) = if solved {
+            for (p, u) in self.plan.iter_mut().zip(&self.sol.u) {
+                *p = Vector2::new(u[0], u[1]);
+            }
+            self.have_plan = true;
+            self.plan_age = 0;
+            (clamp(&self.plan[0], &limits), false)
+        } else {
+            self.stats.qp_failures += 1;
+            self.stats.fallbacks += 1;
+            self.plan_age += 1;
+            let shifted = if self.have_plan && self.plan_age < self.settings.horizon {
+                self.plan[self.plan_age]
+            } else {
+                self.u_last
+            };
+            (clamp(&shifted, &limits), true)
+        };
+        self.u_last = u;
+        Ok(ControlOutput {
+            u,
+            status: info.status,
+            fallback,
+            iterations: info.iterations,
+            solve_time_us: info.solve_time_us,
+        })
+    }
+}
