@@ -7,7 +7,7 @@ use crate::limits::{WristTorqueConstraint, WristTorqueLimits};
 use crate::params::TaweParams;
 use multibody::{
     check_finite, Constraints, ControlAffine, ModelError, Plant, ProjectionSettings,
-    ReducedDynamics, ReducedModel, Scalar, Tree, NU, NX,
+    ReducedDynamics, ReducedModel, Scalar, Tree, WristTerms, NU, NX,
 };
 use nalgebra::{SVector, Vector2};
 
@@ -156,6 +156,16 @@ where
         x: &SVector<T, NX>,
     ) -> Result<ControlAffine<T>, ModelError> {
         self.reduced(x)?.control_affine()
+    }
+
+    fn wrist_terms(&self, x: &SVector<f64, NX>) -> Result<WristTerms, ModelError> {
+        let rd = self.reduced(x)?;
+        Ok(WristTerms {
+            mass: rd.mass,
+            bias: rd.bias,
+            b: rd.b,
+            b_h: rd.b_h,
+        })
     }
 
     fn full_state(

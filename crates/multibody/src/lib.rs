@@ -40,7 +40,7 @@ pub use error::ModelError;
 pub use kinematics::{FrameState, Kinematics};
 pub use linalg::SmallLu;
 pub use partition::{ProjectionSettings, ReducedDynamics, ReducedModel};
-pub use plant::{check_finite, ControlAffine, Linearization, Plant, NU, NX};
+pub use plant::{check_finite, ControlAffine, Linearization, Plant, WristTerms, NU, NX};
 pub use rotation::{elementary, skew, ypr, Axis};
 pub use scalar::{cst, is_finite, re, Scalar};
 pub use tree::{Body, Frame, Joint, TorqueInput, Tree, TreeBuilder, MAX_FRAMES, WORLD};

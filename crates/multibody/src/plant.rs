@@ -49,6 +49,19 @@ impl<T: Scalar> ControlAffine<T> {
     }
 }
 
+/// The wrist-space terms of a plant at one state, convention `M qdd + bias = B u + B_h h`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WristTerms {
+    /// Reduced mass matrix [kg m^2].
+    pub mass: SMatrix<f64, NU, NU>,
+    /// Bias: gravity, damping, Coriolis/centripetal [N m].
+    pub bias: SVector<f64, NU>,
+    /// Device input map (N m of wrist torque per N m of input).
+    pub b: SMatrix<f64, NU, NU>,
+    /// Human torque map.
+    pub b_h: SMatrix<f64, NU, NU>,
+}
+
 /// A 2-DOF plant driven by the device and by the human: a reduced wrist model.
 ///
 /// Implemented by the models of `exo-models`; used by the MPC and the simulator, which do not
@@ -76,6 +89,9 @@ pub trait Plant {
         check_finite(h, "human torque")?;
         Ok(self.control_affine(x)?.apply(u, h))
     }
+
+    /// The wrist-space terms at state `x` (for controllers that work in wrist torques).
+    fn wrist_terms(&self, x: &SVector<f64, NX>) -> Result<WristTerms, ModelError>;
 
     /// Full coordinates and velocities consistent with `x`, written into `q` and `qd` (each of
     /// length [`Plant::full_dof`]).

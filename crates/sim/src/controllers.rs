@@ -1,0 +1,205 @@
+//! Controllers behind one trait: `passive` (hold the reference pose against gravity), `pd` (the
+//! paper's baseline: PD + gravity feed-forward in wrist space) and `mpc` (the paper's MPC).
+//! Every torque returned is clamped to the device input limits.
+
+use crate::reference::Reference;
+use mpc::{ControlError, Limits, Mpc, MpcSettings};
+use multibody::Plant;
+use nalgebra::{Vector2, Vector4};
+
+/// What a controller sees at a control step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Measurement {
+    /// Measured state `[RUD, FE, dRUD, dFE]` (rad, rad/s).
+    pub x: Vector4<f64>,
+}
+
+/// QP statistics of controllers that solve QPs.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct QpStats {
+    /// Solve times [us], one per step.
+    pub solve_times_us: Vec<f64>,
+    /// Iterations, one per step.
+    pub iterations: Vec<usize>,
+    /// QPs not solved.
+    pub failures: usize,
+    /// Fallback torques applied.
+    pub fallbacks: usize,
+}
+
+/// A controller: device torque from a measurement.
+pub trait Controller {
+    /// Short name (`passive`, `pd`, `mpc`).
+    fn name(&self) -> &str;
+    /// Device torque [N m] at time `t`, inside the limits.
+    fn step(
+        &mut self,
+        t: f64,
+        m: &Measurement,
+        reference: &dyn Reference,
+    ) -> Result<Vector2<f64>, ControlError>;
+    /// QP statistics, for controllers that solve QPs.
+    fn qp_stats(&self) -> Option<&QpStats> {
+        None
+    }
+}
+
+fn clamp(u: Vector2<f64>, l: &Limits) -> Vector2<f64> {
+    Vector2::from_fn(|i, _| {
+        if u[i].is_nan() {
+            0.0f64.clamp(l.u_min[i], l.u_max[i])
+        } else {
+            u[i].clamp(l.u_min[i], l.u_max[i])
+        }
+    })
+}
+
+/// The wrist-space torque `tau` mapped to device inputs, `u = B(q)^-1 tau`, at state `x`.
+fn to_device<P: Plant>(
+    plant: &P,
+    x: &Vector4<f64>,
+    tau: &Vector2<f64>,
+) -> Result<Vector2<f64>, ControlError> {
+    let terms = plant.wrist_terms(x).map_err(ControlError::Model)?;
+    terms
+        .b
+        .lu()
+        .solve(tau)
+        .ok_or(ControlError::Model(multibody::ModelError::SingularInputMap))
+}
+
+/// Wrist-space gravity torque that holds `x_ref`'s pose at rest, `bias(q_ref, 0)`.
+fn gravity_torque<P: Plant>(plant: &P, x_ref: &Vector4<f64>) -> Result<Vector2<f64>, ControlError> {
+    let rest = Vector4::new(x_ref[0], x_ref[1], 0.0, 0.0);
+    Ok(plant.wrist_terms(&rest).map_err(ControlError::Model)?.bias)
+}
+
+/// The exoskeleton only holds posture: `tau = bias(q_ref, 0)`, applied through `B(q)^-1`.
+#[derive(Debug, Clone)]
+pub struct Passive<P: Plant> {
+    model: P,
+    limits: Limits,
+}
+
+impl<P: Plant> Passive<P> {
+    /// A passive controller using `model` (its own parameters) and the device limits.
+    pub fn new(model: P, limits: Limits) -> Self {
+        Self { model, limits }
+    }
+}
+
+impl<P: Plant> Controller for Passive<P> {
+    fn name(&self) -> &str {
+        "passive"
+    }
+
+    fn step(
+        &mut self,
+        t: f64,
+        m: &Measurement,
+        reference: &dyn Reference,
+    ) -> Result<Vector2<f64>, ControlError> {
+        let tau = gravity_torque(&self.model, &reference.state(t))?;
+        Ok(clamp(to_device(&self.model, &m.x, &tau)?, &self.limits))
+    }
+}
+
+/// The paper's baseline: `tau = bias(q_ref, 0) + Kp e + Kd e'` in wrist space (e = reference -
+/// measurement), applied through `B(q)^-1`. Gains in N m/rad and N m s/rad per axis.
+#[derive(Debug, Clone)]
+pub struct PdGravity<P: Plant> {
+    model: P,
+    limits: Limits,
+    /// Proportional gains `[RUD, FE]` [N m/rad] (default 10).
+    pub kp: [f64; 2],
+    /// Derivative gains [N m s/rad] (default 0.1).
+    pub kd: [f64; 2],
+}
+
+impl<P: Plant> PdGravity<P> {
+    /// A PD + gravity feed-forward controller with the default gains (the paper gives none).
+    pub fn new(model: P, limits: Limits) -> Self {
+        Self {
+            model,
+            limits,
+            kp: [10.0; 2],
+            kd: [0.1; 2],
+        }
+    }
+}
+
+impl<P: Plant> Controller for PdGravity<P> {
+    fn name(&self) -> &str {
+        "pd"
+    }
+
+    fn step(
+        &mut self,
+        t: f64,
+        m: &Measurement,
+        reference: &dyn Reference,
+    ) -> Result<Vector2<f64>, ControlError> {
+        let r = reference.state(t);
+        let mut tau = gravity_torque(&self.model, &r)?;
+        for a in 0..2 {
+            tau[a] += self.kp[a] * (r[a] - m.x[a]) + self.kd[a] * (r[2 + a] - m.x[2 + a]);
+        }
+        Ok(clamp(to_device(&self.model, &m.x, &tau)?, &self.limits))
+    }
+}
+
+/// The MPC (crate `mpc`) behind the controller trait: prepares with the reference over the
+/// horizon and no tremor prediction, then feeds back the measurement.
+#[derive(Debug)]
+pub struct MpcController<P: Plant> {
+    mpc: Mpc<P>,
+    refs: Vec<Vector4<f64>>,
+    h_pred: Vec<Vector2<f64>>,
+    stats: QpStats,
+}
+
+impl<P: Plant> MpcController<P> {
+    /// Wraps an MPC for `model` with `settings`; `steps` sizes the statistics buffers.
+    pub fn new(model: P, settings: MpcSettings, steps: usize) -> Result<Self, ControlError> {
+        let n = settings.horizon;
+        Ok(Self {
+            mpc: Mpc::new(model, settings)?,
+            refs: vec![Vector4::zeros(); n + 1],
+            h_pred: vec![Vector2::zeros(); n],
+            stats: QpStats {
+                solve_times_us: Vec::with_capacity(steps),
+                iterations: Vec::with_capacity(steps),
+                ..QpStats::default()
+            },
+        })
+    }
+}
+
+impl<P: Plant> Controller for MpcController<P> {
+    fn name(&self) -> &str {
+        "mpc"
+    }
+
+    fn step(
+        &mut self,
+        t: f64,
+        m: &Measurement,
+        reference: &dyn Reference,
+    ) -> Result<Vector2<f64>, ControlError> {
+        let dt = self.mpc.settings().dt;
+        for (k, r) in self.refs.iter_mut().enumerate() {
+            *r = reference.state(t + k as f64 * dt);
+        }
+        self.mpc.prepare(&m.x, &self.refs, &self.h_pred)?;
+        let out = self.mpc.feedback(&m.x)?;
+        self.stats.solve_times_us.push(out.solve_time_us);
+        self.stats.iterations.push(out.iterations);
+        self.stats.failures = self.mpc.stats().qp_failures;
+        self.stats.fallbacks = self.mpc.stats().fallbacks;
+        Ok(out.u)
+    }
+
+    fn qp_stats(&self) -> Option<&QpStats> {
+        Some(&self.stats)
+    }
+}

@@ -1,0 +1,19 @@
+//! # sim
+//!
+//! Closed-loop simulation of wrist-exoskeleton controllers on any [`multibody::Plant`]: RK4
+//! plant integration with a zero-order hold of the device torque and a continuous human
+//! (tremor) torque, controllers behind one [`Controller`] trait ([`Passive`], [`PdGravity`],
+//! [`MpcController`]), a [`Trace`] recorder and [`metrics`].
+//!
+//! Still to come (issue 5): measurement noise/quantisation/delay, scenarios (TOML), the CLI's
+//! `run`/`paper` commands with plots, sweeps.
+
+mod controllers;
+mod metrics;
+mod reference;
+mod run;
+
+pub use controllers::{Controller, Measurement, MpcController, Passive, PdGravity, QpStats};
+pub use metrics::{metrics, MetricSettings, Metrics, Percentiles};
+pub use reference::{Hold, Quasiperiodic, Reference};
+pub use run::{simulate, RunError, RunSettings, Trace};
