@@ -43,7 +43,7 @@ pub enum ModelCommand {
     /// Print a readable summary: parameters, M and gravity bias at the origin, equilibrium,
     /// linearised eigenvalues, torque maps and limits.
     Info(ModelArgs),
-    /// Draw the pose at RUD,FE [rad] as an SVG (two orthographic views).
+    /// Draw the pose at RUD,FE (rad) as an SVG (two orthographic views).
     Draw(DrawArgs),
     /// Scan the (RUD, FE) range for where the dependent coordinates can be projected and how
     /// well conditioned the closed chain is.
@@ -82,7 +82,7 @@ pub struct EvalArgs {
 pub struct DrawArgs {
     #[command(flatten)]
     model: ModelArgs,
-    /// Wrist angles RUD,FE [rad].
+    /// Wrist angles RUD,FE (rad).
     #[arg(long, allow_hyphen_values = true, default_value = "0,0")]
     state: String,
     /// Output SVG file.
@@ -101,7 +101,7 @@ pub struct WorkspaceArgs {
     /// Grid points per axis.
     #[arg(long, default_value_t = 25)]
     grid: usize,
-    /// How far beyond the paper's limits to scan [rad].
+    /// How far beyond the paper's limits to scan (rad).
     #[arg(long, default_value_t = 0.2)]
     margin: f64,
 }

@@ -4,22 +4,22 @@ use crate::params::TaweParams;
 use multibody::{ypr, Axis, Joint, ModelError, TorqueInput, TreeBuilder, WORLD};
 use nalgebra::Matrix3;
 
-/// Coordinate index of radial-ulnar deviation (RUD) [rad], the 1st wrist rotation, about z of
+/// Coordinate index of radial-ulnar deviation (RUD) \[rad\], the 1st wrist rotation, about z of
 /// ArmBaseDevFrame.
 pub const RUD: usize = 0;
-/// Coordinate index of flexion-extension (FE) [rad], the 3rd wrist rotation, about the hand-side
+/// Coordinate index of flexion-extension (FE) \[rad\], the 3rd wrist rotation, about the hand-side
 /// x axis; positive lifts the hand, gravity drives it negative.
 pub const FE: usize = 1;
-/// Coordinate index of supination-pronation (SP) [rad], the 2nd wrist rotation (about y after
+/// Coordinate index of supination-pronation (SP) \[rad\], the 2nd wrist rotation (about y after
 /// RUD); dependent through the wrist constraint.
 pub const SP: usize = 2;
 
-/// Largest |RUD|, |FE| and |SP| [rad] at which the wrist models are evaluated. The wrist
+/// Largest |RUD|, |FE| and |SP| \[rad\] at which the wrist models are evaluated. The wrist
 /// constraint's half-rotation is defined up to a wrist rotation of pi, and the anatomical range
 /// (the paper's limits FE in [-1.31, 1.31], RUD in [-0.79, 0.44] rad) lies well inside.
 pub const WRIST_RANGE: f64 = core::f64::consts::FRAC_PI_2;
 
-/// Checks that the independent wrist angles `[RUD, FE]` [rad] are inside [`WRIST_RANGE`].
+/// Checks that the independent wrist angles `[RUD, FE]` \[rad\] are inside [`WRIST_RANGE`].
 pub fn check_wrist_range<T: multibody::Scalar>(rud: T, fe: T) -> Result<(), ModelError> {
     for (coordinate, v) in [("RUD", rud), ("FE", fe)] {
         let value = multibody::re(v);

@@ -6,7 +6,7 @@ use nalgebra::{Matrix2, SVector, Vector2};
 /// Reduced quantities at one state, convention `M qdd + bias = B u + B_h h`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Evaluation {
-    /// Full coordinates [rad], in the model's coordinate order.
+    /// Full coordinates \[rad\], in the model's coordinate order.
     pub q: Vec<f64>,
     /// Full velocities [rad/s].
     pub qd: Vec<f64>,

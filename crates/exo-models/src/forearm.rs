@@ -1,6 +1,6 @@
 //! The forearm-only (wrist) model of the paper's section 4.1 (tawe-model.md §11).
 //!
-//! Coordinates `q = [RUD, FE, SP]` [rad], independent `[RUD, FE]`, SP dependent through the
+//! Coordinates `q = [RUD, FE, SP]` \[rad\], independent `[RUD, FE]`, SP dependent through the
 //! wrist constraint; one body (the hand) with gravity `g_hand`, wrist damping `b_h` on all three
 //! coordinates, and torques about the RUD and FE axes. The device torque `u` and the human
 //! (tremor or voluntary) torque `h` act at the same joints, so `B = B_h`.

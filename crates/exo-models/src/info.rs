@@ -6,7 +6,7 @@ use nalgebra::{Complex, SVector, Vector2};
 /// A static equilibrium under constant torques and its linearisation.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Equilibrium {
-    /// Independent coordinates `[RUD, FE]` [rad].
+    /// Independent coordinates `[RUD, FE]` \[rad\].
     pub q: Vector2<f64>,
     /// Linearisation at the equilibrium.
     pub linearization: Linearization,
@@ -22,7 +22,7 @@ pub fn eigenvalues(lin: &Linearization) -> Vec<Complex<f64>> {
 }
 
 /// The rest pose under constant device torque `u` and human torque `h` [N m], by Newton on
-/// `qdd(q, 0) = 0` from `start` (independent coordinates [rad]).
+/// `qdd(q, 0) = 0` from `start` (independent coordinates \[rad\]).
 pub fn equilibrium<P: Plant>(
     plant: &P,
     start: Vector2<f64>,

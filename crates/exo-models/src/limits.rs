@@ -129,9 +129,9 @@ impl ActuatorLimits {
 /// [-3 pi / 2, 3 pi / 2] rad/s.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WristStateLimits {
-    /// RUD angle [rad].
+    /// RUD angle \[rad\].
     pub rud: Bounds,
-    /// FE angle [rad].
+    /// FE angle \[rad\].
     pub fe: Bounds,
     /// Angular rate of each axis [rad/s].
     pub rate: Bounds,

@@ -12,9 +12,9 @@ use nalgebra::Matrix3;
 /// Mass, centre of mass and inertia of one body.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BodyParams {
-    /// Mass [kg].
+    /// Mass \[kg\].
     pub mass: f64,
-    /// COM in the parent frame of the body's COM frame [m].
+    /// COM in the parent frame of the body's COM frame \[m\].
     pub com: [f64; 3],
     /// Inertia tensor about the COM per unit mass, `(xx, xy, xz, yy, yz, zz)` [m^2]; the
     /// stored off-diagonal values are the tensor entries (no sign flip, §3).
@@ -43,27 +43,27 @@ pub struct TaweParams {
     pub b_h: f64,
     /// Viscous damping on w1..w6 [N m s/rad] (P_Sys 5).
     pub b_e: f64,
-    /// Size of the virtual load tetrahedron on the hand [m] (P_Sys 6).
+    /// Size of the virtual load tetrahedron on the hand \[m\] (P_Sys 6).
     pub r_t: f64,
-    /// Origin of ArmBaseDevFrame in ArmIMU1Frame [m].
+    /// Origin of ArmBaseDevFrame in ArmIMU1Frame \[m\].
     pub l11: [f64; 3],
-    /// Origin of ArmIMU2Frame in ArmDevFlexFrame [m].
+    /// Origin of ArmIMU2Frame in ArmDevFlexFrame \[m\].
     pub l12: [f64; 3],
-    /// Origin of ExoIMU2Frame in ExoAttachFrame [m].
+    /// Origin of ExoIMU2Frame in ExoAttachFrame \[m\].
     pub l13: [f64; 3],
-    /// Origin of ExoMedFrame in ExoIMU1Frame [m].
+    /// Origin of ExoMedFrame in ExoIMU1Frame \[m\].
     pub l2xyz: [f64; 3],
-    /// TAWE link lengths L1..L5 [m].
+    /// TAWE link lengths L1..L5 \[m\].
     pub links: [f64; 5],
-    /// YPR triple of ArmIMU1Frame w.r.t. WORLD [rad].
+    /// YPR triple of ArmIMU1Frame w.r.t. WORLD \[rad\].
     pub rho_imu1: [f64; 3],
-    /// YPR triple of ArmBaseDevFrame w.r.t. ArmIMU1Frame (the wrist joint's orientation) [rad].
+    /// YPR triple of ArmBaseDevFrame w.r.t. ArmIMU1Frame (the wrist joint's orientation) \[rad\].
     pub rho_dev: [f64; 3],
-    /// YPR triple of ArmIMU2AdjustFrame w.r.t. ArmIMU2Frame [rad].
+    /// YPR triple of ArmIMU2AdjustFrame w.r.t. ArmIMU2Frame \[rad\].
     pub rho_imu2: [f64; 3],
-    /// YPR triple of ExoMedFrame w.r.t. ExoIMU1Frame [rad].
+    /// YPR triple of ExoMedFrame w.r.t. ExoIMU1Frame \[rad\].
     pub rho_med: [f64; 3],
-    /// Constant joint offsets of w1..w6 [rad].
+    /// Constant joint offsets of w1..w6 \[rad\].
     pub theta0: [f64; 6],
     /// The hand (COM in ArmIMU2AdjustFrame).
     pub hand: BodyParams,

@@ -11,7 +11,7 @@ pub struct PoseFrame {
     pub name: String,
     /// Index of the parent frame.
     pub parent: usize,
-    /// World position of the origin [m].
+    /// World position of the origin \[m\].
     pub position: Vector3<f64>,
     /// Name of the body whose centre of mass this frame is, if any.
     pub body: Option<String>,

@@ -1,9 +1,9 @@
 //! The forearm + TAWE exoskeleton model (tawe-model.md §4-§10; the paper's section 4.2).
 //!
-//! Coordinates `q = [RUD, FE, SP, w1..w6]` [rad]: the wrist and the six joints of the TAWE
+//! Coordinates `q = [RUD, FE, SP, w1..w6]` \[rad\]: the wrist and the six joints of the TAWE
 //! (tremor-alleviating wrist exoskeleton) linkage, which runs from the forearm to the back of
 //! the hand and closes a kinematic loop. Seven constraints: the hand attachment (position, rows
-//! 1-3 [m]; orientation, rows 4-6, quaternion vector part) and the wrist SP constraint (row 7).
+//! 1-3 \[m\]; orientation, rows 4-6, quaternion vector part) and the wrist SP constraint (row 7).
 //! Independent `[RUD, FE]`; dependent `[SP, w1..w6]`. The TAWE motors act at w1 (`u21`, on the
 //! pan, reaction on the forearm) and w2 (`u22`, on link 1, reaction on the pan); the human torque
 //! acts at the wrist. Gravity on all bodies, damping `b_h` on the wrist and `b_e` on the TAWE

@@ -14,9 +14,9 @@ use nalgebra::{DMatrix, Vector2};
 /// One grid point of a workspace scan.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WorkspacePoint {
-    /// RUD [rad].
+    /// RUD \[rad\].
     pub rud: f64,
-    /// FE [rad].
+    /// FE \[rad\].
     pub fe: f64,
     /// Smallest singular value of `J_d` at the projected pose (`None`: projection failed).
     pub sigma_min: Option<f64>,
@@ -50,7 +50,7 @@ impl WorkspaceReport {
     }
 }
 
-/// Scans an `n x n` grid of (RUD, FE) over `rud` x `fe` [rad].
+/// Scans an `n x n` grid of (RUD, FE) over `rud` x `fe` \[rad\].
 pub fn scan<C, const NQ: usize, const NF: usize, const NC: usize>(
     model: &ReducedWrist<C, NQ, NF, NC>,
     rud: Bounds,

@@ -41,7 +41,7 @@ pub fn residual<S: DualNum<Primitive = f64> + Copy>(rud: S, fe: S, sp: S) -> S {
     mu[2] - roll.sin() * yaw.sin() * 0.5
 }
 
-/// Residual and gradient `d r7/d(RUD, FE, SP)` at `q = [RUD, FE, SP]` [rad].
+/// Residual and gradient `d r7/d(RUD, FE, SP)` at `q = [RUD, FE, SP]` \[rad\].
 pub fn gradient<T: Scalar>(q: [T; 3]) -> (T, [T; 3]) {
     let seed = |i: usize| DualVec::new(q[i], Derivative::derivative_generic(Const::<3>, U1, i));
     let r = residual(seed(0), seed(1), seed(2));

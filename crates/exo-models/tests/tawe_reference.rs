@@ -13,7 +13,7 @@ fn model() -> TaweModel {
     TaweModel::new(&TaweParams::simulation()).unwrap()
 }
 
-/// The TAWE inputs of the forced reference run at time t [s] (N m).
+/// The TAWE inputs of the forced reference run at time t \[s\] (N m).
 fn forced_input(t: f64) -> Vector2<f64> {
     Vector2::new(
         0.3 * (std::f64::consts::TAU * 1.5 * t).sin(),

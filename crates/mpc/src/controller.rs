@@ -21,7 +21,7 @@ use ocp_qp::{IpmSettings, OcpError, OcpQp, OcpQpSol, RiccatiIpm, SolveStatus};
 pub struct MpcSettings {
     /// Horizon N (default 20).
     pub horizon: usize,
-    /// Control period [s] (default 0.002: 500 Hz).
+    /// Control period \[s\] (default 0.002: 500 Hz).
     pub dt: f64,
     /// Re-linearise every this many control steps (default 5: 100 Hz).
     pub linearize_every: usize,
@@ -131,7 +131,7 @@ pub struct ControlOutput {
     pub fallback: bool,
     /// QP iterations.
     pub iterations: usize,
-    /// QP solve time [us].
+    /// QP solve time \[us\].
     pub solve_time_us: f64,
 }
 

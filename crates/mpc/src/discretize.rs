@@ -31,7 +31,7 @@ pub struct StageModel {
 }
 
 impl StageModel {
-    /// Discretises `lin` (taken at `x_r`, `u_r`, `h_r`) over `dt` [s].
+    /// Discretises `lin` (taken at `x_r`, `u_r`, `h_r`) over `dt` \[s\].
     pub fn new(
         lin: &Linearization,
         x_r: &SVector<f64, NX>,

@@ -29,9 +29,9 @@ pub enum ModelError {
     OutsideWorkspace {
         /// Coordinate name.
         coordinate: &'static str,
-        /// Offending value [rad].
+        /// Offending value \[rad\].
         value: f64,
-        /// Largest allowed magnitude [rad].
+        /// Largest allowed magnitude \[rad\].
         limit: f64,
     },
     /// An iterative search (for example for an equilibrium) did not converge.

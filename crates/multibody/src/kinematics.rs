@@ -17,9 +17,9 @@ use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 pub struct FrameState<T: Scalar> {
     /// Rotation of the frame in world coordinates (`v_world = R v_frame`).
     pub rotation: Matrix3<T>,
-    /// World position of the origin [m].
+    /// World position of the origin \[m\].
     pub origin: Vector3<T>,
-    /// `R_P t`: the offset of the origin from the parent's origin, in world coordinates [m].
+    /// `R_P t`: the offset of the origin from the parent's origin, in world coordinates \[m\].
     pub offset: Vector3<T>,
     /// World direction of the joint axis (zero for a fixed frame).
     pub axis: Vector3<T>,
@@ -81,14 +81,14 @@ impl<T: Scalar, const NF: usize> Kinematics<T, NF> {
 }
 
 impl<const NQ: usize, const NF: usize> Tree<NQ, NF> {
-    /// Positions and rotations at `q` [rad]; velocities zero.
+    /// Positions and rotations at `q` \[rad\]; velocities zero.
     pub fn positions<T: Scalar>(&self, q: &SVector<T, NQ>) -> Kinematics<T, NF> {
         let mut kin = Kinematics::at_rest();
         self.update_positions(&mut kin, q);
         kin
     }
 
-    /// Overwrites the positions and rotations of `kin` with those at `q` [rad] (velocities
+    /// Overwrites the positions and rotations of `kin` with those at `q` \[rad\] (velocities
     /// are left as they were: call [`Tree::velocities`] next).
     pub fn update_positions<T: Scalar>(&self, kin: &mut Kinematics<T, NF>, q: &SVector<T, NQ>) {
         for (k, f) in self.frames.iter().enumerate().skip(1) {

@@ -43,7 +43,7 @@ impl Default for ProjectionSettings {
 /// `mass qdd_i + bias = b u + b_h h`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ReducedDynamics<T: Scalar, const NQ: usize, const NI: usize> {
-    /// Full coordinates [rad].
+    /// Full coordinates \[rad\].
     pub q: SVector<T, NQ>,
     /// Full velocities `T qd_i` [rad/s].
     pub qd: SVector<T, NQ>,
@@ -254,7 +254,7 @@ where
     }
 
     /// Full coordinates consistent with the constraints at independent coordinates `q_i`
-    /// [rad], by Newton from the last solution (then from `home` if that fails).
+    /// \[rad\], by Newton from the last solution (then from `home` if that fails).
     pub fn project(&self, q_i: &SVector<f64, NI>) -> Result<SVector<f64, NQ>, ModelError> {
         Ok(self.project_with_map(q_i)?.0)
     }

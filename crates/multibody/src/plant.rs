@@ -1,7 +1,7 @@
 //! The `Plant` abstraction: continuous dynamics `x' = f(x, u, h)` of a 2-DOF reduced model and
 //! its exact linearisation (the paper's eq. 2-5).
 //!
-//! State `x = [q_1, q_2, qd_1, qd_2]` (independent coordinates [rad] and velocities [rad/s]),
+//! State `x = [q_1, q_2, qd_1, qd_2]` (independent coordinates \[rad\] and velocities [rad/s]),
 //! device input `u` (2, N m) and human torque `h` (2, N m). The linearisation differentiates the
 //! whole right-hand side with forward-mode dual numbers; unlike the paper's eq. 5a, which keeps
 //! only `dM^-1/dq`, it includes the derivatives of the Coriolis, gravity and input terms with

@@ -37,7 +37,7 @@ impl Axis {
     }
 }
 
-/// Right-handed elementary rotation by `angle` [rad] about `axis`.
+/// Right-handed elementary rotation by `angle` \[rad\] about `axis`.
 pub fn elementary<T: Scalar>(axis: Axis, angle: T) -> Matrix3<T> {
     let c = ComplexField::cos(angle);
     let s = ComplexField::sin(angle);
@@ -49,7 +49,7 @@ pub fn elementary<T: Scalar>(axis: Axis, angle: T) -> Matrix3<T> {
     }
 }
 
-/// The authors' "YPR triple" `(roll, pitch, yaw)` = (x-, y-, z-angle) [rad] as a rotation
+/// The authors' "YPR triple" `(roll, pitch, yaw)` = (x-, y-, z-angle) \[rad\] as a rotation
 /// matrix: `E(a, b, g) = Rz(g) Ry(b) Rx(a)` (tawe-model.md §1).
 pub fn ypr(triple: [f64; 3]) -> Matrix3<f64> {
     elementary(Axis::Z, triple[2]) * elementary(Axis::Y, triple[1]) * elementary(Axis::X, triple[0])

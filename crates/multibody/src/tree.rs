@@ -3,9 +3,9 @@
 //! [`Kinematics`](crate::Kinematics)).
 //!
 //! Conventions of tawe-model.md §1: every frame C has a parent P and
-//! `p_P = t + R0 Rj(theta) p_C`, with `t` [m] the fixed position of C's origin in P, `R0` a fixed
+//! `p_P = t + R0 Rj(theta) p_C`, with `t` \[m\] the fixed position of C's origin in P, `R0` a fixed
 //! rotation and `Rj` the joint's elementary rotation about C's own x, y or z axis,
-//! `theta = q_i + theta0` [rad]. Frame 0 is the inertial frame WORLD; gravity points along
+//! `theta = q_i + theta0` \[rad\]. Frame 0 is the inertial frame WORLD; gravity points along
 //! `-z_world`.
 
 use crate::error::ModelError;
@@ -25,7 +25,7 @@ pub struct Joint {
     pub axis: Axis,
     /// Index of the generalized coordinate that drives the joint.
     pub coordinate: usize,
-    /// Constant offset theta0 [rad] added to the coordinate.
+    /// Constant offset theta0 \[rad\] added to the coordinate.
     pub offset: f64,
 }
 
@@ -36,7 +36,7 @@ pub struct Frame {
     pub name: String,
     /// Parent frame index (`WORLD` for the root's children; the root is its own parent).
     pub parent: usize,
-    /// Position `t` of the origin in the parent frame [m].
+    /// Position `t` of the origin in the parent frame \[m\].
     pub translation: Vector3<f64>,
     /// Fixed rotation `R0` relative to the parent.
     pub rotation: Matrix3<f64>,
@@ -55,7 +55,7 @@ pub struct Body {
     pub name: String,
     /// Index of the COM frame.
     pub frame: usize,
-    /// Mass [kg].
+    /// Mass \[kg\].
     pub mass: f64,
     /// Inertia tensor about the COM, in the axes of `frame` [kg m^2].
     pub inertia: Matrix3<f64>,
@@ -122,7 +122,7 @@ impl<const NQ: usize, const NF: usize> Tree<NQ, NF> {
         self.frames.iter().position(|f| f.name == name)
     }
 
-    /// Total mass of all bodies [kg].
+    /// Total mass of all bodies \[kg\].
     pub fn total_mass(&self) -> f64 {
         self.bodies.iter().map(|b| b.mass).sum()
     }

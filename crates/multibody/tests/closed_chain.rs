@@ -8,7 +8,7 @@ use multibody::{
 };
 use nalgebra::{Matrix3, SMatrix, SVector, Vector1, Vector2, Vector3};
 
-/// The rocker's tip (frame `tip`) must sit on the ground pivot `ground` (y, z) [m].
+/// The rocker's tip (frame `tip`) must sit on the ground pivot `ground` (y, z) \[m\].
 #[derive(Debug, Clone, Copy)]
 struct LoopClosure {
     tip: usize,

@@ -49,7 +49,7 @@ pub struct SolveInfo {
     pub mu: f64,
     /// Objective value at the returned iterate.
     pub objective: f64,
-    /// Wall-clock solve time [us] (0 without the `std` feature).
+    /// Wall-clock solve time \[us\] (0 without the `std` feature).
     pub solve_time_us: f64,
 }
 

@@ -17,7 +17,7 @@ pub struct Measurement {
 /// QP statistics of controllers that solve QPs.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct QpStats {
-    /// Solve times [us], one per step.
+    /// Solve times \[us\], one per step.
     pub solve_times_us: Vec<f64>,
     /// Iterations, one per step.
     pub iterations: Vec<usize>,

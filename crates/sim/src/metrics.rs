@@ -9,9 +9,9 @@ use tremor::spectral::welch;
 /// Metric settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MetricSettings {
-    /// Samples before this time [s] are ignored (default 1 s).
+    /// Samples before this time \[s\] are ignored (default 1 s).
     pub settle: f64,
-    /// The tremor band [Hz] (default 3-6, Parkinsonian).
+    /// The tremor band \[Hz\] (default 3-6, Parkinsonian).
     pub band: (f64, f64),
     /// Welch segment length in samples (default 500 = 1 s at 500 Hz).
     pub segment: usize,
@@ -27,7 +27,7 @@ impl Default for MetricSettings {
     }
 }
 
-/// Summary statistics of solve times [us].
+/// Summary statistics of solve times \[us\].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Percentiles {
     /// Median.
@@ -41,9 +41,9 @@ pub struct Percentiles {
 /// The metrics of one run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Metrics {
-    /// RMS angle error `[RUD, FE]` [rad].
+    /// RMS angle error `[RUD, FE]` \[rad\].
     pub rms_error: [f64; 2],
-    /// Max |angle error| [rad].
+    /// Max |angle error| \[rad\].
     pub max_error: [f64; 2],
     /// Tremor-band power of the angle error [rad^2] (`None` if the run is too short).
     pub band_power: Option<[f64; 2]>,

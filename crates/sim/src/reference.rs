@@ -5,11 +5,11 @@ use tremor::HarmonicSum;
 
 /// A reference the controllers track.
 pub trait Reference {
-    /// The reference state at time `t` [s].
+    /// The reference state at time `t` \[s\].
     fn state(&self, t: f64) -> Vector4<f64>;
 }
 
-/// Hold a constant pose `[RUD, FE]` [rad].
+/// Hold a constant pose `[RUD, FE]` \[rad\].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Hold(pub [f64; 2]);
 
@@ -23,9 +23,9 @@ impl Reference for Hold {
 /// reference generator is [`HarmonicSum::reference`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Quasiperiodic {
-    /// Mean pose `[RUD, FE]` [rad].
+    /// Mean pose `[RUD, FE]` \[rad\].
     pub offset: [f64; 2],
-    /// The harmonic part [rad].
+    /// The harmonic part \[rad\].
     pub signal: HarmonicSum,
 }
 

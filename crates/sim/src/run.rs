@@ -12,9 +12,9 @@ use tremor::Signal;
 /// Settings of a run.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RunSettings {
-    /// Duration [s].
+    /// Duration \[s\].
     pub duration: f64,
-    /// Control period [s] (default 0.002).
+    /// Control period \[s\] (default 0.002).
     pub dt: f64,
     /// RK4 sub-steps per control period (default 1).
     pub substeps: usize,
@@ -59,7 +59,7 @@ impl std::error::Error for RunError {}
 /// The recorded signals of a run, one entry per control step.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Trace {
-    /// Time [s].
+    /// Time \[s\].
     pub t: Vec<f64>,
     /// State [rad, rad/s].
     pub x: Vec<Vector4<f64>>,

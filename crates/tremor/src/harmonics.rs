@@ -17,7 +17,7 @@ pub enum TremorPreset {
 }
 
 impl TremorPreset {
-    /// The band `[f_min, f_max]` [Hz].
+    /// The band `[f_min, f_max]` \[Hz\].
     pub fn band(self) -> (f64, f64) {
         match self {
             TremorPreset::Parkinsonian => (3.0, 6.0),
@@ -26,10 +26,10 @@ impl TremorPreset {
     }
 }
 
-/// One harmonic: frequency [Hz] and its sine/cosine coefficients per axis `[RUD, FE]`.
+/// One harmonic: frequency \[Hz\] and its sine/cosine coefficients per axis `[RUD, FE]`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Harmonic {
-    /// Frequency [Hz].
+    /// Frequency \[Hz\].
     pub freq: f64,
     /// Sine coefficient per axis (units of the signal: N m or rad).
     pub sin: [f64; 2],
@@ -78,13 +78,13 @@ impl HarmonicSum {
         Self::random(lo, hi, 7, [amplitude; 2], seed)
     }
 
-    /// The authors' quasi-periodic reference [rad]: 10 harmonics over 0.2-0.4 Hz, coefficients
+    /// The authors' quasi-periodic reference \[rad\]: 10 harmonics over 0.2-0.4 Hz, coefficients
     /// uniform in +-0.2 rad, the RUD axis scaled by 0.5.
     pub fn reference(seed: u64) -> Self {
         Self::random(0.2, 0.4, 10, [0.1, 0.2], seed)
     }
 
-    /// The signal at time `t` [s], per axis.
+    /// The signal at time `t` \[s\], per axis.
     pub fn value(&self, t: f64) -> [f64; 2] {
         let mut y = [0.0; 2];
         for h in &self.harmonics {

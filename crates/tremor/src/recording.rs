@@ -1,5 +1,5 @@
 //! Recorded tremor: CSV files of sampled channels (the format of the shared gyroscope
-//! recordings: no header, one channel per column, optionally a first time column [s]).
+//! recordings: no header, one channel per column, optionally a first time column \[s\]).
 
 use crate::signal::Signal;
 use std::fmt;
@@ -31,7 +31,7 @@ impl std::error::Error for RecordingError {}
 /// Uniformly sampled channels.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Recording {
-    /// Sampling rate [Hz].
+    /// Sampling rate \[Hz\].
     pub rate_hz: f64,
     /// Channels, each a column of the file (time column excluded).
     pub channels: Vec<Vec<f64>>,
@@ -91,12 +91,12 @@ impl Recording {
         Ok(Self { rate_hz, channels })
     }
 
-    /// Duration [s].
+    /// Duration \[s\].
     pub fn duration(&self) -> f64 {
         (self.channels[0].len() - 1) as f64 / self.rate_hz
     }
 
-    /// Channel `c` at time `t` [s] by linear interpolation, held at the ends.
+    /// Channel `c` at time `t` \[s\] by linear interpolation, held at the ends.
     pub fn sample(&self, c: usize, t: f64) -> f64 {
         let x = &self.channels[c];
         let pos = (t * self.rate_hz).clamp(0.0, (x.len() - 1) as f64);

@@ -2,7 +2,7 @@
 
 use crate::harmonics::HarmonicSum;
 
-/// A two-axis signal `[RUD, FE]` that can be evaluated at any time [s].
+/// A two-axis signal `[RUD, FE]` that can be evaluated at any time \[s\].
 pub trait Signal {
     /// The value at `t`.
     fn value(&self, t: f64) -> [f64; 2];

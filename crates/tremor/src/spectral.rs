@@ -6,7 +6,7 @@ use rustfft::FftPlanner;
 /// A one-sided power spectral density.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Psd {
-    /// Frequencies [Hz].
+    /// Frequencies \[Hz\].
     pub freqs: Vec<f64>,
     /// Power per hertz (signal units squared per Hz).
     pub power: Vec<f64>,
@@ -73,7 +73,7 @@ impl Psd {
             .sum()
     }
 
-    /// Frequency of the largest PSD value [Hz] (DC excluded).
+    /// Frequency of the largest PSD value \[Hz\] (DC excluded).
     pub fn peak(&self) -> f64 {
         self.freqs
             .iter()

@@ -8,7 +8,7 @@
 use nalgebra::{DMatrix, DVector, Matrix2};
 use ocp_qp::{OcpDims, OcpQp, SoftPenalty};
 
-/// Control period [s].
+/// Control period \[s\].
 pub const DT: f64 = 0.002;
 
 /// (A, B, c) of x+ = A x + B u + c.
