@@ -5,15 +5,21 @@
 //! (tremor) torque, controllers behind one [`Controller`] trait ([`Passive`], [`PdGravity`],
 //! [`MpcController`]), a [`Trace`] recorder and [`metrics`].
 //!
-//! Still to come (issue 5): measurement noise/quantisation/delay, scenarios (TOML), the CLI's
-//! `run`/`paper` commands with plots, sweeps.
+//! [`Scenario`]s (TOML or built-in) are run by [`run_scenario`].
+//!
+//! Still to come (issue 5): measurement noise/quantisation/delay, plots, the `paper` command,
+//! sweeps.
 
 mod controllers;
 mod metrics;
 mod reference;
 mod run;
+mod runner;
+pub mod scenario;
 
 pub use controllers::{Controller, Measurement, MpcController, Passive, PdGravity, QpStats};
 pub use metrics::{metrics, MetricSettings, Metrics, Percentiles};
 pub use reference::{Hold, Quasiperiodic, Reference};
 pub use run::{simulate, RunError, RunSettings, Trace};
+pub use runner::{run_scenario, ControllerRun, ScenarioResult};
+pub use scenario::{Scenario, ScenarioError};
