@@ -6,6 +6,7 @@ mod args;
 mod draw;
 mod model_cmd;
 mod qp_cmd;
+mod run_cmd;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -23,6 +24,8 @@ enum Command {
     /// Inspect a wrist model: evaluate it at a state, or print a summary.
     #[command(subcommand)]
     Model(model_cmd::ModelCommand),
+    /// Simulate a scenario (built-in or TOML file): passive, PD + FF and MPC controllers.
+    Run(run_cmd::RunArgs),
     /// Solve or time optimal-control QP files (ocp-qp-json/1).
     #[command(subcommand)]
     Qp(qp_cmd::QpCommand),
@@ -33,6 +36,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Model(cmd) => model_cmd::run(cmd),
         Command::Qp(cmd) => qp_cmd::run(cmd),
+        Command::Run(args) => run_cmd::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

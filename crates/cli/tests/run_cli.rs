@@ -1,0 +1,97 @@
+//! End-to-end tests of `tremor-mpc run`.
+
+mod common;
+
+use common::{cli, temp_path};
+use serde_json::Value;
+
+#[test]
+fn run_writes_trace_and_summary() {
+    let out = temp_path("run-tawe-tremor");
+    let res = cli()
+        .args(["run", "tawe-tremor", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        res.status.success(),
+        "{}",
+        String::from_utf8_lossy(&res.stderr)
+    );
+    let table = String::from_utf8_lossy(&res.stdout);
+    assert!(
+        table.contains("mpc") && table.contains("passive"),
+        "{table}"
+    );
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["scenario"], "tawe-tremor");
+    for key in ["passive", "pd", "mpc"] {
+        let c = &summary["controllers"][key];
+        for field in [
+            "rms_error_rad",
+            "max_error_rad",
+            "tremor_band_power_reduction",
+            "max_abs_torque_nm",
+            "torque_limit_violations",
+            "state_limit_violations",
+            "qp_failures",
+            "solve_time_us",
+            "realtime_factor",
+        ] {
+            assert!(c.get(field).is_some(), "{key}.{field}");
+        }
+        assert_eq!(c["torque_limit_violations"], 0);
+    }
+    assert!(
+        summary["controllers"]["mpc"]["solve_time_us"]["median"]
+            .as_f64()
+            .unwrap()
+            > 0.0
+    );
+    let red = summary["controllers"]["mpc"]["tremor_band_power_reduction"][1]
+        .as_f64()
+        .unwrap();
+    assert!(red > 0.9, "FE tremor-band reduction {red}");
+    let trace = std::fs::read_to_string(out.join("trace.csv")).unwrap();
+    assert!(trace.starts_with("controller,t,rud,fe"));
+    assert_eq!(trace.lines().count(), 1 + 3 * 2500);
+}
+
+#[test]
+fn scenario_files_and_bad_names() {
+    let file = temp_path("short.toml");
+    std::fs::write(
+        &file,
+        sim::scenario::BUILTINS[2]
+            .1
+            .replace("duration = 10.0", "duration = 2.0"),
+    )
+    .unwrap();
+    let out = temp_path("run-short");
+    let res = cli()
+        .arg("run")
+        .arg(&file)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        res.status.success(),
+        "{}",
+        String::from_utf8_lossy(&res.stderr)
+    );
+    assert!(out.join("summary.json").exists());
+    let res = cli().args(["run", "no-such-scenario"]).output().unwrap();
+    assert!(
+        !res.status.success()
+            && String::from_utf8_lossy(&res.stderr).contains("neither a built-in")
+    );
+    std::fs::write(&file, "name = \"x\"\nmodel = \"tawe\"\nduration = 2.0\nseed = 1\ncontrollers = [\"pd\"]\nspeed = 3\n").unwrap();
+    let res = cli().arg("run").arg(&file).output().unwrap();
+    let err = String::from_utf8_lossy(&res.stderr);
+    assert!(
+        !res.status.success() && err.contains("short.toml") && err.contains("speed"),
+        "{err}"
+    );
+}
