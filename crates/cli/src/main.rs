@@ -5,6 +5,7 @@
 mod args;
 mod draw;
 mod model_cmd;
+mod plots;
 mod qp_cmd;
 mod run_cmd;
 

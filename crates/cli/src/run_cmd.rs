@@ -176,11 +176,12 @@ pub fn run(a: RunArgs) -> Result<()> {
         serde_json::to_string_pretty(&summary(&result))?,
     )
     .with_context(|| format!("writing {}", summary_path.display()))?;
+    let figures = crate::plots::write_all(&out, &result, scenario.tremor_band())?;
     print!("{}", table(&result));
     eprintln!(
-        "wrote {} and {}",
-        out.join("trace.csv").display(),
-        summary_path.display()
+        "wrote {}: trace.csv, summary.json and {} (PNG + SVG)",
+        out.display(),
+        figures.join(", ")
     );
     Ok(())
 }

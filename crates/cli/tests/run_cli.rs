@@ -53,6 +53,15 @@ fn run_writes_trace_and_summary() {
         .as_f64()
         .unwrap();
     assert!(red > 0.9, "FE tremor-band reduction {red}");
+    for fig in ["angles", "errors", "torques", "error_psd", "solve_times"] {
+        for ext in ["png", "svg"] {
+            let p = out.join(format!("{fig}.{ext}"));
+            let len = std::fs::metadata(&p).map(|m| m.len()).unwrap_or(0);
+            assert!(len > 1000, "{} missing or empty", p.display());
+        }
+    }
+    let svg = std::fs::read_to_string(out.join("error_psd.svg")).unwrap();
+    assert!(svg.contains("tremor band 3-6 Hz"));
     let trace = std::fs::read_to_string(out.join("trace.csv")).unwrap();
     assert!(trace.starts_with("controller,t,rud,fe"));
     assert_eq!(trace.lines().count(), 1 + 3 * 2500);

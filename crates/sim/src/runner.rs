@@ -25,6 +25,8 @@ pub struct ControllerRun {
     pub metrics: Metrics,
     /// Simulated time over wall-clock time.
     pub realtime_factor: f64,
+    /// QP solve times [us], one per step (empty for controllers without QPs).
+    pub solve_times_us: Vec<f64>,
 }
 
 /// A scenario's runs.
@@ -105,10 +107,7 @@ fn run_with<P: Plant + Clone>(s: &Scenario, plant: P) -> Result<ScenarioResult, 
             Box::new(band_limited(3.0, 6.0, [amplitude; 2], 64, s.seed))
         }
     };
-    let band = match s.tremor {
-        TremorSpec::Essential { .. } => (4.0, 12.0),
-        _ => (3.0, 6.0),
-    };
+    let band = s.tremor_band();
     let settings = RunSettings {
         duration: s.duration,
         dt: s.dt,
@@ -160,11 +159,15 @@ fn run_with<P: Plant + Clone>(s: &Scenario, plant: P) -> Result<ScenarioResult, 
                 ..MetricSettings::default()
             },
         );
+        let solve_times_us = controller
+            .qp_stats()
+            .map_or_else(Vec::new, |q| q.solve_times_us.clone());
         runs.push(ControllerRun {
             key: kind.key(),
             trace,
             metrics,
             realtime_factor: s.duration / wall.max(1e-9),
+            solve_times_us,
         });
     }
     Ok(ScenarioResult {

@@ -279,6 +279,14 @@ impl Scenario {
         Ok(())
     }
 
+    /// The tremor band [Hz] of the metrics: 4-12 for essential tremor, 3-6 otherwise.
+    pub fn tremor_band(&self) -> (f64, f64) {
+        match self.tremor {
+            TremorSpec::Essential { .. } => (4.0, 12.0),
+            _ => (3.0, 6.0),
+        }
+    }
+
     /// The built-in scenarios (the paper's settings).
     pub fn builtins() -> Vec<Scenario> {
         BUILTINS
