@@ -27,6 +27,10 @@ enum Command {
     Model(model_cmd::ModelCommand),
     /// Simulate a scenario (built-in or TOML file): passive, PD + FF and MPC controllers.
     Run(run_cmd::RunArgs),
+    /// Sweep PD gains and MPC angle weights on a scenario: tremor-band reduction against effort.
+    Sweep(run_cmd::SweepArgs),
+    /// Run every built-in scenario and the sweep, and write report.md.
+    Paper(run_cmd::PaperArgs),
     /// Solve or time optimal-control QP files (ocp-qp-json/1).
     #[command(subcommand)]
     Qp(qp_cmd::QpCommand),
@@ -38,6 +42,8 @@ fn main() -> ExitCode {
         Command::Model(cmd) => model_cmd::run(cmd),
         Command::Qp(cmd) => qp_cmd::run(cmd),
         Command::Run(args) => run_cmd::run(args),
+        Command::Sweep(args) => run_cmd::run_sweep(args),
+        Command::Paper(args) => run_cmd::run_paper(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

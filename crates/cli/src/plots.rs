@@ -30,11 +30,12 @@ fn register_font() -> Result<()> {
     }
 }
 
-/// One curve.
+/// One curve (or, with `markers`, a set of points).
 struct Series {
     name: String,
     points: Vec<(f64, f64)>,
     dashed: bool,
+    markers: bool,
 }
 
 /// A figure of one or two stacked panels sharing the x axis.
@@ -128,6 +129,15 @@ where
                 }
                 for (i, s) in series.iter().enumerate() {
                     let st = style(i, s.dashed);
+                    if s.markers {
+                        let c = COLOURS[i % COLOURS.len()];
+                        chart
+                            .draw_series(s.points.iter().map(|p| Circle::new(*p, 4, c.filled())))
+                            .map_err(err)?
+                            .label(s.name.as_str())
+                            .legend(move |(x, y)| Circle::new((x + 9, y), 4, c.filled()));
+                        continue;
+                    }
                     chart
                         .draw_series(LineSeries::new(
                             s.points.iter().copied().filter(|p| !fig.log_y || p.1 > 0.0),
@@ -192,6 +202,7 @@ pub fn write_all(dir: &Path, result: &ScenarioResult, band: (f64, f64)) -> Resul
                         name: r.key.to_string(),
                         points: f(r, a),
                         dashed: false,
+                        markers: false,
                     })
                     .collect();
                 if with_ref {
@@ -206,6 +217,7 @@ pub fn write_all(dir: &Path, result: &ScenarioResult, band: (f64, f64)) -> Resul
                                 .map(|(t, x)| (*t, x[a]))
                                 .collect(),
                             dashed: true,
+                            markers: false,
                         });
                     }
                 }
@@ -297,6 +309,7 @@ pub fn write_all(dir: &Path, result: &ScenarioResult, band: (f64, f64)) -> Resul
                             .map(|(f, v)| (*f, *v))
                             .collect(),
                         dashed: false,
+                        markers: false,
                     })
                 })
                 .collect();
@@ -341,6 +354,7 @@ pub fn write_all(dir: &Path, result: &ScenarioResult, band: (f64, f64)) -> Resul
                         name: "mpc".into(),
                         points,
                         dashed: false,
+                        markers: false,
                     }],
                 )],
                 band: None,
@@ -351,4 +365,37 @@ pub fn write_all(dir: &Path, result: &ScenarioResult, band: (f64, f64)) -> Resul
         }
     }
     Ok(written)
+}
+
+/// The sweep figure: tremor-band reduction (dB) against AC-RMS wrist torque, per axis.
+pub fn write_sweep(dir: &Path, name: &str, points: &[sim::sweep::SweepPoint]) -> Result<()> {
+    let panels = (0..2)
+        .map(|a| {
+            let family = |f: &str| Series {
+                name: f.to_string(),
+                points: points
+                    .iter()
+                    .filter(|p| p.family == f)
+                    .map(|p| (p.ac_rms_torque[a], p.reduction_db[a]))
+                    .filter(|p| p.1.is_finite())
+                    .collect(),
+                dashed: false,
+                markers: true,
+            };
+            (
+                format!("{} band power vs passive (dB)", ["RUD", "FE"][a]),
+                vec![family("pd"), family("mpc")],
+            )
+        })
+        .collect();
+    let fig = Figure {
+        title: format!(
+            "{name}: tremor suppression against effort (PD gains and MPC weights swept)"
+        ),
+        x_label: "AC-RMS wrist torque (N m)".into(),
+        panels,
+        band: None,
+        log_y: false,
+    };
+    save(dir, "sweep", &fig)
 }

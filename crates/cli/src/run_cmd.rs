@@ -4,6 +4,7 @@
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use serde_json::{json, Map, Value};
+use sim::sweep::{sweep, SweepPoint};
 use sim::{run_scenario, Scenario, ScenarioResult};
 use std::fmt::Write as _;
 use std::io::Write as _;
@@ -54,12 +55,12 @@ pub fn summary(result: &ScenarioResult) -> Value {
             |p| json!({"median": p.median, "p99": p.p99, "max": p.max}),
         );
         controllers.insert(
-            run.key.to_string(),
+            run.key.clone(),
             json!({
                 "rms_error_rad": pair(m.rms_error),
                 "max_error_rad": pair(m.max_error),
                 "tremor_band_power_rad2": m.band_power.map_or(Value::Null, pair),
-                "tremor_band_power_reduction": result.band_reduction(run.key).map_or(Value::Null, pair),
+                "tremor_band_power_reduction": result.band_reduction(&run.key).map_or(Value::Null, pair),
                 "rms_torque_nm": pair(m.rms_torque),
                 "max_abs_torque_nm": pair(m.max_abs_torque),
                 "torque_limit_violations": m.torque_limit_violations,
@@ -124,9 +125,11 @@ fn table(result: &ScenarioResult) -> String {
     );
     for run in &result.runs {
         let m = &run.metrics;
-        let red = result.band_reduction(run.key).map_or("-".to_string(), |r| {
-            format!("{:.1}%/{:.1}%", 100.0 * r[0], 100.0 * r[1])
-        });
+        let red = result
+            .band_reduction(&run.key)
+            .map_or("-".to_string(), |r| {
+                format!("{:.1}%/{:.1}%", 100.0 * r[0], 100.0 * r[1])
+            });
         let solve = m
             .solve_time_us
             .map_or("-".to_string(), |p| format!("{:.1}", p.median));
@@ -145,6 +148,20 @@ fn table(result: &ScenarioResult) -> String {
     s
 }
 
+/// Writes `trace.csv`, `summary.json` and the figures of `result` into `out`; returns the
+/// figure names.
+fn write_result(out: &Path, scenario: &Scenario, result: &ScenarioResult) -> Result<Vec<String>> {
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    write_trace(&out.join("trace.csv"), result)?;
+    let summary_path = out.join("summary.json");
+    std::fs::write(
+        &summary_path,
+        serde_json::to_string_pretty(&summary(result))?,
+    )
+    .with_context(|| format!("writing {}", summary_path.display()))?;
+    crate::plots::write_all(out, result, scenario.tremor_band())
+}
+
 /// Runs `run`.
 pub fn run(a: RunArgs) -> Result<()> {
     if a.list {
@@ -160,7 +177,6 @@ pub fn run(a: RunArgs) -> Result<()> {
     let out = a
         .out
         .unwrap_or_else(|| PathBuf::from("results").join(&scenario.name));
-    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
     eprintln!(
         "running `{}` ({} controllers, {} s simulated each)...",
         scenario.name,
@@ -169,19 +185,149 @@ pub fn run(a: RunArgs) -> Result<()> {
     );
     let result =
         run_scenario(&scenario).with_context(|| format!("running scenario `{}`", scenario.name))?;
-    write_trace(&out.join("trace.csv"), &result)?;
-    let summary_path = out.join("summary.json");
-    std::fs::write(
-        &summary_path,
-        serde_json::to_string_pretty(&summary(&result))?,
-    )
-    .with_context(|| format!("writing {}", summary_path.display()))?;
-    let figures = crate::plots::write_all(&out, &result, scenario.tremor_band())?;
+    let figures = write_result(&out, &scenario, &result)?;
     print!("{}", table(&result));
     eprintln!(
         "wrote {}: trace.csv, summary.json and {} (PNG + SVG)",
         out.display(),
         figures.join(", ")
     );
+    Ok(())
+}
+
+/// Arguments of `sweep`.
+#[derive(Debug, Args)]
+pub struct SweepArgs {
+    /// A built-in scenario name or a TOML file (its tremor and reference are used).
+    #[arg(default_value = "tawe-tremor")]
+    scenario: String,
+    /// Output folder (default results/NAME-sweep).
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+fn write_sweep(out: &Path, scenario: &Scenario) -> Result<Vec<SweepPoint>> {
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let points = sweep(scenario).with_context(|| format!("sweeping `{}`", scenario.name))?;
+    let mut csv = String::from(
+        "family,label,ac_rms_torque_rud_nm,ac_rms_torque_fe_nm,reduction_rud_db,reduction_fe_db\n",
+    );
+    for p in &points {
+        let _ = writeln!(
+            csv,
+            "{},{},{},{},{},{}",
+            p.family,
+            p.label,
+            p.ac_rms_torque[0],
+            p.ac_rms_torque[1],
+            p.reduction_db[0],
+            p.reduction_db[1]
+        );
+    }
+    std::fs::write(out.join("sweep.csv"), csv)
+        .with_context(|| format!("writing {}", out.join("sweep.csv").display()))?;
+    crate::plots::write_sweep(out, &scenario.name, &points)?;
+    Ok(points)
+}
+
+fn sweep_table(points: &[SweepPoint]) -> String {
+    let mut s = format!(
+        "{:<6} {:<16} {:>18} {:>20}\n",
+        "family", "parameters", "AC-RMS tau RUD/FE", "band dB RUD/FE"
+    );
+    for p in points {
+        let _ = writeln!(
+            s,
+            "{:<6} {:<16} {:>18} {:>20}",
+            p.family,
+            p.label,
+            format!("{:.3}/{:.3}", p.ac_rms_torque[0], p.ac_rms_torque[1]),
+            format!("{:.1}/{:.1}", p.reduction_db[0], p.reduction_db[1])
+        );
+    }
+    s
+}
+
+/// Runs `sweep`.
+pub fn run_sweep(a: SweepArgs) -> Result<()> {
+    let scenario = load(&a.scenario)?;
+    let out = a
+        .out
+        .unwrap_or_else(|| PathBuf::from("results").join(format!("{}-sweep", scenario.name)));
+    let points = write_sweep(&out, &scenario)?;
+    print!("{}", sweep_table(&points));
+    eprintln!("wrote {}: sweep.csv, sweep.png, sweep.svg", out.display());
+    Ok(())
+}
+
+/// Arguments of `paper`.
+#[derive(Debug, Args)]
+pub struct PaperArgs {
+    /// Output folder (default results/paper).
+    #[arg(long, default_value = "results/paper")]
+    out: PathBuf,
+}
+
+/// Runs `paper`: every built-in, the sweep on `tawe-tremor`, and `report.md`.
+pub fn run_paper(a: PaperArgs) -> Result<()> {
+    let mut report = String::from("# tremor-mpc: the paper's experiments\n\n");
+    report.push_str("Paper: \"Model Predictive Control for Tremor Suppressing Exoskeleton\". Claims checked here: the MPC's tracking error stays within 0.07 rad; the MPC's error oscillation is much smaller than PD's under tremor.\n\n");
+    for scenario in Scenario::builtins() {
+        eprintln!("running `{}`...", scenario.name);
+        let result = run_scenario(&scenario)
+            .with_context(|| format!("running scenario `{}`", scenario.name))?;
+        let figures = write_result(&a.out.join(&scenario.name), &scenario, &result)?;
+        let _ = writeln!(report, "## {}\n", scenario.name);
+        let _ = writeln!(report, "| controller | RMS error RUD / FE (rad) | max error RUD / FE (rad) | tremor-band reduction RUD / FE | max abs torque (N m) | QP solve median / p99 (us) | within 0.07 rad |");
+        let _ = writeln!(report, "|---|---|---|---|---|---|---|");
+        for run in &result.runs {
+            let m = &run.metrics;
+            let red = result
+                .band_reduction(&run.key)
+                .map_or("-".to_string(), |r| {
+                    format!("{:.1} % / {:.1} %", 100.0 * r[0], 100.0 * r[1])
+                });
+            let solve = m.solve_time_us.map_or("-".to_string(), |p| {
+                format!("{:.1} / {:.1}", p.median, p.p99)
+            });
+            let within = m.max_error.iter().all(|e| *e <= 0.07);
+            let _ = writeln!(
+                report,
+                "| {} | {:.4} / {:.4} | {:.4} / {:.4} | {} | {:.2} / {:.2} | {} | {} |",
+                run.key,
+                m.rms_error[0],
+                m.rms_error[1],
+                m.max_error[0],
+                m.max_error[1],
+                red,
+                m.max_abs_torque[0],
+                m.max_abs_torque[1],
+                solve,
+                if within { "yes" } else { "no" }
+            );
+        }
+        let _ = writeln!(
+            report,
+            "\nFigures: {}.\n",
+            figures
+                .iter()
+                .map(|f| format!("[{f}]({}/{f}.png)", scenario.name))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    let tremor = Scenario::builtin("tawe-tremor").context("the built-in tawe-tremor")?;
+    eprintln!("sweeping PD gains and MPC weights on `tawe-tremor`...");
+    let points = write_sweep(&a.out.join("sweep"), &tremor)?;
+    let _ = writeln!(
+        report,
+        "## PD gains and MPC weights at equal effort (tawe-tremor)\n"
+    );
+    report.push_str("Each point: tremor-band error power relative to passive (dB) against the AC-RMS wrist torque spent. Figure: [sweep](sweep/sweep.png).\n\n```\n");
+    report.push_str(&sweep_table(&points));
+    report.push_str("```\n");
+    std::fs::write(a.out.join("report.md"), &report)
+        .with_context(|| format!("writing {}", a.out.join("report.md").display()))?;
+    eprintln!("wrote {}", a.out.join("report.md").display());
     Ok(())
 }

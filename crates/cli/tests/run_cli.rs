@@ -104,3 +104,24 @@ fn scenario_files_and_bad_names() {
         "{err}"
     );
 }
+
+#[test]
+fn paper_writes_every_builtin_the_sweep_and_a_report() {
+    let out = temp_path("paper");
+    let res = cli().args(["paper", "--out"]).arg(&out).output().unwrap();
+    assert!(
+        res.status.success(),
+        "{}",
+        String::from_utf8_lossy(&res.stderr)
+    );
+    for name in ["tawe-tremor", "tawe-tracking", "forearm-tracking"] {
+        assert!(out.join(name).join("summary.json").exists(), "{name}");
+    }
+    assert!(out.join("sweep/sweep.csv").exists() && out.join("sweep/sweep.png").exists());
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(
+        report.contains("## tawe-tremor")
+            && report.contains("0.07 rad")
+            && report.contains("kp=100")
+    );
+}

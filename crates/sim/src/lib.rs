@@ -16,10 +16,13 @@ mod reference;
 mod run;
 mod runner;
 pub mod scenario;
+pub mod sweep;
 
 pub use controllers::{Controller, Measurement, MpcController, Passive, PdGravity, QpStats};
 pub use metrics::{metrics, MetricSettings, Metrics, Percentiles};
 pub use reference::{Hold, Quasiperiodic, Reference};
 pub use run::{simulate, RunError, RunSettings, Trace};
-pub use runner::{run_scenario, ControllerRun, ScenarioResult};
+pub use runner::{
+    mpc_settings, run_configs, run_scenario, ControllerConfig, ControllerRun, ScenarioResult,
+};
 pub use scenario::{Scenario, ScenarioError};

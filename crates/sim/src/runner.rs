@@ -11,14 +11,31 @@ use crate::scenario::{
 use exo_models::{ForearmModel, TaweModel, TaweParams};
 use mpc::{Discretization, Limits, MpcSettings};
 use multibody::Plant;
+use rayon::prelude::*;
 use std::time::Instant;
 use tremor::{band_limited, HarmonicSum, Signal, TremorPreset, Zero};
+
+/// A controller to run, with its parameters.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ControllerConfig {
+    /// Hold the reference pose against gravity.
+    Passive,
+    /// PD + gravity feed-forward with these gains (N m/rad, N m s/rad).
+    Pd {
+        /// Proportional gains.
+        kp: [f64; 2],
+        /// Derivative gains.
+        kd: [f64; 2],
+    },
+    /// The MPC with these settings.
+    Mpc(Box<MpcSettings>),
+}
 
 /// One controller's run.
 #[derive(Debug, Clone)]
 pub struct ControllerRun {
-    /// `passive`, `pd` or `mpc`.
-    pub key: &'static str,
+    /// `passive`, `pd`, `mpc`, or a sweep label.
+    pub key: String,
     /// The recorded signals.
     pub trace: Trace,
     /// Its metrics.
@@ -71,27 +88,78 @@ fn params(p: ParamSet) -> TaweParams {
     }
 }
 
-/// Runs every controller of `scenario`.
+/// Runs every controller of `scenario` (in parallel, with the same inputs).
 pub fn run_scenario(scenario: &Scenario) -> Result<ScenarioResult, RunError> {
-    scenario
-        .validate("scenario")
-        .map_err(|e| RunError::Settings(e.0))?;
-    let p = params(scenario.params);
-    match scenario.model {
-        ModelKind::Forearm => run_with(scenario, ForearmModel::new(&p).map_err(RunError::Plant)?),
-        ModelKind::Tawe => run_with(scenario, TaweModel::new(&p).map_err(RunError::Plant)?),
+    let configs: Vec<(String, ControllerConfig)> = scenario
+        .controllers
+        .iter()
+        .map(|kind| {
+            let config = match kind {
+                ControllerKind::Passive => ControllerConfig::Passive,
+                ControllerKind::Pd => ControllerConfig::Pd {
+                    kp: scenario.pd.kp,
+                    kd: scenario.pd.kd,
+                },
+                ControllerKind::Mpc => ControllerConfig::Mpc(Box::new(mpc_settings(scenario))),
+            };
+            (kind.key().to_string(), config)
+        })
+        .collect();
+    Ok(ScenarioResult {
+        name: scenario.name.clone(),
+        runs: run_configs(scenario, &configs)?,
+    })
+}
+
+/// The MPC settings a scenario asks for.
+pub fn mpc_settings(s: &Scenario) -> MpcSettings {
+    MpcSettings {
+        horizon: s.mpc.horizon,
+        dt: s.dt,
+        linearize_every: s.mpc.linearize_every,
+        discretization: match s.mpc.discretization {
+            DiscretizationSpec::Euler => Discretization::Euler,
+            DiscretizationSpec::Zoh => Discretization::ZeroOrderHold,
+        },
+        limits: Limits::paper(),
+        ..MpcSettings::default()
     }
 }
 
-fn run_with<P: Plant + Clone>(s: &Scenario, plant: P) -> Result<ScenarioResult, RunError> {
-    let reference: Box<dyn Reference> = match &s.reference {
+/// Runs the controllers `configs` (label, configuration) on the scenario's model, in parallel.
+pub fn run_configs(
+    s: &Scenario,
+    configs: &[(String, ControllerConfig)],
+) -> Result<Vec<ControllerRun>, RunError> {
+    s.validate("scenario")
+        .map_err(|e| RunError::Settings(e.0))?;
+    let p = params(s.params);
+    // Each task builds its own plant: the models keep a Newton warm start in a `Cell`.
+    configs
+        .par_iter()
+        .map(|(key, c)| match s.model {
+            ModelKind::Forearm => {
+                run_config(s, &ForearmModel::new(&p).map_err(RunError::Plant)?, key, c)
+            }
+            ModelKind::Tawe => run_config(s, &TaweModel::new(&p).map_err(RunError::Plant)?, key, c),
+        })
+        .collect()
+}
+
+/// The scenario's reference.
+fn reference(s: &Scenario) -> Box<dyn Reference> {
+    match &s.reference {
         ReferenceSpec::Hold { pose } => Box::new(Hold(*pose)),
         ReferenceSpec::Quasiperiodic { offset } => Box::new(Quasiperiodic {
             offset: *offset,
             signal: HarmonicSum::reference(s.seed),
         }),
-    };
-    let tremor: Box<dyn Signal> = match s.tremor {
+    }
+}
+
+/// The scenario's human torque.
+fn human(s: &Scenario) -> Box<dyn Signal> {
+    match s.tremor {
         TremorSpec::None => Box::new(Zero),
         TremorSpec::Parkinsonian { amplitude } => Box::new(HarmonicSum::tremor(
             TremorPreset::Parkinsonian,
@@ -106,8 +174,15 @@ fn run_with<P: Plant + Clone>(s: &Scenario, plant: P) -> Result<ScenarioResult, 
         TremorSpec::Noise { amplitude } => {
             Box::new(band_limited(3.0, 6.0, [amplitude; 2], 64, s.seed))
         }
-    };
-    let band = s.tremor_band();
+    }
+}
+
+fn run_config<P: Plant + Clone>(
+    s: &Scenario,
+    plant: &P,
+    key: &str,
+    config: &ControllerConfig,
+) -> Result<ControllerRun, RunError> {
     let settings = RunSettings {
         duration: s.duration,
         dt: s.dt,
@@ -116,62 +191,45 @@ fn run_with<P: Plant + Clone>(s: &Scenario, plant: P) -> Result<ScenarioResult, 
     };
     let steps = (s.duration / s.dt).round() as usize;
     let limits = Limits::paper();
-    let mut runs = Vec::new();
-    for kind in &s.controllers {
-        let mut controller: Box<dyn Controller> = match kind {
-            ControllerKind::Passive => Box::new(Passive::new(plant.clone(), limits)),
-            ControllerKind::Pd => {
-                let mut pd = PdGravity::new(plant.clone(), limits);
-                pd.kp = s.pd.kp;
-                pd.kd = s.pd.kd;
-                Box::new(pd)
-            }
-            ControllerKind::Mpc => {
-                let ms = MpcSettings {
-                    horizon: s.mpc.horizon,
-                    dt: s.dt,
-                    linearize_every: s.mpc.linearize_every,
-                    discretization: match s.mpc.discretization {
-                        DiscretizationSpec::Euler => Discretization::Euler,
-                        DiscretizationSpec::Zoh => Discretization::ZeroOrderHold,
-                    },
-                    limits,
-                    ..MpcSettings::default()
-                };
-                Box::new(MpcController::new(plant.clone(), ms, steps).map_err(RunError::Control)?)
-            }
-        };
-        let start = Instant::now();
-        let trace = simulate(
-            &plant,
-            controller.as_mut(),
-            reference.as_ref(),
-            tremor.as_ref(),
-            &settings,
-        )?;
-        let wall = start.elapsed().as_secs_f64();
-        let metrics = metrics(
-            &trace,
-            controller.qp_stats(),
-            &limits,
-            &MetricSettings {
-                band,
-                ..MetricSettings::default()
-            },
-        );
-        let solve_times_us = controller
-            .qp_stats()
-            .map_or_else(Vec::new, |q| q.solve_times_us.clone());
-        runs.push(ControllerRun {
-            key: kind.key(),
-            trace,
-            metrics,
-            realtime_factor: s.duration / wall.max(1e-9),
-            solve_times_us,
-        });
-    }
-    Ok(ScenarioResult {
-        name: s.name.clone(),
-        runs,
+    let mut controller: Box<dyn Controller> = match config {
+        ControllerConfig::Passive => Box::new(Passive::new(plant.clone(), limits)),
+        ControllerConfig::Pd { kp, kd } => {
+            let mut pd = PdGravity::new(plant.clone(), limits);
+            pd.kp = *kp;
+            pd.kd = *kd;
+            Box::new(pd)
+        }
+        ControllerConfig::Mpc(ms) => {
+            Box::new(MpcController::new(plant.clone(), **ms, steps).map_err(RunError::Control)?)
+        }
+    };
+    let (reference, human) = (reference(s), human(s));
+    let start = Instant::now();
+    let trace = simulate(
+        plant,
+        controller.as_mut(),
+        reference.as_ref(),
+        human.as_ref(),
+        &settings,
+    )?;
+    let wall = start.elapsed().as_secs_f64();
+    let metrics = metrics(
+        &trace,
+        controller.qp_stats(),
+        &limits,
+        &MetricSettings {
+            band: s.tremor_band(),
+            ..MetricSettings::default()
+        },
+    );
+    let solve_times_us = controller
+        .qp_stats()
+        .map_or_else(Vec::new, |q| q.solve_times_us.clone());
+    Ok(ControllerRun {
+        key: key.to_string(),
+        trace,
+        metrics,
+        realtime_factor: s.duration / wall.max(1e-9),
+        solve_times_us,
     })
 }

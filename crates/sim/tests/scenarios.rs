@@ -75,3 +75,45 @@ fn every_builtin_runs() {
         }
     }
 }
+
+#[test]
+fn the_same_seed_gives_identical_traces_and_metrics() {
+    let mut s = Scenario::builtin("tawe-tremor").unwrap();
+    s.duration = 2.5;
+    let (a, b) = (run_scenario(&s).unwrap(), run_scenario(&s).unwrap());
+    for (ra, rb) in a.runs.iter().zip(&b.runs) {
+        assert_eq!(ra.key, rb.key);
+        assert!(ra.trace == rb.trace, "{}: traces differ", ra.key);
+        assert_eq!(ra.metrics.rms_error, rb.metrics.rms_error);
+        assert_eq!(ra.metrics.band_power, rb.metrics.band_power);
+    }
+    s.seed += 1;
+    let c = run_scenario(&s).unwrap();
+    assert!(
+        c.runs[0].trace != a.runs[0].trace,
+        "another seed, another tremor"
+    );
+}
+
+#[test]
+fn the_sweep_compares_pd_and_mpc_at_equal_effort() {
+    let mut s = Scenario::builtin("tawe-tremor").unwrap();
+    s.duration = 3.0;
+    let points = sim::sweep::sweep(&s).unwrap();
+    assert_eq!(
+        points.len(),
+        sim::sweep::PD_KP.len() * sim::sweep::PD_KD.len() + sim::sweep::MPC_SCALES.len()
+    );
+    let find = |label: &str| points.iter().find(|p| p.label == label).unwrap();
+    let (pd_default, mpc_paper) = (find("kp=10 kd=0.1"), find("q x1"));
+    // MPC with the paper's weights beats the default PD on both axes ...
+    assert!(
+        mpc_paper.reduction_db[0] < pd_default.reduction_db[0]
+            && mpc_paper.reduction_db[1] < pd_default.reduction_db[1]
+    );
+    // ... and suppresses FE much more than RUD (weights 1000 against 200).
+    assert!(mpc_paper.reduction_db[1] < mpc_paper.reduction_db[0] - 3.0);
+    assert!(points
+        .iter()
+        .all(|p| p.ac_rms_torque.iter().all(|t| t.is_finite() && *t > 0.0)));
+}
