@@ -22,6 +22,10 @@ pub struct RunArgs {
     /// List the built-in scenarios.
     #[arg(long)]
     list: bool,
+    /// Write every QP the MPC solves to this folder (ocp-qp-json/1, `step_NNNNNN.json`, the
+    /// time in `meta`), to re-solve offline with `tremor-mpc qp solve`.
+    #[arg(long)]
+    dump_qp: Option<PathBuf>,
 }
 
 fn load(arg: &str) -> Result<Scenario> {
@@ -162,6 +166,22 @@ fn write_result(out: &Path, scenario: &Scenario, result: &ScenarioResult) -> Res
     crate::plots::write_all(out, result, scenario.tremor_band())
 }
 
+fn dump_qps(dir: &Path, scenario: &Scenario, result: &ScenarioResult) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let mut n = 0;
+    for run in &result.runs {
+        for (k, (t, qp)) in run.qps.iter().enumerate() {
+            let meta = json!({"t": t, "step": k, "scenario": scenario.name, "controller": run.key});
+            let path = dir.join(format!("step_{k:06}.json"));
+            std::fs::write(&path, ocp_qp::json::to_value(qp, Some(meta)).to_string())
+                .with_context(|| format!("writing {}", path.display()))?;
+            n += 1;
+        }
+    }
+    eprintln!("wrote {n} QPs to {}", dir.display());
+    Ok(())
+}
+
 /// Runs `run`.
 pub fn run(a: RunArgs) -> Result<()> {
     if a.list {
@@ -173,7 +193,8 @@ pub fn run(a: RunArgs) -> Result<()> {
         }
         return Ok(());
     }
-    let scenario = load(a.scenario.as_deref().unwrap_or_default())?;
+    let mut scenario = load(a.scenario.as_deref().unwrap_or_default())?;
+    scenario.record_qps = a.dump_qp.is_some();
     let out = a
         .out
         .unwrap_or_else(|| PathBuf::from("results").join(&scenario.name));
@@ -186,6 +207,9 @@ pub fn run(a: RunArgs) -> Result<()> {
     let result =
         run_scenario(&scenario).with_context(|| format!("running scenario `{}`", scenario.name))?;
     let figures = write_result(&out, &scenario, &result)?;
+    if let Some(dir) = &a.dump_qp {
+        dump_qps(dir, &scenario, &result)?;
+    }
     print!("{}", table(&result));
     eprintln!(
         "wrote {}: trace.csv, summary.json and {} (PNG + SVG)",

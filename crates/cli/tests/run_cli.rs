@@ -125,3 +125,40 @@ fn paper_writes_every_builtin_the_sweep_and_a_report() {
             && report.contains("kp=100")
     );
 }
+
+#[test]
+fn dumped_qps_can_be_solved_offline() {
+    let file = temp_path("dump.toml");
+    std::fs::write(
+        &file,
+        sim::scenario::BUILTINS[0]
+            .1
+            .replace("duration = 5.0", "duration = 0.1"),
+    )
+    .unwrap();
+    let (out, dump) = (temp_path("dump-run"), temp_path("dump-qps"));
+    let res = cli()
+        .arg("run")
+        .arg(&file)
+        .arg("--out")
+        .arg(&out)
+        .arg("--dump-qp")
+        .arg(&dump)
+        .output()
+        .unwrap();
+    assert!(
+        res.status.success(),
+        "{}",
+        String::from_utf8_lossy(&res.stderr)
+    );
+    let qp = dump.join("step_000010.json");
+    let v = common::json_output([
+        std::ffi::OsStr::new("qp"),
+        std::ffi::OsStr::new("solve"),
+        qp.as_os_str(),
+    ]);
+    assert_eq!(v["status"], "solved");
+    let text = std::fs::read_to_string(&qp).unwrap();
+    assert!(text.contains("\"meta\"") && text.contains("\"t\""));
+    assert_eq!(std::fs::read_dir(&dump).unwrap().count(), 50);
+}

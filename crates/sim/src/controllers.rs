@@ -25,6 +25,8 @@ pub struct QpStats {
     pub failures: usize,
     /// Fallback torques applied.
     pub fallbacks: usize,
+    /// Every QP solved, with its time [s], when recording was asked for (`--dump-qp`).
+    pub qps: Vec<(f64, ocp_qp::OcpQp)>,
 }
 
 /// A controller: device torque from a measurement.
@@ -156,9 +158,16 @@ pub struct MpcController<P: Plant> {
     refs: Vec<Vector4<f64>>,
     h_pred: Vec<Vector2<f64>>,
     stats: QpStats,
+    record_qps: bool,
 }
 
 impl<P: Plant> MpcController<P> {
+    /// Keeps a copy of every QP (for dumping them to files afterwards; allocates per step).
+    pub fn record_qps(mut self, on: bool) -> Self {
+        self.record_qps = on;
+        self
+    }
+
     /// Wraps an MPC for `model` with `settings`; `steps` sizes the statistics buffers.
     pub fn new(model: P, settings: MpcSettings, steps: usize) -> Result<Self, ControlError> {
         let n = settings.horizon;
@@ -171,6 +180,7 @@ impl<P: Plant> MpcController<P> {
                 iterations: Vec::with_capacity(steps),
                 ..QpStats::default()
             },
+            record_qps: false,
         })
     }
 }
@@ -192,6 +202,9 @@ impl<P: Plant> Controller for MpcController<P> {
         }
         self.mpc.prepare(&m.x, &self.refs, &self.h_pred)?;
         let out = self.mpc.feedback(&m.x)?;
+        if self.record_qps {
+            self.stats.qps.push((t, self.mpc.qp().clone()));
+        }
         self.stats.solve_times_us.push(out.solve_time_us);
         self.stats.iterations.push(out.iterations);
         self.stats.failures = self.mpc.stats().qp_failures;

@@ -42,8 +42,10 @@ pub struct ControllerRun {
     pub metrics: Metrics,
     /// Simulated time over wall-clock time.
     pub realtime_factor: f64,
-    /// QP solve times [us], one per step (empty for controllers without QPs).
+    /// QP solve times \[us\], one per step (empty for controllers without QPs).
     pub solve_times_us: Vec<f64>,
+    /// The QPs solved, with their times, if the scenario asked to record them.
+    pub qps: Vec<(f64, ocp_qp::OcpQp)>,
 }
 
 /// A scenario's runs.
@@ -199,9 +201,11 @@ fn run_config<P: Plant + Clone>(
             pd.kd = *kd;
             Box::new(pd)
         }
-        ControllerConfig::Mpc(ms) => {
-            Box::new(MpcController::new(plant.clone(), **ms, steps).map_err(RunError::Control)?)
-        }
+        ControllerConfig::Mpc(ms) => Box::new(
+            MpcController::new(plant.clone(), **ms, steps)
+                .map_err(RunError::Control)?
+                .record_qps(s.record_qps),
+        ),
     };
     let (reference, human) = (reference(s), human(s));
     let start = Instant::now();
@@ -225,11 +229,15 @@ fn run_config<P: Plant + Clone>(
     let solve_times_us = controller
         .qp_stats()
         .map_or_else(Vec::new, |q| q.solve_times_us.clone());
+    let qps = controller
+        .qp_stats()
+        .map_or_else(Vec::new, |q| q.qps.clone());
     Ok(ControllerRun {
         key: key.to_string(),
         trace,
         metrics,
         realtime_factor: s.duration / wall.max(1e-9),
         solve_times_us,
+        qps,
     })
 }

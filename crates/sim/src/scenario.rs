@@ -219,6 +219,9 @@ pub struct Scenario {
     /// MPC options.
     #[serde(default)]
     pub mpc: MpcSpec,
+    /// Keep every MPC QP for dumping (set by `run --dump-qp`, not a file key).
+    #[serde(skip)]
+    pub record_qps: bool,
 }
 
 fn range(source: &str, key: &str, v: f64, lo: f64, hi: f64) -> Result<(), ScenarioError> {
