@@ -7,8 +7,7 @@
 //!
 //! [`Scenario`]s (TOML or built-in) are run by [`run_scenario`].
 //!
-//! Still to come (issue 5): measurement noise/quantisation/delay, plots, the `paper` command,
-//! sweeps.
+//! Measurements can carry noise, quantisation and delay ([`SensorSettings`]).
 
 mod controllers;
 mod metrics;
@@ -16,6 +15,7 @@ mod reference;
 mod run;
 mod runner;
 pub mod scenario;
+mod sensor;
 pub mod sweep;
 
 pub use controllers::{Controller, Measurement, MpcController, Passive, PdGravity, QpStats};
@@ -26,3 +26,4 @@ pub use runner::{
     mpc_settings, run_configs, run_scenario, ControllerConfig, ControllerRun, ScenarioResult,
 };
 pub use scenario::{Scenario, ScenarioError};
+pub use sensor::{Sensor, SensorSettings};

@@ -1,9 +1,10 @@
 //! The closed loop: RK4 plant integration at the control rate (optional sub-steps) with the
 //! device torque held over each control period (zero-order hold) and the human torque
-//! evaluated continuously; ideal measurements.
+//! evaluated continuously; measurements through a [`Sensor`] (ideal by default).
 
 use crate::controllers::{Controller, Measurement};
 use crate::reference::Reference;
+use crate::sensor::{Sensor, SensorSettings};
 use mpc::ControlError;
 use multibody::{ModelError, Plant};
 use nalgebra::{Vector2, Vector4};
@@ -20,6 +21,10 @@ pub struct RunSettings {
     pub substeps: usize,
     /// Initial state; `None` starts on the reference.
     pub x0: Option<Vector4<f64>>,
+    /// The measurement model (ideal by default).
+    pub sensor: SensorSettings,
+    /// Seed of the measurement noise.
+    pub seed: u64,
 }
 
 impl Default for RunSettings {
@@ -29,6 +34,8 @@ impl Default for RunSettings {
             dt: 0.002,
             substeps: 1,
             x0: None,
+            sensor: SensorSettings::default(),
+            seed: 0,
         }
     }
 }
@@ -118,11 +125,13 @@ pub fn simulate<P: Plant, S: Signal + ?Sized>(
         h: Vec::with_capacity(steps),
     };
     let mut x = settings.x0.unwrap_or_else(|| reference.state(0.0));
+    let mut sensor = Sensor::new(settings.sensor, settings.seed);
     let sub = settings.dt / settings.substeps as f64;
     for k in 0..steps {
         let t = k as f64 * settings.dt;
+        let measured = sensor.measure(&x);
         let u = controller
-            .step(t, &Measurement { x }, reference)
+            .step(t, &Measurement { x: measured }, reference)
             .map_err(RunError::Control)?;
         let terms = plant.wrist_terms(&x).map_err(RunError::Plant)?;
         trace.t.push(t);

@@ -8,6 +8,7 @@ use crate::run::{simulate, RunError, RunSettings, Trace};
 use crate::scenario::{
     ControllerKind, DiscretizationSpec, ModelKind, ParamSet, ReferenceSpec, Scenario, TremorSpec,
 };
+use crate::sensor::SensorSettings;
 use exo_models::{ForearmModel, TaweModel, TaweParams};
 use mpc::{Discretization, Limits, MpcSettings};
 use multibody::Plant;
@@ -190,6 +191,12 @@ fn run_config<P: Plant + Clone>(
         dt: s.dt,
         substeps: s.substeps,
         x0: None,
+        sensor: SensorSettings {
+            noise_std: s.measurement.noise_std,
+            quantization: s.measurement.quantization,
+            delay_steps: s.measurement.delay_steps,
+        },
+        seed: s.seed,
     };
     let steps = (s.duration / s.dt).round() as usize;
     let limits = Limits::paper();

@@ -23,6 +23,11 @@
 //! kp = [10.0, 10.0]              # N m/rad
 //! kd = [0.1, 0.1]                # N m s/rad
 //!
+//! [measurement]                 # optional; ideal by default
+//! noise_std = [0.001, 0.001, 0.01, 0.01]   # rad, rad/s
+//! quantization = 0.0005          # rad (angles)
+//! delay_steps = 1                # control periods
+//!
 //! [mpc]
 //! horizon = 20
 //! linearize_every = 5
@@ -166,6 +171,18 @@ impl Default for MpcSpec {
     }
 }
 
+/// The measurement model of a scenario (ideal by default).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MeasurementSpec {
+    /// Noise standard deviation per state `[RUD, FE, dRUD, dFE]` (rad, rad/s), each in [0, 1].
+    pub noise_std: [f64; 4],
+    /// Angle quantisation step (rad), in [0, 0.1].
+    pub quantization: f64,
+    /// Delay in control periods, 0..=50.
+    pub delay_steps: usize,
+}
+
 /// Discretisation names.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -219,6 +236,9 @@ pub struct Scenario {
     /// MPC options.
     #[serde(default)]
     pub mpc: MpcSpec,
+    /// The measurement model (default ideal).
+    #[serde(default)]
+    pub measurement: MeasurementSpec,
     /// Keep every MPC QP for dumping (set by `run --dump-qp`, not a file key).
     #[serde(skip)]
     pub record_qps: bool,
@@ -272,6 +292,23 @@ impl Scenario {
             range(source, "pd.kd", self.pd.kd[a], 0.0, 1e3)?;
         }
         range(source, "mpc.horizon", self.mpc.horizon as f64, 1.0, 200.0)?;
+        for v in self.measurement.noise_std {
+            range(source, "measurement.noise_std", v, 0.0, 1.0)?;
+        }
+        range(
+            source,
+            "measurement.quantization",
+            self.measurement.quantization,
+            0.0,
+            0.1,
+        )?;
+        range(
+            source,
+            "measurement.delay_steps",
+            self.measurement.delay_steps as f64,
+            0.0,
+            50.0,
+        )?;
         range(
             source,
             "mpc.linearize_every",

@@ -117,3 +117,40 @@ fn the_sweep_compares_pd_and_mpc_at_equal_effort() {
         .iter()
         .all(|p| p.ac_rms_torque.iter().all(|t| t.is_finite() && *t > 0.0)));
 }
+
+#[test]
+fn noisy_quantised_delayed_measurements_keep_the_limits() {
+    let text = format!(
+        "{}\n[measurement]\nnoise_std = [0.001, 0.001, 0.02, 0.02]\nquantization = 0.0005\ndelay_steps = 2\n",
+        BUILTINS[0].1.replace("duration = 5.0", "duration = 2.5")
+    );
+    let s = Scenario::from_toml(&text, "noisy.toml").unwrap();
+    assert_eq!(s.measurement.delay_steps, 2);
+    let r = run_scenario(&s).unwrap();
+    for run in &r.runs {
+        assert_eq!(run.metrics.torque_limit_violations, 0, "{}", run.key);
+        assert!(
+            run.metrics.max_error.iter().all(|e| *e < 0.3),
+            "{}: {:?}",
+            run.key,
+            run.metrics.max_error
+        );
+    }
+    let ideal = run_scenario(
+        &Scenario::from_toml(
+            &BUILTINS[0].1.replace("duration = 5.0", "duration = 2.5"),
+            "ideal",
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    assert!(
+        ideal.runs[2].trace != r.runs[2].trace,
+        "the sensor model must change the run"
+    );
+    let bad = text.replace("delay_steps = 2", "delay_steps = 500");
+    assert!(Scenario::from_toml(&bad, "noisy.toml")
+        .unwrap_err()
+        .0
+        .contains("measurement.delay_steps"));
+}
