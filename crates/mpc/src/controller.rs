@@ -157,6 +157,8 @@ pub struct Mpc<P: Plant> {
     ipm: RiccatiIpm,
     sol: OcpQpSol,
     stages: Vec<StageModel>,
+    /// Device-to-wrist torque map `B` at the linearisation point.
+    wrist_map: nalgebra::Matrix2<f64>,
     step: usize,
     u_last: Vector2<f64>,
     /// The inputs of the last solved plan, and the steps since it was solved.
@@ -180,7 +182,7 @@ impl<P: Plant> Mpc<P> {
     /// Builds the controller; all memory is allocated here.
     pub fn new(plant: P, settings: MpcSettings) -> Result<Self, ControlError> {
         settings.validate()?;
-        let qp = allocate(settings.horizon).map_err(ControlError::Qp)?;
+        let qp = allocate(settings.horizon, &settings.limits).map_err(ControlError::Qp)?;
         let ipm = RiccatiIpm::new(&qp.dims, settings.solver).map_err(ControlError::Qp)?;
         let sol = OcpQpSol::new(&qp.dims);
         let zero = StageModel {
@@ -193,6 +195,7 @@ impl<P: Plant> Mpc<P> {
             plant,
             stages: vec![zero; settings.horizon],
             plan: vec![Vector2::zeros(); settings.horizon],
+            wrist_map: nalgebra::Matrix2::identity(),
             settings,
             qp,
             ipm,
@@ -268,12 +271,18 @@ impl<P: Plant> Mpc<P> {
                 self.settings.discretization,
             );
             self.stages.fill(stage);
+            self.wrist_map = self
+                .plant
+                .wrist_terms(x_pred)
+                .map_err(ControlError::Model)?
+                .b;
             self.stats.linearizations += 1;
         }
         transcribe_into(
             &mut self.qp,
             x_pred,
             &self.stages,
+            &self.wrist_map,
             x_ref,
             h_pred,
             &self.settings.weights,

@@ -15,4 +15,4 @@ mod transcribe;
 
 pub use controller::{ControlError, ControlOutput, Mpc, MpcSettings, MpcStats};
 pub use discretize::{Discretization, StageModel};
-pub use transcribe::{allocate, transcribe_into, Limits, Weights};
+pub use transcribe::{allocate, transcribe_into, Limits, Weights, WristLimits};

@@ -13,7 +13,7 @@
 
 use crate::discretize::StageModel;
 use multibody::{NU, NX};
-use nalgebra::{SVector, Vector2, Vector4};
+use nalgebra::{Matrix2, SVector, Vector2, Vector4};
 use ocp_qp::{OcpDims, OcpError, OcpQp, SoftPenalty};
 
 /// Cost weights in the paper's convention (`|e|_Q^2 = e' Q e`, no 1/2), diagonal.
@@ -38,11 +38,21 @@ impl Weights {
     }
 }
 
-/// Box limits of the MPC (rad, rad/s, N m) and the penalty that makes state limits soft.
+/// Wrist-space torque limits (N m): `min <= B(q) u <= max` with `B` the device-to-wrist map.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WristLimits {
+    /// Lower ends `[RUD, FE]`.
+    pub min: [f64; NU],
+    /// Upper ends.
+    pub max: [f64; NU],
+}
+
+/// Limits of the MPC (rad, rad/s, N m) and the penalty that makes state limits soft.
 ///
-/// The input bounds apply to the device inputs `u`: the wrist torques for the forearm model, the
-/// motor torques `u21`, `u22` for TAWE. Wrist-space torque limits on TAWE (`lo <= B(q) u <= hi`,
-/// see `exo_models::WristTorqueConstraint`) are not transcribed yet.
+/// The box `u_min..u_max` applies to the device inputs `u` (the wrist torques for the forearm
+/// model, the motor torques `u21`, `u22` for TAWE) and is also the final clamp of every torque
+/// sent out. `wrist`, when set, adds the general constraints `min <= B(q) u <= max` with `B` taken
+/// at the linearisation point (the paper's limits are wrist torques).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Limits {
     /// State lower / upper bounds `[RUD, FE, dRUD, dFE]`.
@@ -55,12 +65,15 @@ pub struct Limits {
     pub u_max: [f64; NU],
     /// `Some`: state bounds are soft with this penalty; `None`: hard.
     pub soft: Option<SoftPenalty>,
+    /// Wrist-space torque limits (general constraints), if any.
+    pub wrist: Option<WristLimits>,
 }
 
 impl Limits {
     /// The paper's limits: FE in [-1.31, 1.31], RUD in [-0.79, 0.44] rad, rates in
     /// [-3 pi/2, 3 pi/2] rad/s, torques RUD [-9.5, 11] and FE [-12, 7] N m (+RUD radial,
-    /// +FE extension), with soft state bounds (l1 = 1e3, l2 = 1e2).
+    /// +FE extension) both as wrist-space limits and, for want of motor data, as the device box;
+    /// soft state bounds (l1 = 1e3, l2 = 1e2).
     pub fn paper() -> Self {
         let v = 1.5 * core::f64::consts::PI;
         Self {
@@ -69,22 +82,35 @@ impl Limits {
             u_min: [-9.5, -12.0],
             u_max: [11.0, 7.0],
             soft: Some(SoftPenalty { l1: 1e3, l2: 1e2 }),
+            wrist: Some(WristLimits {
+                min: [-9.5, -12.0],
+                max: [11.0, 7.0],
+            }),
         }
     }
 }
 
-/// A QP of horizon `n` shaped for [`transcribe_into`] (allocates; build it once at setup).
-pub fn allocate(n: usize) -> Result<OcpQp, OcpError> {
-    OcpQp::new(OcpDims::new(n, NX, NU)?)
+/// A QP of horizon `n` shaped for [`transcribe_into`] with `limits` (two general rows per input
+/// stage when wrist limits are set). Allocates: build it once at setup.
+pub fn allocate(n: usize, limits: &Limits) -> Result<OcpQp, OcpError> {
+    let mut dims = OcpDims::new(n, NX, NU)?;
+    if limits.wrist.is_some() {
+        for k in 0..n {
+            dims = dims.with_general(k, NU)?;
+        }
+    }
+    OcpQp::new(dims)
 }
 
-/// Writes the MPC problem into `qp` (of horizon `stages.len()`) in place, without allocating:
-/// initial state `x0`, stage models, references `x_ref[0..=N]` and predicted human torques
-/// `h[0..N]`.
+/// Writes the MPC problem into `qp` (from [`allocate`] with the same limits) in place, without
+/// allocating: initial state `x0`, stage models, the device-to-wrist torque map `wrist_map`
+/// (used by wrist limits), references `x_ref[0..=N]` and predicted human torques `h[0..N]`.
+#[allow(clippy::too_many_arguments)]
 pub fn transcribe_into(
     qp: &mut OcpQp,
     x0: &Vector4<f64>,
     stages: &[StageModel],
+    wrist_map: &Matrix2<f64>,
     x_ref: &[Vector4<f64>],
     h: &[Vector2<f64>],
     weights: &Weights,
@@ -138,6 +164,18 @@ pub fn transcribe_into(
                 }
                 st.lbu[i] = limits.u_min[i];
                 st.ubu[i] = limits.u_max[i];
+            }
+            if let Some(w) = &limits.wrist {
+                for i in 0..NU {
+                    for j in 0..NU {
+                        st.dg[(i, j)] = wrist_map[(i, j)];
+                    }
+                    for j in 0..NX {
+                        st.cg[(i, j)] = 0.0;
+                    }
+                    st.lg[i] = w.min[i];
+                    st.ug[i] = w.max[i];
+                }
             }
         }
     }

@@ -92,8 +92,9 @@ fn transcribed_objective_is_the_papers_cost() {
             ..Limits::paper()
         },
     );
-    let mut qp = allocate(n).unwrap();
-    transcribe_into(&mut qp, &x0, &stages, &x_ref, &h, &w, &lim).unwrap();
+    let mut qp = allocate(n, &lim).unwrap();
+    let identity = nalgebra::Matrix2::identity();
+    transcribe_into(&mut qp, &x0, &stages, &identity, &x_ref, &h, &w, &lim).unwrap();
     qp.validate().unwrap();
     // A trajectory of the dynamics with arbitrary inputs.
     let u: Vec<nalgebra::DVector<f64>> = (0..n)
@@ -134,7 +135,21 @@ fn transcribed_objective_is_the_papers_cost() {
         max_relative = 1e-12
     );
     // Wrong lengths are an error.
-    assert!(transcribe_into(&mut qp, &x0, &stages[..3], &x_ref, &h, &w, &lim).is_err());
+    assert!(transcribe_into(
+        &mut qp,
+        &x0,
+        &stages[..3],
+        &nalgebra::Matrix2::identity(),
+        &x_ref,
+        &h,
+        &w,
+        &lim
+    )
+    .is_err());
+    // The wrist rows are B u between the wrist limits.
+    assert_eq!(qp.dims.ng[0], 2);
+    assert_eq!(qp.stages[3].lg[1], -12.0);
+    assert_eq!(qp.stages[3].dg[(0, 0)], 1.0);
 }
 
 #[test]
@@ -144,7 +159,7 @@ fn linearise_discretise_transcribe_solve_holds_a_pose() {
     let m = forearm();
     let (n, dt) = (20, 0.002);
     let target = Vector4::new(-0.1, 0.3, 0.0, 0.0);
-    let mut qp = allocate(n).unwrap();
+    let mut qp = allocate(n, &Limits::paper()).unwrap();
     let mut ipm = RiccatiIpm::new(&qp.dims, IpmSettings::realtime()).unwrap();
     let mut sol = OcpQpSol::new(&qp.dims);
     let (mut x, mut u) = (Vector4::zeros(), Vector2::zeros());
@@ -156,6 +171,7 @@ fn linearise_discretise_transcribe_solve_holds_a_pose() {
             &mut qp,
             &x,
             &vec![stage; n],
+            &m.wrist_terms(&x).unwrap().b,
             &vec![target; n + 1],
             &vec![zero; n],
             &Weights::paper(),

@@ -154,3 +154,35 @@ fn noisy_quantised_delayed_measurements_keep_the_limits() {
         .0
         .contains("measurement.delay_steps"));
 }
+
+#[test]
+fn mpc_keeps_the_wrist_torque_limits_on_tawe_under_strong_tremor() {
+    // A 1.5 N m (coefficients; peaks near 7 N m) tremor against the paper's wrist limits (RUD [-9.5, 11], FE [-12, 7] N m): the
+    // MPC's wrist torques B(q) u stay inside them (to the linearisation error of B over 5 steps).
+    let text = BUILTINS[0]
+        .1
+        .replace("duration = 5.0", "duration = 2.0")
+        .replace("amplitude = 0.1", "amplitude = 1.5")
+        .replace(
+            "controllers = [\"passive\", \"pd\", \"mpc\"]",
+            "controllers = [\"mpc\"]",
+        );
+    let r = run_scenario(&Scenario::from_toml(&text, "strong.toml").unwrap()).unwrap();
+    let run = &r.runs[0];
+    let (lo, hi) = ([-9.5, -12.0], [11.0, 7.0]);
+    let worst = run
+        .trace
+        .tau
+        .iter()
+        .map(|t| {
+            (0..2)
+                .map(|a| (lo[a] - t[a]).max(t[a] - hi[a]))
+                .fold(f64::NEG_INFINITY, f64::max)
+        })
+        .fold(f64::NEG_INFINITY, f64::max);
+    let peak = run.trace.tau.iter().map(|t| t.amax()).fold(0.0, f64::max);
+    println!("strong tremor: peak wrist torque {peak:.2} N m, worst excess over the limits {worst:.3} N m");
+    assert!(peak > 3.0, "the tremor must load the limits");
+    assert!(worst < 0.1, "wrist torque exceeds the limits by {worst}");
+    assert_eq!(run.metrics.torque_limit_violations, 0);
+}
