@@ -7,8 +7,8 @@
 //!   `u_0` clamped to the torque limits.
 //!
 //! If the QP is not solved, a documented fallback is applied and counted: the previous plan
-//! shifted by one step (while it lasts), else the last applied torque; either is clamped to the
-//! limits. The torque returned is always inside the limits. `feedback` allocates nothing.
+//! shifted by one step (while it lasts), else a saturated PD + gravity feed-forward towards the
+//! reference; either is clamped to the limits. The torque returned is always inside the limits. `feedback` allocates nothing.
 
 use crate::discretize::{Discretization, StageModel};
 use crate::transcribe::{allocate, transcribe_into, Limits, Weights};
@@ -33,6 +33,9 @@ pub struct MpcSettings {
     pub limits: Limits,
     /// QP solver settings (default 1e-6 tolerances, warm start on).
     pub solver: IpmSettings,
+    /// Gains `[Kp, Kd]` (N m/rad, N m s/rad) of the saturated PD + gravity feed-forward fallback
+    /// used when no solved plan is left (default 10, 0.1).
+    pub fallback_pd: [f64; 2],
 }
 
 impl Default for MpcSettings {
@@ -48,6 +51,7 @@ impl Default for MpcSettings {
                 warm_start: true,
                 ..IpmSettings::realtime()
             },
+            fallback_pd: [10.0, 0.1],
         }
     }
 }
@@ -84,6 +88,13 @@ impl MpcSettings {
         }
         if l.u_min.iter().chain(&l.u_max).any(|v| !v.is_finite()) {
             return bad("torque limits must be finite");
+        }
+        if self
+            .fallback_pd
+            .iter()
+            .any(|g| !(g.is_finite() && *g >= 0.0))
+        {
+            return bad("fallback PD gains must be finite and >= 0");
         }
         self.solver
             .validate()
@@ -161,6 +172,8 @@ pub struct Mpc<P: Plant> {
     wrist_map: nalgebra::Matrix2<f64>,
     step: usize,
     u_last: Vector2<f64>,
+    /// The reference at the current step (for the PD fallback).
+    x_ref0: Vector4<f64>,
     /// The inputs of the last solved plan, and the steps since it was solved.
     plan: Vec<Vector2<f64>>,
     plan_age: usize,
@@ -202,6 +215,7 @@ impl<P: Plant> Mpc<P> {
             sol,
             step: 0,
             u_last: Vector2::zeros(),
+            x_ref0: Vector4::zeros(),
             plan_age: 0,
             have_plan: false,
             stats: MpcStats::default(),
@@ -256,6 +270,7 @@ impl<P: Plant> Mpc<P> {
         {
             return Err(ControlError::NonFinite("reference or predicted torque"));
         }
+        self.x_ref0 = x_ref[0];
         if self.step.is_multiple_of(self.settings.linearize_every) || self.stats.linearizations == 0
         {
             let lin = self
@@ -291,6 +306,25 @@ impl<P: Plant> Mpc<P> {
         .map_err(ControlError::Qp)
     }
 
+    /// The saturated PD + gravity feed-forward torque at `x` towards the current reference,
+    /// `B(q)^-1 (bias(q_ref, 0) + Kp e + Kd e')`; the last applied torque if the model cannot be
+    /// evaluated.
+    fn pd_fallback(&self, x: &Vector4<f64>) -> Vector2<f64> {
+        let r = self.x_ref0;
+        let [kp, kd] = self.settings.fallback_pd;
+        let rest = Vector4::new(r[0], r[1], 0.0, 0.0);
+        let (Ok(at_ref), Ok(here)) = (self.plant.wrist_terms(&rest), self.plant.wrist_terms(x))
+        else {
+            return self.u_last;
+        };
+        let tau = at_ref.bias
+            + Vector2::new(
+                kp * (r[0] - x[0]) + kd * (r[2] - x[2]),
+                kp * (r[1] - x[1]) + kd * (r[3] - x[3]),
+            );
+        here.b.lu().solve(&tau).unwrap_or(self.u_last)
+    }
+
     /// Solves for the measured state `x` and returns the torque to apply (always inside the
     /// limits; see the module docs for the fallback).
     pub fn feedback(&mut self, x: &Vector4<f64>) -> Result<ControlOutput, ControlError> {
@@ -323,7 +357,7 @@ impl<P: Plant> Mpc<P> {
             let shifted = if self.have_plan && self.plan_age < self.settings.horizon {
                 self.plan[self.plan_age]
             } else {
-                self.u_last
+                self.pd_fallback(x)
             };
             (clamp(&shifted, &limits), true)
         };
