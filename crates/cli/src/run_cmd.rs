@@ -4,11 +4,13 @@
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use serde_json::{json, Map, Value};
+use sim::scenario::TremorSpec;
 use sim::sweep::{sweep, SweepPoint};
 use sim::{run_scenario, Scenario, ScenarioResult};
 use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
+use tremor::recording::Recording;
 
 /// Arguments of `run`.
 #[derive(Debug, Args)]
@@ -42,7 +44,27 @@ fn load(arg: &str) -> Result<Scenario> {
     }
     let text =
         std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    Ok(Scenario::from_toml(&text, &path.display().to_string())?)
+    let mut scenario = Scenario::from_toml(&text, &path.display().to_string())?;
+    if let TremorSpec::Recorded {
+        file,
+        has_time,
+        rate_hz,
+        ..
+    } = &scenario.tremor
+    {
+        // Relative to the scenario file.
+        let csv = path.parent().unwrap_or(Path::new(".")).join(file);
+        let data = std::fs::read_to_string(&csv).with_context(|| {
+            format!(
+                "{}: `tremor.file`: reading {}",
+                path.display(),
+                csv.display()
+            )
+        })?;
+        let name = csv.display().to_string();
+        scenario.recording = Some(Recording::parse_csv(&data, &name, *has_time, *rate_hz)?);
+    }
+    Ok(scenario)
 }
 
 fn pair(v: [f64; 2]) -> Value {
@@ -65,6 +87,11 @@ pub fn summary(result: &ScenarioResult) -> Value {
                 "max_error_rad": pair(m.max_error),
                 "tremor_band_power_rad2": m.band_power.map_or(Value::Null, pair),
                 "tremor_band_power_reduction": result.band_reduction(&run.key).map_or(Value::Null, pair),
+                "tremor_band_power_reduction_db": result.band_reduction(&run.key).map_or(Value::Null, |r| pair(r.map(|f| 10.0 * (1.0 - f).log10()))),
+                "rms_wrist_torque_nm": pair(m.rms_wrist_torque),
+                "max_abs_wrist_torque_nm": pair(m.max_abs_wrist_torque),
+                "fallbacks": m.fallbacks,
+                "qp_iterations": {"median": m.qp_iterations[0], "max": m.qp_iterations[1]},
                 "rms_torque_nm": pair(m.rms_torque),
                 "max_abs_torque_nm": pair(m.max_abs_torque),
                 "torque_limit_violations": m.torque_limit_violations,

@@ -162,3 +162,48 @@ fn dumped_qps_can_be_solved_offline() {
     assert!(text.contains("\"meta\"") && text.contains("\"t\""));
     assert_eq!(std::fs::read_dir(&dump).unwrap().count(), 50);
 }
+
+#[test]
+fn a_recorded_tremor_drives_a_scenario() {
+    let data = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../tremor/tests/data/chfig7.csv");
+    let toml = format!(
+        "name = \"recorded\"\nmodel = \"forearm\"\nduration = 3.0\nseed = 1\ncontrollers = [\"passive\", \"mpc\"]\n[reference]\nkind = \"hold\"\npose = [0.0, 0.2]\n[tremor]\nkind = \"recorded\"\nfile = \"{}\"\nhas_time = true\nrate_hz = 100.0\nfe_channel = 0\ngain = 0.002\n",
+        data.display()
+    );
+    let file = temp_path("recorded.toml");
+    std::fs::write(&file, toml).unwrap();
+    let out = temp_path("run-recorded");
+    let res = cli()
+        .arg("run")
+        .arg(&file)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        res.status.success(),
+        "{}",
+        String::from_utf8_lossy(&res.stderr)
+    );
+    let trace = std::fs::read_to_string(out.join("trace.csv")).unwrap();
+    let h_fe: Vec<f64> = trace
+        .lines()
+        .skip(1)
+        .take(500)
+        .map(|l| l.rsplit(',').next().unwrap().parse().unwrap())
+        .collect();
+    assert!(
+        h_fe.iter().any(|h| h.abs() > 0.01),
+        "the recording must drive FE"
+    );
+    std::fs::write(
+        &file,
+        std::fs::read_to_string(&file)
+            .unwrap()
+            .replace(&data.display().to_string(), "missing.csv"),
+    )
+    .unwrap();
+    let res = cli().arg("run").arg(&file).output().unwrap();
+    assert!(!res.status.success() && String::from_utf8_lossy(&res.stderr).contains("tremor.file"));
+}

@@ -59,8 +59,16 @@ pub struct Metrics {
     pub worst_state_violation: f64,
     /// QP solve times, if the controller solved QPs.
     pub solve_time_us: Option<Percentiles>,
-    /// QP failures and fallbacks.
+    /// QPs not solved.
     pub qp_failures: usize,
+    /// Fallback torques applied.
+    pub fallbacks: usize,
+    /// Median and largest QP iteration count (0 without QPs).
+    pub qp_iterations: [usize; 2],
+    /// RMS wrist torque `B u` (N m).
+    pub rms_wrist_torque: [f64; 2],
+    /// Peak |wrist torque| (N m).
+    pub max_abs_wrist_torque: [f64; 2],
 }
 
 fn percentiles(v: &[f64]) -> Option<Percentiles> {
@@ -101,6 +109,18 @@ pub fn metrics(
         worst_state_violation: 0.0,
         solve_time_us: qp.and_then(|q| percentiles(&q.solve_times_us)),
         qp_failures: qp.map_or(0, |q| q.failures),
+        fallbacks: qp.map_or(0, |q| q.fallbacks),
+        qp_iterations: qp.map_or([0, 0], |q| {
+            let mut it = q.iterations.clone();
+            it.sort_unstable();
+            if it.is_empty() {
+                [0, 0]
+            } else {
+                [it[it.len() / 2], it[it.len() - 1]]
+            }
+        }),
+        rms_wrist_torque: [0.0; 2],
+        max_abs_wrist_torque: [0.0; 2],
     };
     let rate = if trace.t.len() > 1 {
         1.0 / (trace.t[1] - trace.t[0])
@@ -122,6 +142,9 @@ pub fn metrics(
         let u: Vec<f64> = (start..trace.t.len()).map(|k| trace.u[k][a]).collect();
         m.rms_torque[a] = (u.iter().map(|v| v * v).sum::<f64>() / n).sqrt();
         m.max_abs_torque[a] = u.iter().fold(0.0, |acc, v| acc.max(v.abs()));
+        let tau: Vec<f64> = (start..trace.t.len()).map(|k| trace.tau[k][a]).collect();
+        m.rms_wrist_torque[a] = (tau.iter().map(|v| v * v).sum::<f64>() / n).sqrt();
+        m.max_abs_wrist_torque[a] = tau.iter().fold(0.0, |acc, v| acc.max(v.abs()));
     }
     if have_band {
         m.band_power = Some(band);

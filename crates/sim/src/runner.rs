@@ -161,8 +161,8 @@ fn reference(s: &Scenario) -> Box<dyn Reference> {
 }
 
 /// The scenario's human torque.
-fn human(s: &Scenario) -> Box<dyn Signal> {
-    match s.tremor {
+fn human(s: &Scenario) -> Result<Box<dyn Signal>, RunError> {
+    Ok(match s.tremor {
         TremorSpec::None => Box::new(Zero),
         TremorSpec::Parkinsonian { amplitude } => Box::new(HarmonicSum::tremor(
             TremorPreset::Parkinsonian,
@@ -177,7 +177,22 @@ fn human(s: &Scenario) -> Box<dyn Signal> {
         TremorSpec::Noise { amplitude } => {
             Box::new(band_limited(3.0, 6.0, [amplitude; 2], 64, s.seed))
         }
-    }
+        TremorSpec::Recorded {
+            ref file,
+            rud_channel,
+            fe_channel,
+            gain,
+            ..
+        } => {
+            let rec = s.recording.as_ref().ok_or_else(|| {
+                RunError::Settings(format!("the recording `{file}` was not loaded"))
+            })?;
+            Box::new(
+                rec.signal([rud_channel, fe_channel], [gain; 2])
+                    .map_err(|e| RunError::Settings(e.to_string()))?,
+            )
+        }
+    })
 }
 
 fn run_config<P: Plant + Clone>(
@@ -214,7 +229,7 @@ fn run_config<P: Plant + Clone>(
                 .record_qps(s.record_qps),
         ),
     };
-    let (reference, human) = (reference(s), human(s));
+    let (reference, human) = (reference(s), human(s)?);
     let start = Instant::now();
     let trace = simulate(
         plant,

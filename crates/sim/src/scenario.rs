@@ -128,6 +128,24 @@ pub enum TremorSpec {
         /// RMS (N m).
         amplitude: f64,
     },
+    /// A recorded tremor (CSV of the shared gyroscope format: deg/s, no header) used as a torque
+    /// proxy `gain * channel` per axis. The file is read by the caller (see
+    /// [`Scenario::recording`]); a relative path is relative to the scenario file.
+    Recorded {
+        /// The CSV file.
+        file: String,
+        /// Whether the first column is time (s).
+        #[serde(default)]
+        has_time: bool,
+        /// Sampling rate (Hz).
+        rate_hz: f64,
+        /// Channel driving RUD (none: zero).
+        rud_channel: Option<usize>,
+        /// Channel driving FE (none: zero).
+        fe_channel: Option<usize>,
+        /// N m per recorded unit (deg/s), in [0, 1].
+        gain: f64,
+    },
 }
 
 /// PD gains.
@@ -239,6 +257,9 @@ pub struct Scenario {
     /// The measurement model (default ideal).
     #[serde(default)]
     pub measurement: MeasurementSpec,
+    /// The recording of a `recorded` tremor, read by the caller (the CLI) after parsing.
+    #[serde(skip)]
+    pub recording: Option<tremor::recording::Recording>,
     /// Keep every MPC QP for dumping (set by `run --dump-qp`, not a file key).
     #[serde(skip)]
     pub record_qps: bool,
@@ -286,6 +307,10 @@ impl Scenario {
             | TremorSpec::Noise { amplitude } => {
                 range(source, "tremor.amplitude", amplitude, 0.0, 5.0)?
             }
+            TremorSpec::Recorded { rate_hz, gain, .. } => {
+                range(source, "tremor.rate_hz", rate_hz, 1.0, 1e5)?;
+                range(source, "tremor.gain", gain, 0.0, 1.0)?;
+            }
         }
         for a in 0..2 {
             range(source, "pd.kp", self.pd.kp[a], 0.0, 1e4)?;
@@ -319,7 +344,7 @@ impl Scenario {
         Ok(())
     }
 
-    /// The tremor band [Hz] of the metrics: 4-12 for essential tremor, 3-6 otherwise.
+    /// The tremor band \[Hz\] of the metrics: 4-12 for essential tremor, 3-6 otherwise.
     pub fn tremor_band(&self) -> (f64, f64) {
         match self.tremor {
             TremorSpec::Essential { .. } => (4.0, 12.0),

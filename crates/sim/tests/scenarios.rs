@@ -186,3 +186,20 @@ fn mpc_keeps_the_wrist_torque_limits_on_tawe_under_strong_tremor() {
     assert!(worst < 0.1, "wrist torque exceeds the limits by {worst}");
     assert_eq!(run.metrics.torque_limit_violations, 0);
 }
+
+#[test]
+fn tracking_stays_far_inside_the_papers_bound() {
+    // The paper claims a tracking error of at most 0.07 rad; with the paper's weights the MPC
+    // here stays within a third of it on both tracking built-ins (FE within 2 mrad).
+    for name in ["forearm-tracking", "tawe-tracking"] {
+        let r = run_scenario(&Scenario::builtin(name).unwrap()).unwrap();
+        let mpc = r.runs.iter().find(|r| r.key == "mpc").unwrap();
+        println!("{name}: MPC max error {:?} rad", mpc.metrics.max_error);
+        assert!(
+            mpc.metrics.max_error.iter().all(|e| *e < 0.07 / 3.0),
+            "{name}: {:?}",
+            mpc.metrics.max_error
+        );
+        assert!(mpc.metrics.max_error[1] < 0.002);
+    }
+}

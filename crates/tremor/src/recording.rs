@@ -40,17 +40,27 @@ pub struct Recording {
 impl Recording {
     /// Reads a CSV recording; `has_time` drops the first column; `rate_hz` is the sampling rate.
     pub fn from_csv(path: &Path, has_time: bool, rate_hz: f64) -> Result<Self, RecordingError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| RecordingError::Io(format!("{}: {e}", path.display())))?;
+        Self::parse_csv(&text, &path.display().to_string(), has_time, rate_hz)
+    }
+
+    /// Parses CSV text of a recording (`name` labels errors); see [`Recording::from_csv`].
+    pub fn parse_csv(
+        text: &str,
+        name: &str,
+        has_time: bool,
+        rate_hz: f64,
+    ) -> Result<Self, RecordingError> {
         if !(rate_hz.is_finite() && rate_hz > 0.0) {
             return Err(RecordingError::Invalid(format!(
                 "sampling rate {rate_hz} Hz must be > 0"
             )));
         }
-        let name = path.display();
         let mut reader = csv::ReaderBuilder::new()
             .has_headers(false)
             .trim(csv::Trim::All)
-            .from_path(path)
-            .map_err(|e| RecordingError::Io(format!("{name}: {e}")))?;
+            .from_reader(text.as_bytes());
         let mut channels: Vec<Vec<f64>> = Vec::new();
         for (line, rec) in reader.records().enumerate() {
             let rec =
@@ -111,7 +121,7 @@ impl Recording {
         &self,
         axes: [Option<usize>; 2],
         gain: [f64; 2],
-    ) -> Result<RecordedSignal<'_>, RecordingError> {
+    ) -> Result<RecordedSignal, RecordingError> {
         for c in axes.iter().flatten() {
             if *c >= self.channels.len() {
                 return Err(RecordingError::Invalid(format!(
@@ -121,22 +131,22 @@ impl Recording {
             }
         }
         Ok(RecordedSignal {
-            recording: self,
+            recording: self.clone(),
             axes,
             gain,
         })
     }
 }
 
-/// Two channels of a [`Recording`] seen as a [`Signal`].
+/// Two channels of a [`Recording`] seen as a [`Signal`] (owns a copy of the recording).
 #[derive(Debug, Clone, PartialEq)]
-pub struct RecordedSignal<'a> {
-    recording: &'a Recording,
+pub struct RecordedSignal {
+    recording: Recording,
     axes: [Option<usize>; 2],
     gain: [f64; 2],
 }
 
-impl Signal for RecordedSignal<'_> {
+impl Signal for RecordedSignal {
     fn value(&self, t: f64) -> [f64; 2] {
         let mut v = [0.0; 2];
         for a in 0..2 {
