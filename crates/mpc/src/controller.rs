@@ -337,6 +337,11 @@ impl<P: Plant> Mpc<P> {
         self.step += 1;
         self.stats.steps += 1;
         let limits = self.settings.limits;
+        if self.have_plan && self.plan_age == 0 {
+            // Receding-horizon warm start: the previous plan and multipliers, one stage on.
+            self.ipm.shift();
+            self.sol.shift();
+        }
         let info = self
             .ipm
             .solve(&self.qp, &mut self.sol)

@@ -226,6 +226,23 @@ impl RiccatiIpm {
         Ok(())
     }
 
+    /// Shifts the kept multipliers and slacks one stage forward (stage k takes stage k+1's,
+    /// the last input stage keeps its own) for a receding-horizon warm start; pair it with
+    /// [`OcpQpSol::shift`]. Rows must have the same structure at every input stage (as in an
+    /// MPC); where a stage's row count differs, that stage is left as it is.
+    pub fn shift(&mut self) {
+        let n = self.dims.n;
+        for k in 0..n.saturating_sub(1) {
+            let (lo, hi) = self.work.split_at_mut(k + 1);
+            let (cur, next) = (&mut lo[k], &hi[0]);
+            if cur.rows.len() == next.rows.len() {
+                let m = cur.rows.len();
+                cur.vars[..m].copy_from_slice(&next.vars[..m]);
+            }
+            cur.pi.copy_from(&next.pi);
+        }
+    }
+
     /// Solves `qp`, writing the solution into `sol` (whose primal part is the start point when
     /// `warm_start` is set). Errors only on mismatched dimensions; everything else is a status.
     pub fn solve(&mut self, qp: &OcpQp, sol: &mut OcpQpSol) -> Result<SolveInfo, OcpError> {

@@ -65,6 +65,21 @@ pub struct OcpQpSol {
 }
 
 impl OcpQpSol {
+    /// Shifts the trajectory one stage forward for a receding-horizon warm start: `x_k <-
+    /// x_{k+1}`, `u_k <- u_{k+1}`, `pi_k <- pi_{k+1}`, the last entries kept.
+    pub fn shift(&mut self) {
+        for k in 0..self.x.len().saturating_sub(1) {
+            let (a, b) = self.x.split_at_mut(k + 1);
+            a[k].copy_from(&b[0]);
+        }
+        for k in 0..self.u.len().saturating_sub(1) {
+            let (a, b) = self.u.split_at_mut(k + 1);
+            a[k].copy_from(&b[0]);
+            let (a, b) = self.pi.split_at_mut(k + 1);
+            a[k].copy_from(&b[0]);
+        }
+    }
+
     /// A zero solution of the given dimensions.
     pub fn new(dims: &OcpDims) -> Self {
         Self {

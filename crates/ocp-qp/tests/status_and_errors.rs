@@ -144,3 +144,40 @@ fn warm_start_from_the_previous_solution_needs_fewer_iterations() {
         warm.iterations
     );
 }
+
+#[test]
+fn shifting_moves_the_plan_one_stage_on() {
+    let qp = random_qp(
+        Spec {
+            n: 6,
+            nx: 2,
+            nu: 1,
+            active: false,
+            general: false,
+            soft: false,
+        },
+        4,
+    );
+    let mut ipm = RiccatiIpm::new(&qp.dims, IpmSettings::default()).unwrap();
+    let mut sol = OcpQpSol::new(&qp.dims);
+    ipm.solve(&qp, &mut sol).unwrap();
+    let before = sol.clone();
+    sol.shift();
+    ipm.shift();
+    for k in 0..5 {
+        assert_eq!(sol.u[k], before.u[k + 1]);
+        assert_eq!(sol.x[k], before.x[k + 1]);
+    }
+    assert_eq!(sol.u[5], before.u[5]);
+    assert_eq!(sol.x[6], before.x[6]);
+    // A warm start from the shifted plan still solves.
+    ipm.set_settings(IpmSettings {
+        warm_start: true,
+        ..IpmSettings::default()
+    })
+    .unwrap();
+    assert_eq!(
+        ipm.solve(&qp, &mut sol).unwrap().status,
+        SolveStatus::Solved
+    );
+}
