@@ -6,7 +6,7 @@ use clap::Args;
 use serde_json::{json, Map, Value};
 use sim::scenario::TremorSpec;
 use sim::sweep::{sweep, SweepPoint};
-use sim::{run_scenario, Scenario, ScenarioResult};
+use sim::{run_scenario, run_scenario_with_progress, Scenario, ScenarioResult};
 use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
@@ -209,6 +209,24 @@ fn dump_qps(dir: &Path, scenario: &Scenario, result: &ScenarioResult) -> Result<
     Ok(())
 }
 
+/// Runs `f` with a progress bar of `len` steps on a terminal (nothing otherwise); `f` gets the
+/// callback to report each finished step.
+fn with_progress<T>(len: u64, f: impl FnOnce(&(dyn Fn(&str) + Sync)) -> T) -> T {
+    use std::io::IsTerminal;
+    if std::io::stderr().is_terminal() {
+        let bar = indicatif::ProgressBar::new(len);
+        let tick = |key: &str| {
+            bar.set_message(key.to_string());
+            bar.inc(1);
+        };
+        let out = f(&tick);
+        bar.finish_and_clear();
+        out
+    } else {
+        f(&|_| {})
+    }
+}
+
 /// Runs `run`.
 pub fn run(a: RunArgs) -> Result<()> {
     if a.list {
@@ -231,8 +249,10 @@ pub fn run(a: RunArgs) -> Result<()> {
         scenario.controllers.len(),
         scenario.duration
     );
-    let result =
-        run_scenario(&scenario).with_context(|| format!("running scenario `{}`", scenario.name))?;
+    let result = with_progress(scenario.controllers.len() as u64, |done| {
+        run_scenario_with_progress(&scenario, done)
+    })
+    .with_context(|| format!("running scenario `{}`", scenario.name))?;
     let figures = write_result(&out, &scenario, &result)?;
     if let Some(dir) = &a.dump_qp {
         dump_qps(dir, &scenario, &result)?;

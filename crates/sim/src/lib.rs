@@ -23,7 +23,8 @@ pub use metrics::{metrics, MetricSettings, Metrics, Percentiles};
 pub use reference::{Hold, Quasiperiodic, Reference};
 pub use run::{simulate, RunError, RunSettings, Trace};
 pub use runner::{
-    mpc_settings, run_configs, run_scenario, ControllerConfig, ControllerRun, ScenarioResult,
+    mpc_settings, run_configs, run_configs_with_progress, run_scenario, run_scenario_with_progress,
+    ControllerConfig, ControllerRun, ScenarioResult,
 };
 pub use scenario::{Scenario, ScenarioError};
 pub use sensor::{Sensor, SensorSettings};

@@ -93,6 +93,14 @@ fn params(p: ParamSet) -> TaweParams {
 
 /// Runs every controller of `scenario` (in parallel, with the same inputs).
 pub fn run_scenario(scenario: &Scenario) -> Result<ScenarioResult, RunError> {
+    run_scenario_with_progress(scenario, &|_| {})
+}
+
+/// [`run_scenario`], calling `done` with each controller's key when it finishes.
+pub fn run_scenario_with_progress(
+    scenario: &Scenario,
+    done: &(dyn Fn(&str) + Sync),
+) -> Result<ScenarioResult, RunError> {
     let configs: Vec<(String, ControllerConfig)> = scenario
         .controllers
         .iter()
@@ -110,7 +118,7 @@ pub fn run_scenario(scenario: &Scenario) -> Result<ScenarioResult, RunError> {
         .collect();
     Ok(ScenarioResult {
         name: scenario.name.clone(),
-        runs: run_configs(scenario, &configs)?,
+        runs: run_configs_with_progress(scenario, &configs, done)?,
     })
 }
 
@@ -134,17 +142,32 @@ pub fn run_configs(
     s: &Scenario,
     configs: &[(String, ControllerConfig)],
 ) -> Result<Vec<ControllerRun>, RunError> {
+    run_configs_with_progress(s, configs, &|_| {})
+}
+
+/// [`run_configs`], calling `done` with each run's label when it finishes (from any thread).
+pub fn run_configs_with_progress(
+    s: &Scenario,
+    configs: &[(String, ControllerConfig)],
+    done: &(dyn Fn(&str) + Sync),
+) -> Result<Vec<ControllerRun>, RunError> {
     s.validate("scenario")
         .map_err(|e| RunError::Settings(e.0))?;
     let p = params(s.params);
     // Each task builds its own plant: the models keep a Newton warm start in a `Cell`.
     configs
         .par_iter()
-        .map(|(key, c)| match s.model {
-            ModelKind::Forearm => {
-                run_config(s, &ForearmModel::new(&p).map_err(RunError::Plant)?, key, c)
-            }
-            ModelKind::Tawe => run_config(s, &TaweModel::new(&p).map_err(RunError::Plant)?, key, c),
+        .map(|(key, c)| {
+            let run = match s.model {
+                ModelKind::Forearm => {
+                    run_config(s, &ForearmModel::new(&p).map_err(RunError::Plant)?, key, c)
+                }
+                ModelKind::Tawe => {
+                    run_config(s, &TaweModel::new(&p).map_err(RunError::Plant)?, key, c)
+                }
+            };
+            done(key);
+            run
         })
         .collect()
 }
