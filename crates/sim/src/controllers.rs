@@ -25,7 +25,7 @@ pub struct QpStats {
     pub failures: usize,
     /// Fallback torques applied.
     pub fallbacks: usize,
-    /// Every QP solved, with its time [s], when recording was asked for (`--dump-qp`).
+    /// Every QP solved, with its time \[s\], when recording was asked for (`--dump-qp`).
     pub qps: Vec<(f64, ocp_qp::OcpQp)>,
 }
 
