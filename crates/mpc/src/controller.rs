@@ -33,6 +33,9 @@ pub struct MpcSettings {
     pub limits: Limits,
     /// QP solver settings (default 1e-6 tolerances, warm start on).
     pub solver: IpmSettings,
+    /// Re-linearise along the predicted trajectory (one linearisation per stage, at the last
+    /// plan's states and inputs) instead of once at the predicted state (default false).
+    pub along_prediction: bool,
     /// Gains `[Kp, Kd]` (N m/rad, N m s/rad) of the saturated PD + gravity feed-forward fallback
     /// used when no solved plan is left (default 10, 0.1).
     pub fallback_pd: [f64; 2],
@@ -51,6 +54,7 @@ impl Default for MpcSettings {
                 warm_start: true,
                 ..IpmSettings::realtime()
             },
+            along_prediction: false,
             fallback_pd: [10.0, 0.1],
         }
     }
@@ -273,25 +277,48 @@ impl<P: Plant> Mpc<P> {
         self.x_ref0 = x_ref[0];
         if self.step.is_multiple_of(self.settings.linearize_every) || self.stats.linearizations == 0
         {
-            let lin = self
-                .plant
-                .linearize(x_pred, &self.u_last, &h_pred[0])
-                .map_err(ControlError::Model)?;
-            let stage = StageModel::new(
-                &lin,
-                x_pred,
-                &self.u_last,
-                &h_pred[0],
-                self.settings.dt,
-                self.settings.discretization,
-            );
-            self.stages.fill(stage);
+            let (dt, method) = (self.settings.dt, self.settings.discretization);
+            // Along the prediction only right after a solved plan (`sol` then holds it).
+            let along = self.settings.along_prediction && self.have_plan && self.plan_age == 0;
+            if along {
+                // One linearisation per stage, at the last plan's predicted state and input
+                // (shifted one step to the new horizon); falls back to x_pred where the plan's
+                // state leaves the model's range.
+                let n = self.settings.horizon;
+                for k in 0..n {
+                    let j = (k + 1).min(n);
+                    let xk = if k == 0 {
+                        *x_pred
+                    } else {
+                        Vector4::from_fn(|i, _| self.sol.x[j][i])
+                    };
+                    let uk = self.plan[(k + 1).min(n - 1)];
+                    let lin = match self.plant.linearize(&xk, &uk, &h_pred[k]) {
+                        Ok(lin) => lin,
+                        Err(_) => self
+                            .plant
+                            .linearize(x_pred, &self.u_last, &h_pred[k])
+                            .map_err(ControlError::Model)?,
+                    };
+                    self.stages[k] = StageModel::new(&lin, &xk, &uk, &h_pred[k], dt, method);
+                    self.stats.linearizations += 1;
+                }
+            } else {
+                let lin = self
+                    .plant
+                    .linearize(x_pred, &self.u_last, &h_pred[0])
+                    .map_err(ControlError::Model)?;
+                let stage = StageModel::new(&lin, x_pred, &self.u_last, &h_pred[0], dt, method);
+                self.stages.fill(stage);
+            }
             self.wrist_map = self
                 .plant
                 .wrist_terms(x_pred)
                 .map_err(ControlError::Model)?
                 .b;
-            self.stats.linearizations += 1;
+            if !along {
+                self.stats.linearizations += 1;
+            }
         }
         transcribe_into(
             &mut self.qp,

@@ -176,3 +176,20 @@ fn feedback_allocates_nothing() {
         x[1] += 0.001 * out.u[1];
     }
 }
+
+#[test]
+fn relinearising_along_the_prediction_also_holds_the_pose() {
+    let target = Vector4::new(-0.1, 0.3, 0.0, 0.0);
+    let tawe = TaweModel::new(&TaweParams::simulation()).unwrap();
+    let settings = MpcSettings {
+        along_prediction: true,
+        ..MpcSettings::default()
+    };
+    let mut mpc = Mpc::new(tawe.clone(), settings).unwrap();
+    let (_, _, err) = run(&mut mpc, &tawe, target, 0.1, 500);
+    println!("tawe, along the prediction: max angle error after 0.5 s {err:.4} rad");
+    assert!(err < 0.02, "error {err}");
+    // 100 re-linearisations, all but the first along the 20-stage prediction.
+    assert_eq!(mpc.stats().linearizations, 1 + 99 * 20);
+    assert_eq!(mpc.stats().qp_failures, 0);
+}

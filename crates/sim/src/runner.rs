@@ -133,6 +133,7 @@ pub fn mpc_settings(s: &Scenario) -> MpcSettings {
             DiscretizationSpec::Zoh => Discretization::ZeroOrderHold,
         },
         limits: Limits::paper(),
+        along_prediction: s.mpc.along_prediction,
         ..MpcSettings::default()
     }
 }

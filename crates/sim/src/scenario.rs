@@ -32,6 +32,7 @@
 //! horizon = 20
 //! linearize_every = 5
 //! discretization = "euler"       # euler | zoh
+//! along_prediction = false       # re-linearise at every stage of the last plan
 //! ```
 
 use serde::Deserialize;
@@ -177,6 +178,8 @@ pub struct MpcSpec {
     pub linearize_every: usize,
     /// `euler` or `zoh`.
     pub discretization: DiscretizationSpec,
+    /// Re-linearise along the predicted trajectory (default false).
+    pub along_prediction: bool,
 }
 
 impl Default for MpcSpec {
@@ -185,6 +188,7 @@ impl Default for MpcSpec {
             horizon: 20,
             linearize_every: 5,
             discretization: DiscretizationSpec::Euler,
+            along_prediction: false,
         }
     }
 }
