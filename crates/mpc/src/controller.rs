@@ -11,6 +11,7 @@
 //! reference; either is clamped to the limits. The torque returned is always inside the limits. `feedback` allocates nothing.
 
 use crate::discretize::{Discretization, StageModel};
+use crate::pd::pd_gravity_input;
 use crate::transcribe::{allocate, transcribe_into, Limits, Weights};
 use multibody::{ModelError, Plant, NU, NX};
 use nalgebra::{Vector2, Vector4};
@@ -185,16 +186,6 @@ pub struct Mpc<P: Plant> {
     stats: MpcStats,
 }
 
-fn clamp(u: &Vector2<f64>, l: &Limits) -> Vector2<f64> {
-    Vector2::from_fn(|i, _| {
-        if u[i].is_nan() {
-            0.0f64.clamp(l.u_min[i], l.u_max[i])
-        } else {
-            u[i].clamp(l.u_min[i], l.u_max[i])
-        }
-    })
-}
-
 impl<P: Plant> Mpc<P> {
     /// Builds the controller; all memory is allocated here.
     pub fn new(plant: P, settings: MpcSettings) -> Result<Self, ControlError> {
@@ -337,19 +328,8 @@ impl<P: Plant> Mpc<P> {
     /// `B(q)^-1 (bias(q_ref, 0) + Kp e + Kd e')`; the last applied torque if the model cannot be
     /// evaluated.
     fn pd_fallback(&self, x: &Vector4<f64>) -> Vector2<f64> {
-        let r = self.x_ref0;
         let [kp, kd] = self.settings.fallback_pd;
-        let rest = Vector4::new(r[0], r[1], 0.0, 0.0);
-        let (Ok(at_ref), Ok(here)) = (self.plant.wrist_terms(&rest), self.plant.wrist_terms(x))
-        else {
-            return self.u_last;
-        };
-        let tau = at_ref.bias
-            + Vector2::new(
-                kp * (r[0] - x[0]) + kd * (r[2] - x[2]),
-                kp * (r[1] - x[1]) + kd * (r[3] - x[3]),
-            );
-        here.b.lu().solve(&tau).unwrap_or(self.u_last)
+        pd_gravity_input(&self.plant, x, &self.x_ref0, [kp; 2], [kd; 2]).unwrap_or(self.u_last)
     }
 
     /// Solves for the measured state `x` and returns the torque to apply (always inside the
@@ -381,7 +361,7 @@ impl<P: Plant> Mpc<P> {
             }
             self.have_plan = true;
             self.plan_age = 0;
-            (clamp(&self.plan[0], &limits), false)
+            (limits.clamp_input(&self.plan[0]), false)
         } else {
             self.stats.qp_failures += 1;
             self.stats.fallbacks += 1;
@@ -391,7 +371,7 @@ impl<P: Plant> Mpc<P> {
             } else {
                 self.pd_fallback(x)
             };
-            (clamp(&shifted, &limits), true)
+            (limits.clamp_input(&shifted), true)
         };
         self.u_last = u;
         Ok(ControlOutput {

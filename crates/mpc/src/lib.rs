@@ -11,8 +11,10 @@
 
 mod controller;
 mod discretize;
+mod pd;
 mod transcribe;
 
 pub use controller::{ControlError, ControlOutput, Mpc, MpcSettings, MpcStats};
 pub use discretize::{Discretization, StageModel};
+pub use pd::pd_gravity_input;
 pub use transcribe::{allocate, transcribe_into, Limits, Weights, WristLimits};

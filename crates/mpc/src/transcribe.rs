@@ -90,6 +90,17 @@ impl Limits {
     }
 }
 
+impl Limits {
+    /// `u` moved into the device box (a NaN entry becomes the box value nearest zero): the last
+    /// line of defence before a torque is sent out.
+    pub fn clamp_input(&self, u: &Vector2<f64>) -> Vector2<f64> {
+        Vector2::from_fn(|i, _| {
+            let v = if u[i].is_nan() { 0.0 } else { u[i] };
+            v.clamp(self.u_min[i], self.u_max[i])
+        })
+    }
+}
+
 /// A QP of horizon `n` shaped for [`transcribe_into`] with `limits` (two general rows per input
 /// stage when wrist limits are set). Allocates: build it once at setup.
 pub fn allocate(n: usize, limits: &Limits) -> Result<OcpQp, OcpError> {

@@ -3,7 +3,7 @@
 //! Every torque returned is clamped to the device input limits.
 
 use crate::reference::Reference;
-use mpc::{ControlError, Limits, Mpc, MpcSettings};
+use mpc::{pd_gravity_input, ControlError, Limits, Mpc, MpcSettings};
 use multibody::Plant;
 use nalgebra::{Vector2, Vector4};
 
@@ -46,36 +46,6 @@ pub trait Controller {
     }
 }
 
-fn clamp(u: Vector2<f64>, l: &Limits) -> Vector2<f64> {
-    Vector2::from_fn(|i, _| {
-        if u[i].is_nan() {
-            0.0f64.clamp(l.u_min[i], l.u_max[i])
-        } else {
-            u[i].clamp(l.u_min[i], l.u_max[i])
-        }
-    })
-}
-
-/// The wrist-space torque `tau` mapped to device inputs, `u = B(q)^-1 tau`, at state `x`.
-fn to_device<P: Plant>(
-    plant: &P,
-    x: &Vector4<f64>,
-    tau: &Vector2<f64>,
-) -> Result<Vector2<f64>, ControlError> {
-    let terms = plant.wrist_terms(x).map_err(ControlError::Model)?;
-    terms
-        .b
-        .lu()
-        .solve(tau)
-        .ok_or(ControlError::Model(multibody::ModelError::SingularInputMap))
-}
-
-/// Wrist-space gravity torque that holds `x_ref`'s pose at rest, `bias(q_ref, 0)`.
-fn gravity_torque<P: Plant>(plant: &P, x_ref: &Vector4<f64>) -> Result<Vector2<f64>, ControlError> {
-    let rest = Vector4::new(x_ref[0], x_ref[1], 0.0, 0.0);
-    Ok(plant.wrist_terms(&rest).map_err(ControlError::Model)?.bias)
-}
-
 /// The exoskeleton only holds posture: `tau = bias(q_ref, 0)`, applied through `B(q)^-1`.
 #[derive(Debug, Clone)]
 pub struct Passive<P: Plant> {
@@ -101,8 +71,9 @@ impl<P: Plant> Controller for Passive<P> {
         m: &Measurement,
         reference: &dyn Reference,
     ) -> Result<Vector2<f64>, ControlError> {
-        let tau = gravity_torque(&self.model, &reference.state(t))?;
-        Ok(clamp(to_device(&self.model, &m.x, &tau)?, &self.limits))
+        let u = pd_gravity_input(&self.model, &m.x, &reference.state(t), [0.0; 2], [0.0; 2])
+            .map_err(ControlError::Model)?;
+        Ok(self.limits.clamp_input(&u))
     }
 }
 
@@ -141,12 +112,9 @@ impl<P: Plant> Controller for PdGravity<P> {
         m: &Measurement,
         reference: &dyn Reference,
     ) -> Result<Vector2<f64>, ControlError> {
-        let r = reference.state(t);
-        let mut tau = gravity_torque(&self.model, &r)?;
-        for a in 0..2 {
-            tau[a] += self.kp[a] * (r[a] - m.x[a]) + self.kd[a] * (r[2 + a] - m.x[2 + a]);
-        }
-        Ok(clamp(to_device(&self.model, &m.x, &tau)?, &self.limits))
+        let u = pd_gravity_input(&self.model, &m.x, &reference.state(t), self.kp, self.kd)
+            .map_err(ControlError::Model)?;
+        Ok(self.limits.clamp_input(&u))
     }
 }
 
