@@ -399,3 +399,52 @@ pub fn write_sweep(dir: &Path, name: &str, points: &[sim::sweep::SweepPoint]) ->
     };
     save(dir, "sweep", &fig)
 }
+
+/// One figure of the wrist angles of several runs against the first run's reference (e.g. the
+/// MPC on the forearm and on the forearm + TAWE model, as the paper's Fig. 4-5).
+pub fn write_comparison(
+    dir: &Path,
+    stem: &str,
+    title: &str,
+    runs: &[(&str, &sim::Trace)],
+) -> Result<()> {
+    let axes = ["RUD", "FE"];
+    let panels = (0..2)
+        .map(|a| {
+            let mut series: Vec<Series> = runs
+                .iter()
+                .map(|(label, tr)| Series {
+                    name: label.to_string(),
+                    points: tr.t.iter().zip(&tr.x).map(|(t, x)| (*t, x[a])).collect(),
+                    dashed: false,
+                    markers: false,
+                })
+                .collect();
+            if let Some((_, tr)) = runs.first() {
+                series.push(Series {
+                    name: "reference".into(),
+                    points: tr
+                        .t
+                        .iter()
+                        .zip(&tr.x_ref)
+                        .map(|(t, x)| (*t, x[a]))
+                        .collect(),
+                    dashed: true,
+                    markers: false,
+                });
+            }
+            (format!("{} (rad)", axes[a]), series)
+        })
+        .collect();
+    save(
+        dir,
+        stem,
+        &Figure {
+            title: title.into(),
+            x_label: "t (s)".into(),
+            panels,
+            band: None,
+            log_y: false,
+        },
+    )
+}

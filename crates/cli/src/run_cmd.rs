@@ -342,12 +342,18 @@ pub struct PaperArgs {
 /// Runs `paper`: every built-in, the sweep on `tawe-tremor`, and `report.md`.
 pub fn run_paper(a: PaperArgs) -> Result<()> {
     let mut report = String::from("# tremor-mpc: the paper's experiments\n\n");
+    let mut tracking: Vec<(String, sim::Trace)> = Vec::new();
     report.push_str("Paper: \"Model Predictive Control for Tremor Suppressing Exoskeleton\". Claims checked here: the MPC's tracking error stays within 0.07 rad; the MPC's error oscillation is much smaller than PD's under tremor.\n\n");
     for scenario in Scenario::builtins() {
         eprintln!("running `{}`...", scenario.name);
         let result = run_scenario(&scenario)
             .with_context(|| format!("running scenario `{}`", scenario.name))?;
         let figures = write_result(&a.out.join(&scenario.name), &scenario, &result)?;
+        if scenario.name.ends_with("-tracking") {
+            if let Some(run) = result.runs.iter().find(|r| r.key == "mpc") {
+                tracking.push((scenario.name.clone(), run.trace.clone()));
+            }
+        }
         let _ = writeln!(report, "## {}\n", scenario.name);
         let _ = writeln!(report, "| controller | RMS error RUD / FE (rad) | max error RUD / FE (rad) | tremor-band reduction RUD / FE | max abs torque (N m) | QP solve median / p99 (us) | within 0.07 rad |");
         let _ = writeln!(report, "|---|---|---|---|---|---|---|");
@@ -386,6 +392,17 @@ pub fn run_paper(a: PaperArgs) -> Result<()> {
                 .collect::<Vec<_>>()
                 .join(", ")
         );
+    }
+    if tracking.len() > 1 {
+        let runs: Vec<(&str, &sim::Trace)> =
+            tracking.iter().map(|(n, t)| (n.as_str(), t)).collect();
+        crate::plots::write_comparison(
+            &a.out,
+            "tracking",
+            "MPC tracking: forearm + TAWE and forearm-only models",
+            &runs,
+        )?;
+        report.push_str("## Tracking on both models\n\nThe MPC's wrist angles on both tracking built-ins against the same reference: [tracking](tracking.png).\n\n");
     }
     let tremor = Scenario::builtin("tawe-tremor").context("the built-in tawe-tremor")?;
     eprintln!("sweeping PD gains and MPC weights on `tawe-tremor`...");

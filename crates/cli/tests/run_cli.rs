@@ -118,6 +118,7 @@ fn paper_writes_every_builtin_the_sweep_and_a_report() {
         assert!(out.join(name).join("summary.json").exists(), "{name}");
     }
     assert!(out.join("sweep/sweep.csv").exists() && out.join("sweep/sweep.png").exists());
+    assert!(out.join("tracking.png").exists() && out.join("tracking.svg").exists());
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(
         report.contains("## tawe-tremor")
