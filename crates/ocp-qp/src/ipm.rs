@@ -153,6 +153,20 @@ impl StageWork {
     }
 }
 
+/// Pushes the finite sides of `lo <= a'y <= hi` as one-sided rows (`-a'y <= -lo`, `a'y <= hi`).
+fn push_sides(rows: &mut Vec<Row>, kind: RowKind, lo: f64, hi: f64, soft: Option<SoftPenalty>) {
+    for (sign, bound) in [(-1.0, -lo), (1.0, hi)] {
+        if bound.is_finite() {
+            rows.push(Row {
+                kind,
+                sign,
+                bound,
+                soft,
+            });
+        }
+    }
+}
+
 /// `a'v` of row `r` for a stage vector `v = [u; x]` (`g` = the stage's `[D C]`).
 fn row_dot(g: &DMatrix<f64>, r: &Row, v: &DVector<f64>) -> f64 {
     match r.kind {
@@ -295,29 +309,17 @@ impl RiccatiIpm {
             w.prev_rows = w.rows.len();
             w.rows.clear();
             for j in 0..nu {
-                for (sign, b) in [(-1.0, -st.lbu[j]), (1.0, st.ubu[j])] {
-                    if b.is_finite() {
-                        w.rows.push(Row {
-                            kind: RowKind::Var(j),
-                            sign,
-                            bound: b,
-                            soft: None,
-                        });
-                    }
-                }
+                push_sides(&mut w.rows, RowKind::Var(j), st.lbu[j], st.ubu[j], None);
             }
             if k > 0 {
                 for j in 0..nx {
-                    for (sign, b) in [(-1.0, -st.lbx[j]), (1.0, st.ubx[j])] {
-                        if b.is_finite() {
-                            w.rows.push(Row {
-                                kind: RowKind::Var(nu + j),
-                                sign,
-                                bound: b,
-                                soft: st.soft[j],
-                            });
-                        }
-                    }
+                    push_sides(
+                        &mut w.rows,
+                        RowKind::Var(nu + j),
+                        st.lbx[j],
+                        st.ubx[j],
+                        st.soft[j],
+                    );
                 }
             }
             let ng = w.g.nrows();
@@ -328,16 +330,7 @@ impl RiccatiIpm {
                 for j in 0..nx {
                     w.g[(i, nu + j)] = st.cg[(i, j)];
                 }
-                for (sign, b) in [(-1.0, -st.lg[i]), (1.0, st.ug[i])] {
-                    if b.is_finite() {
-                        w.rows.push(Row {
-                            kind: RowKind::General(i),
-                            sign,
-                            bound: b,
-                            soft: None,
-                        });
-                    }
-                }
+                push_sides(&mut w.rows, RowKind::General(i), st.lg[i], st.ug[i], None);
             }
             if k == 0 {
                 for j in 0..nx {
