@@ -2,22 +2,13 @@
 
 mod common;
 
-use common::{cli, temp_path};
+use common::{cli, succeed, temp_path};
 use serde_json::Value;
 
 #[test]
 fn run_writes_trace_and_summary() {
     let out = temp_path("run-tawe-tremor");
-    let res = cli()
-        .args(["run", "tawe-tremor", "--out"])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(
-        res.status.success(),
-        "{}",
-        String::from_utf8_lossy(&res.stderr)
-    );
+    let res = succeed(cli().args(["run", "tawe-tremor", "--out"]).arg(&out));
     let table = String::from_utf8_lossy(&res.stdout);
     assert!(
         table.contains("mpc") && table.contains("passive"),
@@ -78,18 +69,7 @@ fn scenario_files_and_bad_names() {
     )
     .unwrap();
     let out = temp_path("run-short");
-    let res = cli()
-        .arg("run")
-        .arg(&file)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(
-        res.status.success(),
-        "{}",
-        String::from_utf8_lossy(&res.stderr)
-    );
+    succeed(cli().arg("run").arg(&file).arg("--out").arg(&out));
     assert!(out.join("summary.json").exists());
     let res = cli().args(["run", "no-such-scenario"]).output().unwrap();
     assert!(
@@ -108,12 +88,7 @@ fn scenario_files_and_bad_names() {
 #[test]
 fn paper_writes_every_builtin_the_sweep_and_a_report() {
     let out = temp_path("paper");
-    let res = cli().args(["paper", "--out"]).arg(&out).output().unwrap();
-    assert!(
-        res.status.success(),
-        "{}",
-        String::from_utf8_lossy(&res.stderr)
-    );
+    succeed(cli().args(["paper", "--out"]).arg(&out));
     for name in ["tawe-tremor", "tawe-tracking", "forearm-tracking"] {
         assert!(out.join(name).join("summary.json").exists(), "{name}");
     }
@@ -138,19 +113,14 @@ fn dumped_qps_can_be_solved_offline() {
     )
     .unwrap();
     let (out, dump) = (temp_path("dump-run"), temp_path("dump-qps"));
-    let res = cli()
-        .arg("run")
-        .arg(&file)
-        .arg("--out")
-        .arg(&out)
-        .arg("--dump-qp")
-        .arg(&dump)
-        .output()
-        .unwrap();
-    assert!(
-        res.status.success(),
-        "{}",
-        String::from_utf8_lossy(&res.stderr)
+    succeed(
+        cli()
+            .arg("run")
+            .arg(&file)
+            .arg("--out")
+            .arg(&out)
+            .arg("--dump-qp")
+            .arg(&dump),
     );
     let qp = dump.join("step_000010.json");
     let v = common::json_output([
@@ -175,18 +145,7 @@ fn a_recorded_tremor_drives_a_scenario() {
     let file = temp_path("recorded.toml");
     std::fs::write(&file, toml).unwrap();
     let out = temp_path("run-recorded");
-    let res = cli()
-        .arg("run")
-        .arg(&file)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(
-        res.status.success(),
-        "{}",
-        String::from_utf8_lossy(&res.stderr)
-    );
+    succeed(cli().arg("run").arg(&file).arg("--out").arg(&out));
     let trace = std::fs::read_to_string(out.join("trace.csv")).unwrap();
     let h_fe: Vec<f64> = trace
         .lines()

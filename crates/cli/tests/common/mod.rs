@@ -10,6 +10,17 @@ pub fn cli() -> Command {
     Command::cargo_bin("tremor-mpc").unwrap()
 }
 
+/// Runs `cmd`, asserts success (showing standard error otherwise) and returns its output.
+pub fn succeed(cmd: &mut Command) -> std::process::Output {
+    let out = cmd.output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
 /// Runs `args`, asserts success and parses standard output as JSON.
 pub fn json_output<I, S>(args: I) -> Value
 where
