@@ -4,6 +4,7 @@ use anyhow::{Context, Result};
 use clap::{Args, Subcommand, ValueEnum};
 use ocp_qp::clarabel_backend::ClarabelBackend;
 use ocp_qp::{json, IpmSettings, OcpQp, OcpQpSol, RiccatiIpm, SolveInfo};
+use sim::Percentiles;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -99,10 +100,6 @@ fn solve(qp: &OcpQp, solver: Solver, tolerance: f64) -> Result<(OcpQpSol, SolveI
     }
 }
 
-fn percentile(sorted: &[f64], p: f64) -> f64 {
-    sorted[((sorted.len() - 1) as f64 * p).round() as usize]
-}
-
 /// Runs a `qp` subcommand.
 pub fn run(cmd: QpCommand) -> Result<()> {
     match cmd {
@@ -157,17 +154,19 @@ pub fn run(cmd: QpCommand) -> Result<()> {
                         iters.push(it as f64);
                     }
                 }
-                times.sort_by(f64::total_cmp);
-                iters.sort_by(f64::total_cmp);
+                let (t, it) = match (Percentiles::of(&times), Percentiles::of(&iters)) {
+                    (Some(t), Some(it)) => (t, it),
+                    _ => continue,
+                };
                 println!(
                     "{:<12} {:>8} {:>10.1} {:>10.1} {:>10.1} {:>10.1} {:>6}",
                     solver.name(),
                     times.len(),
-                    percentile(&times, 0.5),
-                    percentile(&times, 0.9),
-                    percentile(&times, 0.99),
-                    times[times.len() - 1],
-                    percentile(&iters, 0.5)
+                    t.median,
+                    t.p90,
+                    t.p99,
+                    t.max,
+                    it.median
                 );
             }
         }

@@ -32,6 +32,8 @@ impl Default for MetricSettings {
 pub struct Percentiles {
     /// Median.
     pub median: f64,
+    /// 90th percentile.
+    pub p90: f64,
     /// 99th percentile.
     pub p99: f64,
     /// Maximum.
@@ -71,18 +73,22 @@ pub struct Metrics {
     pub max_abs_wrist_torque: [f64; 2],
 }
 
-fn percentiles(v: &[f64]) -> Option<Percentiles> {
-    if v.is_empty() {
-        return None;
+impl Percentiles {
+    /// The percentiles of `samples` (nearest rank; `None` when empty).
+    pub fn of(samples: &[f64]) -> Option<Percentiles> {
+        if samples.is_empty() {
+            return None;
+        }
+        let mut s = samples.to_vec();
+        s.sort_by(f64::total_cmp);
+        let at = |p: f64| s[((s.len() - 1) as f64 * p).round() as usize];
+        Some(Percentiles {
+            median: at(0.5),
+            p90: at(0.9),
+            p99: at(0.99),
+            max: s[s.len() - 1],
+        })
     }
-    let mut s = v.to_vec();
-    s.sort_by(f64::total_cmp);
-    let at = |p: f64| s[((s.len() - 1) as f64 * p).round() as usize];
-    Some(Percentiles {
-        median: at(0.5),
-        p99: at(0.99),
-        max: s[s.len() - 1],
-    })
 }
 
 /// Computes the metrics of `trace` (with the QP statistics of its controller, if any).
@@ -107,7 +113,7 @@ pub fn metrics(
         torque_limit_violations: 0,
         state_limit_violations: 0,
         worst_state_violation: 0.0,
-        solve_time_us: qp.and_then(|q| percentiles(&q.solve_times_us)),
+        solve_time_us: qp.and_then(|q| Percentiles::of(&q.solve_times_us)),
         qp_failures: qp.map_or(0, |q| q.failures),
         fallbacks: qp.map_or(0, |q| q.fallbacks),
         qp_iterations: qp.map_or([0, 0], |q| {
