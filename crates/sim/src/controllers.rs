@@ -46,43 +46,16 @@ pub trait Controller {
     }
 }
 
-/// The exoskeleton only holds posture: `tau = bias(q_ref, 0)`, applied through `B(q)^-1`.
-#[derive(Debug, Clone)]
-pub struct Passive<P: Plant> {
-    model: P,
-    limits: Limits,
-}
-
-impl<P: Plant> Passive<P> {
-    /// A passive controller using `model` (its own parameters) and the device limits.
-    pub fn new(model: P, limits: Limits) -> Self {
-        Self { model, limits }
-    }
-}
-
-impl<P: Plant> Controller for Passive<P> {
-    fn name(&self) -> &str {
-        "passive"
-    }
-
-    fn step(
-        &mut self,
-        t: f64,
-        m: &Measurement,
-        reference: &dyn Reference,
-    ) -> Result<Vector2<f64>, ControlError> {
-        let u = pd_gravity_input(&self.model, &m.x, &reference.state(t), [0.0; 2], [0.0; 2])
-            .map_err(ControlError::Model)?;
-        Ok(self.limits.clamp_input(&u))
-    }
-}
-
 /// The paper's baseline: `tau = bias(q_ref, 0) + Kp e + Kd e'` in wrist space (e = reference -
 /// measurement), applied through `B(q)^-1`. Gains in N m/rad and N m s/rad per axis.
+///
+/// With zero gains ([`PdGravity::passive`]) it is the `passive` controller: the exoskeleton only
+/// holds the reference posture against gravity.
 #[derive(Debug, Clone)]
 pub struct PdGravity<P: Plant> {
     model: P,
     limits: Limits,
+    name: &'static str,
     /// Proportional gains `[RUD, FE]` [N m/rad] (default 10).
     pub kp: [f64; 2],
     /// Derivative gains [N m s/rad] (default 0.1).
@@ -90,20 +63,32 @@ pub struct PdGravity<P: Plant> {
 }
 
 impl<P: Plant> PdGravity<P> {
-    /// A PD + gravity feed-forward controller with the default gains (the paper gives none).
+    /// A PD + gravity feed-forward controller (`pd`) with the default gains (the paper gives
+    /// none), using `model` (its own parameters) and the device limits.
     pub fn new(model: P, limits: Limits) -> Self {
         Self {
             model,
             limits,
+            name: "pd",
             kp: [10.0; 2],
             kd: [0.1; 2],
+        }
+    }
+
+    /// The `passive` controller: gravity feed-forward only, `tau = bias(q_ref, 0)`.
+    pub fn passive(model: P, limits: Limits) -> Self {
+        Self {
+            name: "passive",
+            kp: [0.0; 2],
+            kd: [0.0; 2],
+            ..Self::new(model, limits)
         }
     }
 }
 
 impl<P: Plant> Controller for PdGravity<P> {
     fn name(&self) -> &str {
-        "pd"
+        self.name
     }
 
     fn step(

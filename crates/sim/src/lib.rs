@@ -2,7 +2,7 @@
 //!
 //! Closed-loop simulation of wrist-exoskeleton controllers on any [`multibody::Plant`]: RK4
 //! plant integration with a zero-order hold of the device torque and a continuous human
-//! (tremor) torque, controllers behind one [`Controller`] trait ([`Passive`], [`PdGravity`],
+//! (tremor) torque, controllers behind one [`Controller`] trait ([`PdGravity`] (also `passive`),
 //! [`MpcController`]), a [`Trace`] recorder and [`metrics`].
 //!
 //! [`Scenario`]s (TOML or built-in) are run by [`run_scenario`].
@@ -18,7 +18,7 @@ pub mod scenario;
 mod sensor;
 pub mod sweep;
 
-pub use controllers::{Controller, Measurement, MpcController, Passive, PdGravity, QpStats};
+pub use controllers::{Controller, Measurement, MpcController, PdGravity, QpStats};
 pub use metrics::{metrics, MetricSettings, Metrics, Percentiles};
 pub use reference::{Hold, Quasiperiodic, Reference};
 pub use run::{simulate, RunError, RunSettings, Trace};

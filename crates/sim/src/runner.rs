@@ -1,7 +1,7 @@
 //! Runs a [`Scenario`]: builds the plant, the reference, the tremor and each controller, and
 //! simulates them one after the other with the same inputs.
 
-use crate::controllers::{Controller, MpcController, Passive, PdGravity};
+use crate::controllers::{Controller, MpcController, PdGravity};
 use crate::metrics::{metrics, MetricSettings, Metrics};
 use crate::reference::{Hold, Quasiperiodic, Reference};
 use crate::run::{simulate, RunError, RunSettings, Trace};
@@ -240,7 +240,7 @@ fn run_config<P: Plant + Clone>(
     let steps = (s.duration / s.dt).round() as usize;
     let limits = Limits::paper();
     let mut controller: Box<dyn Controller> = match config {
-        ControllerConfig::Passive => Box::new(Passive::new(plant.clone(), limits)),
+        ControllerConfig::Passive => Box::new(PdGravity::passive(plant.clone(), limits)),
         ControllerConfig::Pd { kp, kd } => {
             let mut pd = PdGravity::new(plant.clone(), limits);
             pd.kp = *kp;

@@ -5,8 +5,8 @@ use exo_models::{ForearmModel, TaweModel, TaweParams};
 use mpc::{Limits, MpcSettings};
 use multibody::Plant;
 use sim::{
-    metrics, simulate, Controller, Hold, MetricSettings, Metrics, MpcController, Passive,
-    PdGravity, RunSettings,
+    metrics, simulate, Controller, Hold, MetricSettings, Metrics, MpcController, PdGravity,
+    RunSettings,
 };
 use tremor::{HarmonicSum, TremorPreset};
 
@@ -34,7 +34,7 @@ fn compare<P: Plant + Clone>(plant: P) -> [Metrics; 3] {
     let steps = (run.duration / run.dt) as usize;
     let passive = evaluate(
         &plant,
-        &mut Passive::new(plant.clone(), Limits::paper()),
+        &mut PdGravity::passive(plant.clone(), Limits::paper()),
         &run,
     );
     let pd = evaluate(
