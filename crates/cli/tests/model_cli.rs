@@ -2,7 +2,7 @@
 
 mod common;
 
-use common::{cli, json_output, temp_path};
+use common::{cli, fail, json_output, succeed, temp_path};
 
 #[test]
 fn eval_prints_the_documented_json() {
@@ -59,38 +59,23 @@ fn bad_numbers_give_a_clear_error_and_nonzero_exit() {
         ("NaN,0,0,0", "finite"),
         ("3.1,0,0,0", "outside the model's range"),
     ] {
-        let out = cli()
-            .args(["model", "eval", "--state", state])
-            .output()
-            .unwrap();
-        assert!(!out.status.success(), "state {state} accepted");
-        let err = String::from_utf8_lossy(&out.stderr);
+        let err = fail(cli().args(["model", "eval", "--state", state]));
         assert!(
             err.contains(needle),
             "state {state}: stderr `{err}` lacks `{needle}`"
         );
-        assert!(!err.contains("panicked"), "{err}");
     }
 }
 
 #[test]
 fn info_reports_the_equilibrium() {
-    let out = cli()
-        .args(["model", "info", "--model", "forearm"])
-        .output()
-        .unwrap();
-    assert!(out.status.success());
+    let out = succeed(cli().args(["model", "info", "--model", "forearm"]));
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(
         text.contains("RUD = -0.7547, FE = -1.2616, SP = -0.2481"),
         "{text}"
     );
-    let out = cli()
-        .args(["model", "info", "--params", "controller"])
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("hand.mass"));
+    assert!(fail(cli().args(["model", "info", "--params", "controller"])).contains("hand.mass"));
 }
 
 #[test]
@@ -111,37 +96,24 @@ fn tawe_eval_draw_and_workspace() {
     assert!(v["constraint_residual"].as_f64().unwrap() < 1e-12);
 
     let svg = temp_path("pose.svg");
-    let out = cli()
-        .args([
-            "model", "draw", "--model", "tawe", "--state", "-0.3,0.5", "--out",
-        ])
-        .arg(&svg)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    succeed(
+        cli()
+            .args([
+                "model", "draw", "--model", "tawe", "--state", "-0.3,0.5", "--out",
+            ])
+            .arg(&svg),
     );
     let text = std::fs::read_to_string(&svg).unwrap();
     assert!(text.starts_with("<svg") && text.contains("link joint") && text.contains("hand"));
     std::fs::remove_file(&svg).ok();
 
-    let out = cli()
-        .args(["model", "workspace", "--model", "tawe", "--grid", "5"])
-        .output()
-        .unwrap();
-    assert!(out.status.success());
+    let out = succeed(cli().args(["model", "workspace", "--model", "tawe", "--grid", "5"]));
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(
         text.contains("projection succeeds at 25 of 25 points"),
         "{text}"
     );
 
-    let out = cli()
-        .args(["model", "draw", "--model", "tawe", "--state", "2.0,0"])
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("outside the model's range"));
+    let err = fail(cli().args(["model", "draw", "--model", "tawe", "--state", "2.0,0"]));
+    assert!(err.contains("outside the model's range"), "{err}");
 }

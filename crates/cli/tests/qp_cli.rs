@@ -2,7 +2,7 @@
 
 mod common;
 
-use common::{cli, json_output, temp_path};
+use common::{cli, fail, json_output, succeed, temp_path};
 use nalgebra::{DMatrix, DVector};
 use ocp_qp::{json, OcpDims, OcpQp};
 use std::path::PathBuf;
@@ -59,13 +59,12 @@ fn solve_prints_the_solution_format_and_solvers_agree() {
 #[test]
 fn bench_prints_percentiles_and_bad_files_are_reported() {
     let file = write("bench.json", &json::to_value(&small_qp(), None).to_string());
-    let out = cli()
-        .args(["qp", "bench"])
-        .arg(&file)
-        .args(["--repeat", "5"])
-        .output()
-        .unwrap();
-    assert!(out.status.success());
+    let out = succeed(
+        cli()
+            .args(["qp", "bench"])
+            .arg(&file)
+            .args(["--repeat", "5"]),
+    );
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(
         text.contains("median_us") && text.contains("riccati-ipm") && text.contains("clarabel"),
@@ -74,9 +73,7 @@ fn bench_prints_percentiles_and_bad_files_are_reported() {
     let mut v = json::to_value(&small_qp(), None);
     v["stages"][2]["A"] = serde_json::json!([[1.0]]);
     let bad = write("bad.json", &v.to_string());
-    let out = cli().args(["qp", "solve"]).arg(&bad).output().unwrap();
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err = fail(cli().args(["qp", "solve"]).arg(&bad));
     assert!(
         err.contains("stages[2].A") && err.contains("bad.json"),
         "{err}"

@@ -2,7 +2,7 @@
 
 mod common;
 
-use common::{cli, succeed, temp_path};
+use common::{cli, fail, succeed, temp_path};
 use serde_json::Value;
 
 #[test]
@@ -71,18 +71,10 @@ fn scenario_files_and_bad_names() {
     let out = temp_path("run-short");
     succeed(cli().arg("run").arg(&file).arg("--out").arg(&out));
     assert!(out.join("summary.json").exists());
-    let res = cli().args(["run", "no-such-scenario"]).output().unwrap();
-    assert!(
-        !res.status.success()
-            && String::from_utf8_lossy(&res.stderr).contains("neither a built-in")
-    );
+    assert!(fail(cli().args(["run", "no-such-scenario"])).contains("neither a built-in"));
     std::fs::write(&file, "name = \"x\"\nmodel = \"tawe\"\nduration = 2.0\nseed = 1\ncontrollers = [\"pd\"]\nspeed = 3\n").unwrap();
-    let res = cli().arg("run").arg(&file).output().unwrap();
-    let err = String::from_utf8_lossy(&res.stderr);
-    assert!(
-        !res.status.success() && err.contains("short.toml") && err.contains("speed"),
-        "{err}"
-    );
+    let err = fail(cli().arg("run").arg(&file));
+    assert!(err.contains("short.toml") && err.contains("speed"), "{err}");
 }
 
 #[test]
@@ -164,6 +156,5 @@ fn a_recorded_tremor_drives_a_scenario() {
             .replace(&data.display().to_string(), "missing.csv"),
     )
     .unwrap();
-    let res = cli().arg("run").arg(&file).output().unwrap();
-    assert!(!res.status.success() && String::from_utf8_lossy(&res.stderr).contains("tremor.file"));
+    assert!(fail(cli().arg("run").arg(&file)).contains("tremor.file"));
 }

@@ -21,19 +21,22 @@ pub fn succeed(cmd: &mut Command) -> std::process::Output {
     out
 }
 
+/// Runs `cmd`, asserts it fails without a panic and returns its standard error.
+pub fn fail(cmd: &mut Command) -> String {
+    let out = cmd.output().unwrap();
+    assert!(!out.status.success(), "command succeeded");
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(!err.contains("panicked"), "{err}");
+    err
+}
+
 /// Runs `args`, asserts success and parses standard output as JSON.
 pub fn json_output<I, S>(args: I) -> Value
 where
     I: IntoIterator<Item = S>,
     S: AsRef<std::ffi::OsStr>,
 {
-    let out = cli().args(args).output().unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
+    serde_json::from_slice(&succeed(cli().args(args)).stdout).unwrap()
 }
 
 /// A fresh path `name` in a per-process temporary folder.
