@@ -59,13 +59,7 @@ pub const HUMAN_INPUTS: [usize; 2] = [0, 1];
 /// Adds the forearm and hand to `b`: frames, the hand body, wrist damping and the torque
 /// inputs u_RUD (input 0) and u_FE (input 1) about the wrist axes.
 pub fn add_forearm(b: &mut TreeBuilder, p: &TaweParams) -> Result<ForearmFrames, ModelError> {
-    let joint = |axis, coordinate| {
-        Some(Joint {
-            axis,
-            coordinate,
-            offset: 0.0,
-        })
-    };
+    let joint = |axis, coordinate| Some(Joint::new(axis, coordinate, 0.0));
     let id = Matrix3::identity();
     let imu1 = b.frame("ArmIMU1Frame", WORLD, [0.0; 3], ypr(p.rho_imu1), None)?;
     let base_dev = b.frame("ArmBaseDevFrame", imu1, p.l11, ypr(p.rho_dev), None)?;

@@ -127,13 +127,7 @@ impl ReducedWrist<TaweConstraints, 9, TAWE_FRAMES, 7> {
         let arm = add_forearm(&mut b, params)?;
         let id = Matrix3::identity();
         let [l1, l2, l3, l4, l5] = params.links;
-        let joint = |axis, k: usize| {
-            Some(Joint {
-                axis,
-                coordinate: 3 + k,
-                offset: params.theta0[k],
-            })
-        };
+        let joint = |axis, k: usize| Some(Joint::new(axis, 3 + k, params.theta0[k]));
         let imu1 = b.frame("ExoIMU1Frame", arm.imu1, [0.0; 3], id, None)?;
         let med = b.frame("ExoMedFrame", imu1, params.l2xyz, ypr(params.rho_med), None)?;
         let pan = b.frame("ExoPanFrame", med, [0.0; 3], id, joint(Axis::Z, 0))?;

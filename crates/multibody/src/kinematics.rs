@@ -244,16 +244,8 @@ mod tests {
     /// tool point.
     fn two_joint_chain() -> Tree<2, 4> {
         let mut b = TreeBuilder::new();
-        let z = Some(Joint {
-            axis: Axis::Z,
-            coordinate: 0,
-            offset: 0.2,
-        });
-        let y = Some(Joint {
-            axis: Axis::Y,
-            coordinate: 1,
-            offset: -0.4,
-        });
+        let z = Some(Joint::new(Axis::Z, 0, 0.2));
+        let y = Some(Joint::new(Axis::Y, 1, -0.4));
         let tilt = crate::rotation::ypr([0.3, 0.0, -0.5]);
         let l1 = b.frame("l1", WORLD, [0.1, 0.0, 0.0], tilt, z).unwrap();
         let l2 = b

@@ -29,6 +29,17 @@ pub struct Joint {
     pub offset: f64,
 }
 
+impl Joint {
+    /// A joint about `axis` driven by coordinate `coordinate`, with offset `offset` \[rad\].
+    pub fn new(axis: Axis, coordinate: usize, offset: f64) -> Self {
+        Self {
+            axis,
+            coordinate,
+            offset,
+        }
+    }
+}
+
 /// One frame of the tree.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Frame {
@@ -350,11 +361,7 @@ mod tests {
     use super::*;
 
     fn joint(c: usize) -> Option<Joint> {
-        Some(Joint {
-            axis: Axis::Z,
-            coordinate: c,
-            offset: 0.0,
-        })
+        Some(Joint::new(Axis::Z, c, 0.0))
     }
 
     #[test]

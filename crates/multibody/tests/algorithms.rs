@@ -12,13 +12,7 @@ use proptest::prelude::*;
 /// and bodies with full inertia tensors (one on a fixed child frame).
 fn arm() -> Tree<4, 6> {
     let mut b = TreeBuilder::new();
-    let j = |axis, c, off| {
-        Some(Joint {
-            axis,
-            coordinate: c,
-            offset: off,
-        })
-    };
+    let j = |axis, c, off| Some(Joint::new(axis, c, off));
     let f1 = b
         .frame(
             "j1",
@@ -131,13 +125,7 @@ proptest! {
 /// Undamped planar double pendulum (links 1 m and 0.5 m along the body y axis, joints about x).
 fn double_pendulum() -> Tree<2, 5> {
     let mut b = TreeBuilder::new();
-    let j = |c| {
-        Some(Joint {
-            axis: Axis::X,
-            coordinate: c,
-            offset: 0.0,
-        })
-    };
+    let j = |c| Some(Joint::new(Axis::X, c, 0.0));
     let l1 = b
         .frame("l1", WORLD, [0.0; 3], Matrix3::identity(), j(0))
         .unwrap();

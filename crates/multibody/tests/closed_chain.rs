@@ -47,13 +47,7 @@ impl Constraints<3, 5, 2> for LoopClosure {
 
 fn four_bar_at(damping: f64, ground: [f64; 2]) -> ReducedModel<LoopClosure, 3, 5, 1, 2> {
     let mut b = TreeBuilder::new();
-    let j = |c| {
-        Some(Joint {
-            axis: Axis::X,
-            coordinate: c,
-            offset: 0.0,
-        })
-    };
+    let j = |c| Some(Joint::new(Axis::X, c, 0.0));
     let id = Matrix3::identity();
     let crank = b.frame("crank", WORLD, [0.0; 3], id, j(0)).unwrap();
     let coupler = b
