@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{block_scale as scale, check_rel, check_tree, UnitValues, EXO_FRAMES, FOREARM_FRAMES};
+use common::{block_scale, check_block, check_tree, UnitValues, EXO_FRAMES, FOREARM_FRAMES};
 use exo_models::{TaweModel, TaweParams};
 use multibody::{Constraints, Plant};
 use nalgebra::SVector;
@@ -23,35 +23,22 @@ fn tawe_tree_matches_the_authors_unit_values() {
         let kin = check_tree(&uv, state, tree, &frames, 4);
         let e = cons.evaluate(tree, &kin, &q);
         let jdot = cons.velocity_product(tree, &kin, &q, &qd);
-        let (js, ks, rs) = (
-            scale(&uv, state, "J", 7, 9),
-            scale(&uv, state, "kappa_exact", 7, 1),
-            scale(&uv, state, "r", 7, 1),
+        check_block(&uv, state, "J", "J", (7, 9), None, 1e-9, |r, c| {
+            e.jacobian[(r, c)]
+        });
+        check_block(
+            &uv,
+            state,
+            "kappa_exact",
+            "dJ/dt qd",
+            (7, 1),
+            None,
+            1e-9,
+            |r, _| jdot[r],
         );
-        for r in 0..7 {
-            for c in 0..9 {
-                check_rel(
-                    &format!("{state} J[{r},{c}]"),
-                    e.jacobian[(r, c)],
-                    uv.get(state, "J", r, c),
-                    js,
-                    1e-9,
-                );
-            }
-            check_rel(
-                &format!("{state} dJ/dt qd[{r}]"),
-                jdot[r],
-                uv.get(state, "kappa_exact", r, 0),
-                ks,
-                1e-9,
-            );
-            check_rel(
-                &format!("{state} r[{r}]"),
-                e.residual[r],
-                uv.get(state, "r", r, 0),
-                rs.max(1e-6),
-                1e-9,
-            );
-        }
+        let rs = block_scale(&uv, state, "r", 7, 1).max(1e-6);
+        check_block(&uv, state, "r", "r", (7, 1), Some(rs), 1e-9, |r, _| {
+            e.residual[r]
+        });
     }
 }

@@ -129,6 +129,34 @@ pub fn block_scale(uv: &UnitValues, state: &str, qty: &str, rows: usize, cols: u
     s
 }
 
+/// Checks every entry `(i, j)` of the `rows x cols` block of quantity `qty` at `state` against
+/// `ours(i, j)` (`check_rel` at tolerance `rel`), relative to `scale`, or to the block's largest
+/// |value| when `scale` is `None`. `label` names the entries in messages.
+#[allow(clippy::too_many_arguments)]
+pub fn check_block(
+    uv: &UnitValues,
+    state: &str,
+    qty: &str,
+    label: &str,
+    (rows, cols): (usize, usize),
+    scale: Option<f64>,
+    rel: f64,
+    ours: impl Fn(usize, usize) -> f64,
+) {
+    let scale = scale.unwrap_or_else(|| block_scale(uv, state, qty, rows, cols));
+    for i in 0..rows {
+        for j in 0..cols {
+            check_rel(
+                &format!("{state} {label}[{i},{j}]"),
+                ours(i, j),
+                uv.get(state, qty, i, j),
+                scale,
+                rel,
+            );
+        }
+    }
+}
+
 /// Checks a tree at the unit-value state `state` against the authors' values: positions and
 /// rotations of `frames` (1e-12), the leading NQ x NQ block of M and the first NQ entries of
 /// Q_I and Q_F (1e-9 relative to the block's largest entry) and the first `inputs` columns of
@@ -148,66 +176,33 @@ pub fn check_tree<const NQ: usize, const NF: usize>(
             tree.frame_index(name)
                 .unwrap_or_else(|| panic!("frame {name}")),
         );
-        for i in 0..3 {
-            check_rel(
-                &format!("{state} p_{name}[{i}]"),
-                f.origin[i],
-                uv.get(state, &format!("p_{name}"), i, 0),
-                0.3,
-                1e-12,
-            );
-            for j in 0..3 {
-                let r = uv.get(state, &format!("R_{name}"), i, j);
-                check_rel(
-                    &format!("{state} R_{name}[{i},{j}]"),
-                    f.rotation[(i, j)],
-                    r,
-                    1.0,
-                    1e-12,
-                );
-            }
-        }
+        let (p, r) = (format!("p_{name}"), format!("R_{name}"));
+        check_block(uv, state, &p, &p, (3, 1), Some(0.3), 1e-12, |i, _| {
+            f.origin[i]
+        });
+        check_block(uv, state, &r, &r, (3, 3), Some(1.0), 1e-12, |i, j| {
+            f.rotation[(i, j)]
+        });
     }
     let terms = tree.dynamics_terms(&kin, &qd);
     let qf = terms.gravity + terms.damping;
-    let ms = block_scale(uv, state, "M", NQ, NQ);
-    let fs = block_scale(uv, state, "Q_F", NQ, 1);
-    let is = block_scale(uv, state, "Q_I", NQ, 1);
-    for i in 0..NQ {
-        for j in 0..NQ {
-            check_rel(
-                &format!("{state} M[{i},{j}]"),
-                terms.mass[(i, j)],
-                uv.get(state, "M", i, j),
-                ms,
-                1e-9,
-            );
-        }
-        check_rel(
-            &format!("{state} Q_F[{i}]"),
-            qf[i],
-            uv.get(state, "Q_F", i, 0),
-            fs,
-            1e-9,
-        );
-        check_rel(
-            &format!("{state} Q_I[{i}]"),
-            terms.inertial[i],
-            uv.get(state, "Q_I", i, 0),
-            is,
-            1e-9,
-        );
-        for c in 0..inputs {
-            let col = tree.input_column(&kin, c);
-            check_rel(
-                &format!("{state} J_u[{i},{c}]"),
-                col[i],
-                uv.get(state, "Ju", i, c),
-                1.0,
-                1e-12,
-            );
-        }
-    }
+    check_block(uv, state, "M", "M", (NQ, NQ), None, 1e-9, |i, j| {
+        terms.mass[(i, j)]
+    });
+    check_block(uv, state, "Q_F", "Q_F", (NQ, 1), None, 1e-9, |i, _| qf[i]);
+    check_block(uv, state, "Q_I", "Q_I", (NQ, 1), None, 1e-9, |i, _| {
+        terms.inertial[i]
+    });
+    check_block(
+        uv,
+        state,
+        "Ju",
+        "J_u",
+        (NQ, inputs),
+        Some(1.0),
+        1e-12,
+        |i, c| tree.input_column(&kin, c)[i],
+    );
     kin
 }
 
