@@ -11,6 +11,7 @@
 
 extern crate alloc;
 
+mod active_set;
 #[cfg(feature = "clarabel")]
 pub mod clarabel_backend;
 mod dense;
@@ -22,6 +23,7 @@ mod problem;
 mod settings;
 mod solution;
 
+pub use active_set::{ActiveSetSettings, ActiveSetSolver};
 pub use error::OcpError;
 pub use ipm::RiccatiIpm;
 pub use problem::{OcpDims, OcpQp, SoftPenalty, Stage};

@@ -1,0 +1,478 @@
+//! Condensing for the active-set solver: the states are eliminated through the dynamics, leaving
+//! the inputs `U = (u_0, .., u_{N-1})` (`nv = N nu` unknowns) and
+//!
+//! ```text
+//! minimise 1/2 U'H U + g'U   subject to   lo_i <= a_i'U + a0_i <= hi_i   (one row i per bound)
+//! ```
+//!
+//! What depends only on the matrices (`A, B, Q, S, R, C, D`) is built in [`Condensed::prepare`]:
+//! the Hessian `H` and its Cholesky factor `L`, the condensed rows `a_i` and `w_i = H^-1 a_i`.
+//! What depends on the vectors (`x0, c, q, r` and the bounds) is never condensed densely: the
+//! row offsets `a0` come from a rollout of the dynamics, the gradient `g` from the adjoint
+//! (costate) recursion, both `O(N nx (nx + nu))` per solve.
+
+use crate::problem::{OcpDims, OcpQp};
+use alloc::vec;
+use alloc::vec::Vec;
+
+/// Where a constraint row comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum RowKind {
+    /// Input bound `lbu_k[j] <= u_k[j] <= ubu_k[j]`.
+    Input,
+    /// State bound `lbx_k[j] <= x_k[j] <= ubx_k[j]` (`k >= 1`, possibly soft).
+    State,
+    /// General row `lg_k[j] <= (C_k x_k + D_k u_k)[j] <= ug_k[j]`.
+    General,
+}
+
+/// One constraint row of the condensed QP.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct RowInfo {
+    /// The kind of bound.
+    pub kind: RowKind,
+    /// Stage.
+    pub k: usize,
+    /// Index within its stage and kind.
+    pub j: usize,
+    /// Nonzero range `start..end` of `a_i` (set by `prepare`).
+    pub start: usize,
+    /// End of the nonzero range.
+    pub end: usize,
+    /// The same row one stage earlier, for the receding-horizon shift.
+    pub prev: Option<usize>,
+}
+
+/// The condensed QP's matrix part and the rollout/adjoint kernels (all storage row-major).
+#[derive(Debug, Clone)]
+pub(crate) struct Condensed {
+    pub n: usize,
+    pub nx: usize,
+    pub nu: usize,
+    /// Unknowns `N nu`.
+    pub nv: usize,
+    pub rows: Vec<RowInfo>,
+    /// First row of stage k (length N + 2).
+    pub row_off: Vec<usize>,
+    /// First general row of stage k in `cg`/`dg` (length N + 2).
+    goff: Vec<usize>,
+    a: Vec<f64>,
+    b: Vec<f64>,
+    qm: Vec<f64>,
+    sm: Vec<f64>,
+    rm: Vec<f64>,
+    cg: Vec<f64>,
+    dg: Vec<f64>,
+    /// Cholesky factor of H (lower, nv x nv).
+    l: Vec<f64>,
+    /// Condensed rows `a_i` (m x nv).
+    pub ac: Vec<f64>,
+    /// `w_i = H^-1 a_i` (m x nv).
+    pub w: Vec<f64>,
+    /// `Some(convex)` once prepared: whether H was positive definite.
+    pub prepared: Option<bool>,
+}
+
+impl Condensed {
+    /// Sizes everything for `dims`.
+    pub fn new(dims: &OcpDims) -> Self {
+        let (n, nx, nu) = (dims.n, dims.nx, dims.nu);
+        let nv = n * nu;
+        let mut rows = Vec::new();
+        let mut row_off = Vec::with_capacity(n + 2);
+        let mut goff = vec![0];
+        for k in 0..=n {
+            row_off.push(rows.len());
+            let push = |rows: &mut Vec<RowInfo>, kind, count| {
+                for j in 0..count {
+                    rows.push(RowInfo {
+                        kind,
+                        k,
+                        j,
+                        start: 0,
+                        end: 0,
+                        prev: None,
+                    });
+                }
+            };
+            push(&mut rows, RowKind::Input, dims.nu_at(k));
+            if k > 0 {
+                push(&mut rows, RowKind::State, nx);
+            }
+            push(&mut rows, RowKind::General, dims.ng[k]);
+            goff.push(goff[k] + dims.ng[k]);
+        }
+        row_off.push(rows.len());
+        let find = |rows: &[RowInfo], kind, k: usize, j| {
+            rows.iter()
+                .position(|r| r.kind == kind && r.k == k && r.j == j)
+        };
+        for i in 0..rows.len() {
+            let r = rows[i];
+            if r.k > 0 {
+                rows[i].prev = find(&rows, r.kind, r.k - 1, r.j);
+            }
+        }
+        let m = rows.len();
+        let gtot = goff[n + 1];
+        Self {
+            n,
+            nx,
+            nu,
+            nv,
+            rows,
+            row_off,
+            goff,
+            a: vec![0.0; n * nx * nx],
+            b: vec![0.0; n * nx * nu],
+            qm: vec![0.0; (n + 1) * nx * nx],
+            sm: vec![0.0; n * nu * nx],
+            rm: vec![0.0; n * nu * nu],
+            cg: vec![0.0; gtot * nx],
+            dg: vec![0.0; gtot * nu],
+            l: vec![0.0; nv * nv],
+            ac: vec![0.0; m * nv],
+            w: vec![0.0; m * nv],
+            prepared: None,
+        }
+    }
+
+    /// Number of rows.
+    pub fn m(&self) -> usize {
+        self.rows.len()
+    }
+
+    /// Visits every matrix entry of `qp` with the slot of its copy (row-major).
+    fn for_each_matrix<F: FnMut(&mut f64, f64) -> bool>(&mut self, qp: &OcpQp, mut f: F) -> bool {
+        let (n, nx, nu) = (self.n, self.nx, self.nu);
+        for (k, st) in qp.stages.iter().enumerate() {
+            let mut all = true;
+            let mut copy = |dst: &mut [f64], m: &nalgebra::DMatrix<f64>| {
+                let cols = m.ncols();
+                for i in 0..m.nrows() {
+                    for j in 0..cols {
+                        all &= f(&mut dst[i * cols + j], m[(i, j)]);
+                    }
+                }
+            };
+            copy(&mut self.qm[k * nx * nx..(k + 1) * nx * nx], &st.q_mat);
+            if k < n {
+                copy(&mut self.a[k * nx * nx..(k + 1) * nx * nx], &st.a);
+                copy(&mut self.b[k * nx * nu..(k + 1) * nx * nu], &st.b);
+                copy(&mut self.sm[k * nu * nx..(k + 1) * nu * nx], &st.s_mat);
+                copy(&mut self.rm[k * nu * nu..(k + 1) * nu * nu], &st.r_mat);
+                copy(
+                    &mut self.dg[self.goff[k] * nu..self.goff[k + 1] * nu],
+                    &st.dg,
+                );
+            }
+            copy(
+                &mut self.cg[self.goff[k] * nx..self.goff[k + 1] * nx],
+                &st.cg,
+            );
+            if !all {
+                return false;
+            }
+        }
+        true
+    }
+
+    /// Whether `qp`'s matrices are those of the last `prepare`.
+    pub fn matches(&mut self, qp: &OcpQp) -> bool {
+        self.prepared.is_some() && self.for_each_matrix(qp, |slot, v| *slot == v)
+    }
+
+    /// Condenses `qp`'s matrices; returns whether `H` is positive definite.
+    pub fn prepare(&mut self, qp: &OcpQp, buf: &mut Scratch) -> bool {
+        self.for_each_matrix(qp, |slot, v| {
+            *slot = v;
+            true
+        });
+        let (nv, m) = (self.nv, self.m());
+        let mut h = core::mem::take(&mut self.l);
+        // Column j of H and of the rows: the responses to the unit input e_j.
+        for j in 0..nv {
+            buf.u.fill(0.0);
+            buf.u[j] = 1.0;
+            self.eval(None, &buf.u, &mut buf.x, &mut buf.vals);
+            for i in 0..m {
+                self.ac[i * nv + j] = buf.vals[i];
+            }
+            self.adjoint(
+                None,
+                None,
+                &buf.x,
+                &buf.u,
+                &mut buf.grad,
+                None,
+                &mut buf.lam,
+            );
+            for i in 0..nv {
+                h[i * nv + j] = buf.grad[i];
+            }
+        }
+        let convex = cholesky(&mut h, nv);
+        self.l = h;
+        for i in 0..m {
+            let row = &self.ac[i * nv..(i + 1) * nv];
+            let start = row.iter().position(|v| *v != 0.0).unwrap_or(0);
+            let end = row.iter().rposition(|v| *v != 0.0).map_or(0, |e| e + 1);
+            self.rows[i].start = start;
+            self.rows[i].end = end.max(start);
+            if convex {
+                let w = &mut self.w[i * nv..(i + 1) * nv];
+                w.copy_from_slice(&self.ac[i * nv..(i + 1) * nv]);
+                chol_solve(&self.l, nv, w);
+            }
+        }
+        self.prepared = Some(convex);
+        convex
+    }
+
+    /// `L L' v = b` in place with the factor of `H`.
+    pub fn solve_h(&self, b: &mut [f64]) {
+        chol_solve(&self.l, self.nv, b);
+    }
+
+    /// `a_i' v` over the nonzero range of row `i`.
+    #[inline]
+    pub fn row_dot(&self, i: usize, v: &[f64]) -> f64 {
+        let (s, e, nv) = (self.rows[i].start, self.rows[i].end, self.nv);
+        dot(&self.ac[i * nv + s..i * nv + e], &v[s..e])
+    }
+
+    /// `G_ij = a_i' H^-1 a_j`.
+    #[inline]
+    pub fn gram(&self, i: usize, j: usize) -> f64 {
+        let nv = self.nv;
+        self.row_dot(i, &self.w[j * nv..(j + 1) * nv])
+    }
+
+    /// `w_i = H^-1 a_i`.
+    #[inline]
+    pub fn w_row(&self, i: usize) -> &[f64] {
+        &self.w[i * self.nv..(i + 1) * self.nv]
+    }
+
+    /// The state trajectory `x` ((N+1) nx) and every row's value `vals` (m) for inputs `u`:
+    /// with `qp` the affine map (from `x0`, with `c`), without it the linear part.
+    pub fn eval(&self, qp: Option<&OcpQp>, u: &[f64], x: &mut [f64], vals: &mut [f64]) {
+        let (n, nx, nu) = (self.n, self.nx, self.nu);
+        match qp {
+            Some(qp) => x[..nx].copy_from_slice(qp.x0.as_slice()),
+            None => x[..nx].fill(0.0),
+        }
+        for k in 0..n {
+            let (cur, next) = x[k * nx..(k + 2) * nx].split_at_mut(nx);
+            let uk = &u[k * nu..(k + 1) * nu];
+            let a = &self.a[k * nx * nx..(k + 1) * nx * nx];
+            let b = &self.b[k * nx * nu..(k + 1) * nx * nu];
+            for i in 0..nx {
+                next[i] = dot(&a[i * nx..(i + 1) * nx], cur) + dot(&b[i * nu..(i + 1) * nu], uk);
+            }
+            if let Some(qp) = qp {
+                for (xi, ci) in next.iter_mut().zip(qp.stages[k].c.iter()) {
+                    *xi += ci;
+                }
+            }
+        }
+        for k in 0..=n {
+            let mut i = self.row_off[k];
+            let xk = &x[k * nx..(k + 1) * nx];
+            if k < n {
+                vals[i..i + nu].copy_from_slice(&u[k * nu..(k + 1) * nu]);
+                i += nu;
+            }
+            if k > 0 {
+                vals[i..i + nx].copy_from_slice(xk);
+                i += nx;
+            }
+            for g in self.goff[k]..self.goff[k + 1] {
+                let mut v = dot(&self.cg[g * nx..(g + 1) * nx], xk);
+                if k < n {
+                    v += dot(&self.dg[g * nu..(g + 1) * nu], &u[k * nu..(k + 1) * nu]);
+                }
+                vals[i] = v;
+                i += 1;
+            }
+        }
+    }
+
+    /// The adjoint (costate) recursion at the trajectory `(x, u)`: writes `grad = dJ/dU`
+    /// (nv), plus `sum_i mult_i da_i/dU` when row multipliers `mult` are given (then `grad` is
+    /// the stationarity residual), and the costates `pi_k = dJ/dx_{k+1}` ((N) nx) when asked.
+    /// Without `qp` only the quadratic terms count (a column of `H`). `scratch` holds 2 nx.
+    #[allow(clippy::too_many_arguments)]
+    pub fn adjoint(
+        &self,
+        qp: Option<&OcpQp>,
+        mult: Option<&[f64]>,
+        x: &[f64],
+        u: &[f64],
+        grad: &mut [f64],
+        mut pi: Option<&mut [f64]>,
+        scratch: &mut [f64],
+    ) {
+        let (n, nx, nu) = (self.n, self.nx, self.nu);
+        let (lam, nxt) = scratch.split_at_mut(nx);
+        // dJ/dx_k + row terms, without the propagated costate (added by the caller).
+        let local_x = |k: usize, out: &mut [f64]| {
+            let xk = &x[k * nx..(k + 1) * nx];
+            let q = &self.qm[k * nx * nx..(k + 1) * nx * nx];
+            for i in 0..nx {
+                out[i] = dot(&q[i * nx..(i + 1) * nx], xk);
+            }
+            if k < n {
+                let s = &self.sm[k * nu * nx..(k + 1) * nu * nx];
+                for (j, uj) in u[k * nu..(k + 1) * nu].iter().enumerate() {
+                    for i in 0..nx {
+                        out[i] += s[j * nx + i] * uj;
+                    }
+                }
+            }
+            if let Some(qp) = qp {
+                for (o, q) in out.iter_mut().zip(qp.stages[k].q.iter()) {
+                    *o += q;
+                }
+            }
+            if let Some(mult) = mult {
+                let mut r = self.row_off[k] + if k < n { nu } else { 0 };
+                if k > 0 {
+                    for i in 0..nx {
+                        out[i] += mult[r + i];
+                    }
+                    r += nx;
+                }
+                for g in self.goff[k]..self.goff[k + 1] {
+                    let mg = mult[r];
+                    if mg != 0.0 {
+                        for (o, c) in out.iter_mut().zip(&self.cg[g * nx..(g + 1) * nx]) {
+                            *o += mg * c;
+                        }
+                    }
+                    r += 1;
+                }
+            }
+        };
+        local_x(n, lam);
+        for k in (0..n).rev() {
+            if let Some(pi) = pi.as_deref_mut() {
+                pi[k * nx..(k + 1) * nx].copy_from_slice(&lam[..nx]);
+            }
+            let (xk, uk) = (&x[k * nx..(k + 1) * nx], &u[k * nu..(k + 1) * nu]);
+            let (r, s, b) = (
+                &self.rm[k * nu * nu..(k + 1) * nu * nu],
+                &self.sm[k * nu * nx..(k + 1) * nu * nx],
+                &self.b[k * nx * nu..(k + 1) * nx * nu],
+            );
+            let gk = &mut grad[k * nu..(k + 1) * nu];
+            for i in 0..nu {
+                let mut v = dot(&r[i * nu..(i + 1) * nu], uk) + dot(&s[i * nx..(i + 1) * nx], xk);
+                for l in 0..nx {
+                    v += b[l * nu + i] * lam[l];
+                }
+                gk[i] = v;
+            }
+            if let Some(qp) = qp {
+                for (gi, ri) in gk.iter_mut().zip(qp.stages[k].r.iter()) {
+                    *gi += ri;
+                }
+            }
+            if let Some(mult) = mult {
+                let r0 = self.row_off[k];
+                for i in 0..nu {
+                    gk[i] += mult[r0 + i];
+                }
+                let r = r0 + nu + if k > 0 { nx } else { 0 };
+                for (&mg, g) in mult[r..].iter().zip(self.goff[k]..self.goff[k + 1]) {
+                    if mg != 0.0 {
+                        for (gi, d) in gk.iter_mut().zip(&self.dg[g * nu..(g + 1) * nu]) {
+                            *gi += mg * d;
+                        }
+                    }
+                }
+            }
+            if k > 0 {
+                local_x(k, &mut nxt[..nx]);
+                let a = &self.a[k * nx * nx..(k + 1) * nx * nx];
+                for l in 0..nx {
+                    let ll = lam[l];
+                    for i in 0..nx {
+                        nxt[i] += a[l * nx + i] * ll;
+                    }
+                }
+                lam[..nx].copy_from_slice(&nxt[..nx]);
+            }
+        }
+    }
+}
+
+/// Scratch vectors of a solve (sized in `new`).
+#[derive(Debug, Clone)]
+pub(crate) struct Scratch {
+    /// Inputs (nv).
+    pub u: Vec<f64>,
+    /// States ((N+1) nx).
+    pub x: Vec<f64>,
+    /// Row values (m).
+    pub vals: Vec<f64>,
+    /// Gradient (nv).
+    pub grad: Vec<f64>,
+    /// Two costates (2 nx).
+    pub lam: Vec<f64>,
+}
+
+impl Scratch {
+    /// Sized for `c`.
+    pub fn new(c: &Condensed) -> Self {
+        Self {
+            u: vec![0.0; c.nv],
+            x: vec![0.0; (c.n + 1) * c.nx],
+            vals: vec![0.0; c.m()],
+            grad: vec![0.0; c.nv],
+            lam: vec![0.0; 2 * c.nx],
+        }
+    }
+}
+
+/// `a' b` of two equally long slices.
+#[inline]
+pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// In-place Cholesky of the row-major `n x n` matrix `h` (lower triangle); `false` if a pivot
+/// is not clearly positive (below `1e-13` of the largest diagonal entry): `H` is then treated
+/// as not positive definite.
+fn cholesky(h: &mut [f64], n: usize) -> bool {
+    let scale = (0..n).map(|i| h[i * n + i].abs()).fold(0.0, f64::max);
+    for i in 0..n {
+        for j in 0..=i {
+            let s = h[i * n + j] - dot(&h[i * n..i * n + j], &h[j * n..j * n + j]);
+            if i == j {
+                if s.is_nan() || s <= 1e-13 * scale {
+                    return false;
+                }
+                h[i * n + i] = libm::sqrt(s);
+            } else {
+                h[i * n + j] = s / h[j * n + j];
+            }
+        }
+    }
+    true
+}
+
+/// Solves `L L' v = b` in place (`l` row-major lower, `n x n`).
+fn chol_solve(l: &[f64], n: usize, b: &mut [f64]) {
+    for i in 0..n {
+        let s = b[i] - dot(&l[i * n..i * n + i], &b[..i]);
+        b[i] = s / l[i * n + i];
+    }
+    for i in (0..n).rev() {
+        let mut s = b[i];
+        for k in i + 1..n {
+            s -= l[k * n + i] * b[k];
+        }
+        b[i] = s / l[i * n + i];
+    }
+}

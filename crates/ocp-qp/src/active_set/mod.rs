@@ -1,0 +1,764 @@
+//! `ActiveSetSolver`: a dual active-set method (Goldfarb-Idnani) on the condensed QP, with the
+//! condensing cached while the matrices stay the same and the working set carried from solve
+//! to solve.
+//!
+//! Written by hand because no crate does this for OCP-QPs in Rust without allocating (DAQP and
+//! qpOASES, the methods it follows, are C/C++).
+//!
+//! # Method
+//! The states are eliminated ([`condense`]): `min 1/2 U'H U + g'U` over the inputs `U`
+//! (`nv = N nu`) with rows `lo_i <= a_i'U + a0_i <= hi_i`. `prepare` (matrices only, done when
+//! they change: every re-linearisation of an MPC) forms `H = L L'`, the rows `a_i` and
+//! `w_i = H^-1 a_i`: `O(N^2 nu (nx^2 + m))` once. A solve then
+//!
+//! 1. computes the unconstrained minimiser `U* = -H^-1 g`, with `g` from the adjoint
+//!    recursion (`O(N nx (nx + nu) + nv^2)`);
+//! 2. starts from the working set of the previous solve (shifted one stage for a receding
+//!    horizon), re-solving its equality system and dropping entries whose multipliers have the
+//!    wrong sign — a dual-feasible start, whatever the previous set was;
+//! 3. repeatedly adds the most violated row `p`: the multipliers of the working rows move along
+//!    `dmu = -K^-1 G_Wp` and `U` along `dU = -(w_p + sum_W dmu_t w_t)` (signed), with a ratio
+//!    test for the first event — `p` satisfied (added), a working multiplier reaching zero
+//!    (that row leaves), a soft row reaching its exact-penalty threshold `l1` (it turns elastic,
+//!    or with `l2 = 0` its multiplier stays at `l1`) or leaving it. Each step costs
+//!    `O(len nv)` for `dU`, `O(N nx (nx + nu))` for the row values (a rollout, not a dense
+//!    product) and `O(len^2)` for the factor of `K` ([`working_set`]).
+//!
+//! A row whose `a_p` lies in the span of the hard working rows (`K`'s pivot vanishes) moves the
+//! multipliers only; if none can decrease the QP is primal infeasible (Goldfarb-Idnani's test).
+//! Each step increases the dual objective, so the method terminates; the worst case is
+//! exponential in theory (as every active-set method), and `max_iterations` bounds the time: a
+//! capped solve returns status `MaxIterations` with the last iterate, which satisfies the rows of
+//! its working set and violates the others by `res_inequality`.
+//!
+//! Soft state bounds (penalty `l1 s + 1/2 l2 s^2`) are handled in the dual: the multiplier of a
+//! soft row is `mu <= l1` while the bound holds, and `viol = (mu - l1) / l2` beyond (the
+//! regularised row of [`Mode::Elastic`]); with `l2 = 0` the multiplier is capped at `l1`.
+//!
+//! Needs a positive definite `H` (true whenever every `R_k` is positive definite and the stage
+//! Hessians are positive semi-definite); otherwise the status is `NumericalError`.
+
+mod condense;
+mod working_set;
+
+use crate::error::OcpError;
+use crate::problem::{OcpDims, OcpQp};
+use crate::solution::{OcpQpSol, SolveInfo, SolveStatus};
+use alloc::vec;
+use alloc::vec::Vec;
+use condense::{Condensed, RowKind, Scratch};
+use working_set::{Mode, WorkingSet};
+
+/// Settings of [`ActiveSetSolver`]: a plain struct with documented defaults and `validate()`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ActiveSetSettings {
+    /// A row counts as violated when it is off by more than this, relative to `1 + |bound|`
+    /// (default 1e-10).
+    pub tol_primal: f64,
+    /// Iteration (ratio-test step) limit (default 10000: a cold start on a large, heavily
+    /// constrained QP can take a thousand); the bounded-time mode of an embedded controller
+    /// sets it low and treats `MaxIterations` as a failed solve.
+    pub max_iterations: usize,
+    /// Start from the working set of the previous solve (default true; always safe: the start
+    /// is made dual feasible first).
+    pub warm_start: bool,
+}
+
+impl Default for ActiveSetSettings {
+    fn default() -> Self {
+        Self {
+            tol_primal: 1e-10,
+            max_iterations: 10_000,
+            warm_start: true,
+        }
+    }
+}
+
+impl ActiveSetSettings {
+    /// Checks ranges: tolerance in (0, 1), at least one iteration.
+    pub fn validate(&self) -> Result<(), OcpError> {
+        if !(self.tol_primal > 0.0 && self.tol_primal < 1.0) {
+            return Err(OcpError::Settings(alloc::format!(
+                "tol_primal = {}: must be in (0, 1)",
+                self.tol_primal
+            )));
+        }
+        if self.max_iterations == 0 {
+            return Err(OcpError::Settings("max_iterations must be >= 1".into()));
+        }
+        Ok(())
+    }
+}
+
+/// Membership of a row in the working set.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Member {
+    Out,
+    Working,
+    /// A soft row with `l2 = 0` whose multiplier sits at `l1` (its violation is paid for).
+    Capped,
+}
+
+/// What ended a ratio-test step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Event {
+    /// The entering row is satisfied: it joins the working set.
+    Full,
+    /// The entering soft row's multiplier reached `l1`.
+    EnteringAtL1,
+    /// Working entry `t`'s multiplier reached zero: it leaves.
+    Leave(usize),
+    /// Working soft entry `t` reached `l1` from below.
+    ToPenalty(usize),
+    /// Working elastic entry `t` fell back to `l1`.
+    ToHard(usize),
+    /// Capped row (index into the capped list) is satisfied again.
+    Uncap(usize),
+}
+
+/// Bounds of a row at solve time.
+#[derive(Debug, Clone, Copy)]
+struct RowBounds {
+    lo: f64,
+    hi: f64,
+    /// Soft penalty (`l1 = inf` for a hard row).
+    l1: f64,
+    l2: f64,
+}
+
+impl RowBounds {
+    fn bound(&self, side: f64) -> f64 {
+        if side > 0.0 {
+            self.hi
+        } else {
+            self.lo
+        }
+    }
+    fn soft(&self) -> bool {
+        self.l1.is_finite()
+    }
+    fn rho(&self, mode: Mode) -> f64 {
+        match mode {
+            Mode::Hard => 0.0,
+            Mode::Elastic => 1.0 / self.l2,
+        }
+    }
+}
+
+/// The dual active-set solver for one set of dimensions (see the module docs).
+#[derive(Debug, Clone)]
+pub struct ActiveSetSolver {
+    dims: OcpDims,
+    settings: ActiveSetSettings,
+    cond: Condensed,
+    buf: Scratch,
+    ws: WorkingSet,
+    member: Vec<Member>,
+    /// Capped rows and their sides.
+    capped: Vec<(usize, f64)>,
+    bounds: Vec<RowBounds>,
+    /// Unconstrained minimiser, current iterate and step.
+    ustar: Vec<f64>,
+    u: Vec<f64>,
+    du: Vec<f64>,
+    /// Row values at `u` and their step; states at `u` and of the step.
+    v: Vec<f64>,
+    dv: Vec<f64>,
+    x: Vec<f64>,
+    dx: Vec<f64>,
+    /// Per working entry: Gram column of the entering row, then `dmu`.
+    col: Vec<f64>,
+    dmu: Vec<f64>,
+    /// Row multipliers (signed) and costates, for the solution.
+    mult: Vec<f64>,
+    pi: Vec<f64>,
+    /// The working set to start the next solve from: (row, side, mode or capped).
+    warm: Vec<(usize, f64, Option<Mode>)>,
+}
+
+impl ActiveSetSolver {
+    /// Sizes all memory for `dims`; `prepare` and `solve` allocate nothing afterwards.
+    pub fn new(dims: &OcpDims, settings: ActiveSetSettings) -> Result<Self, OcpError> {
+        dims.validate()?;
+        settings.validate()?;
+        let cond = Condensed::new(dims);
+        let (m, nv, nx, n) = (cond.m(), cond.nv, dims.nx, dims.n);
+        Ok(Self {
+            dims: dims.clone(),
+            settings,
+            buf: Scratch::new(&cond),
+            ws: WorkingSet::new(m),
+            member: vec![Member::Out; m],
+            capped: Vec::with_capacity(m),
+            bounds: vec![
+                RowBounds {
+                    lo: 0.0,
+                    hi: 0.0,
+                    l1: f64::INFINITY,
+                    l2: 0.0
+                };
+                m
+            ],
+            ustar: vec![0.0; nv],
+            u: vec![0.0; nv],
+            du: vec![0.0; nv],
+            v: vec![0.0; m],
+            dv: vec![0.0; m],
+            x: vec![0.0; (n + 1) * nx],
+            dx: vec![0.0; (n + 1) * nx],
+            col: vec![0.0; m],
+            dmu: vec![0.0; m],
+            mult: vec![0.0; m],
+            pi: vec![0.0; n * nx],
+            warm: Vec::with_capacity(m),
+            cond,
+        })
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &ActiveSetSettings {
+        &self.settings
+    }
+
+    /// Replaces the settings (validated).
+    pub fn set_settings(&mut self, settings: ActiveSetSettings) -> Result<(), OcpError> {
+        settings.validate()?;
+        self.settings = settings;
+        Ok(())
+    }
+
+    /// Condenses `qp`'s matrices unless they equal those already condensed (the costly part,
+    /// `O(N^2 nu (nx^2 + m))`; an MPC calls it in its prepare phase).
+    pub fn prepare(&mut self, qp: &OcpQp) -> Result<(), OcpError> {
+        if qp.dims != self.dims {
+            return Err(OcpError::DimsMismatch);
+        }
+        if !self.cond.matches(qp) {
+            self.cond.prepare(qp, &mut self.buf);
+        }
+        Ok(())
+    }
+
+    /// The working set kept for the next warm start, one stage on (stage k takes the rows of
+    /// stage k + 1; rows of the first stage are dropped). Call it between the solves of a
+    /// receding horizon.
+    pub fn shift(&mut self) {
+        let rows = &self.cond.rows;
+        self.warm.retain_mut(|(r, _, _)| match rows[*r].prev {
+            Some(p) => {
+                *r = p;
+                true
+            }
+            None => false,
+        });
+    }
+
+    /// Number of rows in the working set of the last solve (capped soft rows included).
+    pub fn active_rows(&self) -> usize {
+        self.warm.len()
+    }
+
+    /// Solves `qp` (condensing first if its matrices changed), writing the solution into
+    /// `sol`. Errors only on mismatched dimensions; everything else is a status.
+    pub fn solve(&mut self, qp: &OcpQp, sol: &mut OcpQpSol) -> Result<SolveInfo, OcpError> {
+        #[cfg(feature = "std")]
+        let start = std::time::Instant::now();
+        self.prepare(qp)?;
+        let mut info = self.solve_condensed(qp, sol)?;
+        #[cfg(feature = "std")]
+        {
+            info.solve_time_us = start.elapsed().as_secs_f64() * 1e6;
+        }
+        Ok(info)
+    }
+
+    /// Like [`solve`](Self::solve) but trusting that `qp`'s matrices are those of the last
+    /// [`prepare`](Self::prepare) (only vectors changed): skips the comparison. For a caller
+    /// that owns the QP and re-prepares whenever it rewrites a matrix, as the MPC does.
+    pub fn solve_prepared(
+        &mut self,
+        qp: &OcpQp,
+        sol: &mut OcpQpSol,
+    ) -> Result<SolveInfo, OcpError> {
+        #[cfg(feature = "std")]
+        let start = std::time::Instant::now();
+        if qp.dims != self.dims {
+            return Err(OcpError::DimsMismatch);
+        }
+        if self.cond.prepared.is_none() {
+            self.cond.prepare(qp, &mut self.buf);
+        }
+        let mut info = self.solve_condensed(qp, sol)?;
+        #[cfg(feature = "std")]
+        {
+            info.solve_time_us = start.elapsed().as_secs_f64() * 1e6;
+        }
+        Ok(info)
+    }
+
+    fn solve_condensed(&mut self, qp: &OcpQp, sol: &mut OcpQpSol) -> Result<SolveInfo, OcpError> {
+        let d = &self.dims;
+        if sol.x.len() != d.n + 1
+            || sol.u.len() != d.n
+            || sol.pi.len() != d.n
+            || sol.x.iter().any(|v| v.len() != d.nx)
+            || sol.u.iter().any(|v| v.len() != d.nu)
+        {
+            return Err(OcpError::DimsMismatch);
+        }
+        let mut info = SolveInfo {
+            status: SolveStatus::NumericalError,
+            iterations: 0,
+            res_stationarity: f64::NAN,
+            res_dynamics: 0.0,
+            res_inequality: f64::NAN,
+            mu: 0.0,
+            objective: f64::NAN,
+            solve_time_us: 0.0,
+        };
+        if self.cond.prepared != Some(true) {
+            self.warm.clear();
+            return Ok(info);
+        }
+        self.load_bounds(qp);
+        self.unconstrained(qp);
+        let status = self.iterate(qp, &mut info.iterations);
+        self.write_solution(qp, sol, &mut info);
+        info.status = if sol
+            .u
+            .iter()
+            .chain(&sol.x)
+            .all(|v| v.iter().all(|e| e.is_finite()))
+        {
+            status
+        } else {
+            SolveStatus::NumericalError
+        };
+        // Keep the working set for the next start.
+        self.warm.clear();
+        if info.status == SolveStatus::Solved {
+            for t in 0..self.ws.len {
+                self.warm
+                    .push((self.ws.row[t], self.ws.side[t], Some(self.ws.mode[t])));
+            }
+            for &(r, s) in &self.capped {
+                self.warm.push((r, s, None));
+            }
+        }
+        Ok(info)
+    }
+
+    /// Reads every row's bounds and soft penalty from `qp`.
+    fn load_bounds(&mut self, qp: &OcpQp) {
+        for (i, r) in self.cond.rows.iter().enumerate() {
+            let st = &qp.stages[r.k];
+            let (lo, hi, soft) = match r.kind {
+                RowKind::Input => (st.lbu[r.j], st.ubu[r.j], None),
+                RowKind::State => (st.lbx[r.j], st.ubx[r.j], st.soft[r.j]),
+                RowKind::General => (st.lg[r.j], st.ug[r.j], None),
+            };
+            let (l1, l2) = soft.map_or((f64::INFINITY, 0.0), |p| (p.l1, p.l2));
+            self.bounds[i] = RowBounds { lo, hi, l1, l2 };
+        }
+    }
+
+    /// `U* = -H^-1 g` with `g` from the free response.
+    fn unconstrained(&mut self, qp: &OcpQp) {
+        self.u.fill(0.0);
+        self.cond.eval(Some(qp), &self.u, &mut self.x, &mut self.v);
+        self.cond.adjoint(
+            Some(qp),
+            None,
+            &self.x,
+            &self.u,
+            &mut self.ustar,
+            None,
+            &mut self.buf.lam,
+        );
+        for g in self.ustar.iter_mut() {
+            *g = -*g;
+        }
+        self.cond.solve_h(&mut self.ustar);
+    }
+
+    /// Signed violation of row `i` on side `side` at the values `v`.
+    fn viol(&self, i: usize, side: f64) -> f64 {
+        side * (self.v[i] - self.bounds[i].bound(side))
+    }
+
+    /// Re-solves the equality system of the working set from `U*` (the capped rows at `l1`),
+    /// setting the multipliers, `u` and `v` exactly.
+    fn direct_solve(&mut self, qp: &OcpQp) {
+        self.u.copy_from_slice(&self.ustar);
+        for &(r, s) in &self.capped {
+            axpy(&mut self.u, -s * self.bounds[r].l1, self.cond.w_row(r));
+        }
+        self.cond.eval(Some(qp), &self.u, &mut self.x, &mut self.v);
+        let len = self.ws.len;
+        for t in 0..len {
+            let (r, s) = (self.ws.row[t], self.ws.side[t]);
+            let b = &self.bounds[r];
+            let rho = b.rho(self.ws.mode[t]);
+            let l1 = if rho > 0.0 { b.l1 } else { 0.0 };
+            self.dmu[t] = self.viol(r, s) + rho * l1;
+        }
+        self.ws.forward(&mut self.dmu);
+        self.ws.backward(&mut self.dmu);
+        for t in 0..len {
+            let (r, s, mu) = (self.ws.row[t], self.ws.side[t], self.dmu[t]);
+            self.ws.mu[t] = mu;
+            axpy(&mut self.u, -s * mu, self.cond.w_row(r));
+        }
+        self.cond.eval(Some(qp), &self.u, &mut self.x, &mut self.v);
+    }
+
+    /// The first invalid entry after a direct solve, fixed in place; `false` if all are valid.
+    fn fix_one(&mut self) -> bool {
+        let mu_max = self.ws.mu[..self.ws.len]
+            .iter()
+            .fold(0.0, |m: f64, v| m.max(v.abs()));
+        let tol = 1e-9 * (1.0 + mu_max);
+        for t in 0..self.ws.len {
+            let (r, mu, mode) = (self.ws.row[t], self.ws.mu[t], self.ws.mode[t]);
+            let b = self.bounds[r];
+            match mode {
+                Mode::Hard if mu < -tol => {
+                    self.member[r] = Member::Out;
+                    self.ws.remove(t);
+                    return true;
+                }
+                Mode::Hard if b.soft() && mu > b.l1 + tol => {
+                    if b.l2 > 0.0 {
+                        self.ws.set_mode(t, Mode::Elastic, b.rho(Mode::Elastic));
+                    } else {
+                        let s = self.ws.side[t];
+                        self.ws.remove(t);
+                        self.member[r] = Member::Capped;
+                        self.capped.push((r, s));
+                    }
+                    return true;
+                }
+                Mode::Elastic if mu < b.l1 - tol => {
+                    self.ws.set_mode(t, Mode::Hard, 0.0);
+                    return true;
+                }
+                _ => {}
+            }
+        }
+        for c in 0..self.capped.len() {
+            let (r, s) = self.capped[c];
+            if self.viol(r, s) < -self.tol(r, s) {
+                // Satisfied strictly: its multiplier must come down from l1.
+                self.capped.swap_remove(c);
+                let l1 = self.bounds[r].l1;
+                let cond = &self.cond;
+                let ok = self.ws.push(r, s, Mode::Hard, l1, 0.0, |q| cond.gram(q, r));
+                self.member[r] = if ok { Member::Working } else { Member::Out };
+                return true;
+            }
+        }
+        false
+    }
+
+    /// The violation tolerance of row `i` on `side`.
+    fn tol(&self, i: usize, side: f64) -> f64 {
+        self.settings.tol_primal * (1.0 + self.bounds[i].bound(side).abs())
+    }
+
+    /// Starts from the kept working set, made dual feasible; else from `U*`.
+    fn warm_start(&mut self, qp: &OcpQp) {
+        self.ws.clear();
+        self.capped.clear();
+        self.member.fill(Member::Out);
+        if self.settings.warm_start {
+            for e in 0..self.warm.len() {
+                let (r, s, mode) = self.warm[e];
+                let b = self.bounds[r];
+                if !b.bound(s).is_finite() || self.member[r] != Member::Out {
+                    continue;
+                }
+                match mode {
+                    None if b.soft() && b.l2 == 0.0 => {
+                        self.member[r] = Member::Capped;
+                        self.capped.push((r, s));
+                    }
+                    _ => {
+                        let mode = match mode {
+                            Some(Mode::Elastic) if b.soft() && b.l2 > 0.0 => Mode::Elastic,
+                            _ => Mode::Hard,
+                        };
+                        let cond = &self.cond;
+                        if self
+                            .ws
+                            .push(r, s, mode, 0.0, b.rho(mode), |q| cond.gram(q, r))
+                        {
+                            self.member[r] = Member::Working;
+                        }
+                    }
+                }
+            }
+        }
+        let rounds = 2 * self.warm.len() + 2;
+        for _ in 0..rounds {
+            self.direct_solve(qp);
+            if !self.fix_one() {
+                return;
+            }
+        }
+        // Could not make the start dual feasible: start cold.
+        self.ws.clear();
+        self.capped.clear();
+        self.member.fill(Member::Out);
+        self.direct_solve(qp);
+    }
+
+    /// The dual active-set iterations; returns the final status.
+    fn iterate(&mut self, qp: &OcpQp, iters: &mut usize) -> SolveStatus {
+        self.warm_start(qp);
+        let mut polished = false;
+        loop {
+            // The most violated row not in the working set.
+            let mut best = 0.0;
+            let mut enter = None;
+            for i in 0..self.v.len() {
+                if self.member[i] != Member::Out {
+                    continue;
+                }
+                let b = &self.bounds[i];
+                let (side, viol) = if self.v[i] > b.hi {
+                    (1.0, self.v[i] - b.hi)
+                } else if self.v[i] < b.lo {
+                    (-1.0, b.lo - self.v[i])
+                } else {
+                    continue;
+                };
+                let scaled = viol / (1.0 + b.bound(side).abs());
+                if scaled > self.settings.tol_primal && scaled > best {
+                    best = scaled;
+                    enter = Some((i, side));
+                }
+            }
+            let Some((p, side)) = enter else {
+                if polished {
+                    return SolveStatus::Solved;
+                }
+                // Clear the drift of the steps and look once more.
+                self.direct_solve(qp);
+                polished = true;
+                if self.fix_one() {
+                    polished = false;
+                    self.direct_solve(qp);
+                }
+                continue;
+            };
+            polished = false;
+            if let Err(status) = self.add(p, side, iters) {
+                return status;
+            }
+        }
+    }
+
+    /// Moves the multipliers until row `p` (violated on `side`) holds; see the module docs.
+    fn add(&mut self, p: usize, sp: f64, iters: &mut usize) -> Result<(), SolveStatus> {
+        let bp = self.bounds[p];
+        let mut mode_p = Mode::Hard;
+        let mut mu_p = 0.0;
+        loop {
+            if *iters >= self.settings.max_iterations {
+                return Err(SolveStatus::MaxIterations);
+            }
+            *iters += 1;
+            let len = self.ws.len;
+            let cond = &self.cond;
+            for t in 0..len {
+                self.col[t] = sp * self.ws.side[t] * cond.gram(self.ws.row[t], p);
+            }
+            let gpp = cond.gram(p, p);
+            self.ws.forward(&mut self.col);
+            let z_hard = gpp - condense::dot(&self.col[..len], &self.col[..len]);
+            let rho_p = bp.rho(mode_p);
+            let z = z_hard + rho_p;
+            self.dmu[..len].copy_from_slice(&self.col[..len]);
+            self.ws.backward(&mut self.dmu);
+            for t in 0..len {
+                self.dmu[t] = -self.dmu[t];
+            }
+            // dU = -(sp w_p + sum_t s_t dmu_t w_t) per unit increase of mu_p.
+            self.du.fill(0.0);
+            axpy(&mut self.du, -sp, cond.w_row(p));
+            for t in 0..len {
+                axpy(
+                    &mut self.du,
+                    -self.ws.side[t] * self.dmu[t],
+                    cond.w_row(self.ws.row[t]),
+                );
+            }
+            cond.eval(None, &self.du, &mut self.dx, &mut self.dv);
+            // Ratio test.
+            let r_p = self.viol(p, sp) - rho_p * if rho_p > 0.0 { mu_p - bp.l1 } else { 0.0 };
+            let dependent = (z_hard.is_nan() || z_hard <= 1e-12 * gpp) && rho_p == 0.0;
+            let mut step = if dependent {
+                f64::INFINITY
+            } else {
+                r_p.max(0.0) / z
+            };
+            let mut event = Event::Full;
+            if bp.soft() && mode_p == Mode::Hard && bp.l1 - mu_p < step {
+                step = (bp.l1 - mu_p).max(0.0);
+                event = Event::EnteringAtL1;
+            }
+            for t in 0..len {
+                let (mu, dm) = (self.ws.mu[t], self.dmu[t]);
+                let b = &self.bounds[self.ws.row[t]];
+                let cand = match self.ws.mode[t] {
+                    Mode::Hard if dm < 0.0 => Some((mu / -dm, Event::Leave(t))),
+                    Mode::Hard if dm > 0.0 && b.soft() => {
+                        Some(((b.l1 - mu) / dm, Event::ToPenalty(t)))
+                    }
+                    Mode::Elastic if dm < 0.0 => Some(((mu - b.l1) / -dm, Event::ToHard(t))),
+                    _ => None,
+                };
+                if let Some((s, e)) = cand {
+                    let s = s.max(0.0);
+                    if s < step {
+                        step = s;
+                        event = e;
+                    }
+                }
+            }
+            for (c, &(r, s)) in self.capped.iter().enumerate() {
+                let rate = s * self.dv[r];
+                if rate < 0.0 {
+                    let st = (self.viol(r, s) / -rate).max(0.0);
+                    if st < step {
+                        step = st;
+                        event = Event::Uncap(c);
+                    }
+                }
+            }
+            if !step.is_finite() {
+                return Err(SolveStatus::PrimalInfeasible);
+            }
+            // Take the step.
+            for t in 0..len {
+                self.ws.mu[t] += step * self.dmu[t];
+            }
+            mu_p += step;
+            axpy(&mut self.u, step, &self.du);
+            for (v, dv) in self.v.iter_mut().zip(&self.dv) {
+                *v += step * dv;
+            }
+            for (x, dx) in self.x.iter_mut().zip(&self.dx) {
+                *x += step * dx;
+            }
+            let ok = match event {
+                Event::Full => {
+                    let cond = &self.cond;
+                    let ok = self
+                        .ws
+                        .push(p, sp, mode_p, mu_p, rho_p, |q| cond.gram(q, p));
+                    self.member[p] = Member::Working;
+                    if !ok {
+                        return Err(SolveStatus::NumericalError);
+                    }
+                    return Ok(());
+                }
+                Event::EnteringAtL1 => {
+                    mu_p = bp.l1;
+                    if bp.l2 > 0.0 {
+                        mode_p = Mode::Elastic;
+                        true
+                    } else {
+                        self.member[p] = Member::Capped;
+                        self.capped.push((p, sp));
+                        return Ok(());
+                    }
+                }
+                Event::Leave(t) => {
+                    self.member[self.ws.row[t]] = Member::Out;
+                    self.ws.remove(t)
+                }
+                Event::ToPenalty(t) => {
+                    let r = self.ws.row[t];
+                    let b = self.bounds[r];
+                    self.ws.mu[t] = b.l1;
+                    if b.l2 > 0.0 {
+                        self.ws.set_mode(t, Mode::Elastic, b.rho(Mode::Elastic))
+                    } else {
+                        let s = self.ws.side[t];
+                        self.member[r] = Member::Capped;
+                        self.capped.push((r, s));
+                        self.ws.remove(t)
+                    }
+                }
+                Event::ToHard(t) => {
+                    self.ws.mu[t] = self.bounds[self.ws.row[t]].l1;
+                    self.ws.set_mode(t, Mode::Hard, 0.0)
+                }
+                Event::Uncap(c) => {
+                    let (r, s) = self.capped.swap_remove(c);
+                    let l1 = self.bounds[r].l1;
+                    let cond = &self.cond;
+                    let ok = self.ws.push(r, s, Mode::Hard, l1, 0.0, |q| cond.gram(q, r));
+                    self.member[r] = if ok { Member::Working } else { Member::Out };
+                    ok
+                }
+            };
+            if !ok {
+                return Err(SolveStatus::NumericalError);
+            }
+        }
+    }
+
+    /// Writes `x`, `u`, the costates and the statistics.
+    fn write_solution(&mut self, qp: &OcpQp, sol: &mut OcpQpSol, info: &mut SolveInfo) {
+        let (n, nx, nu) = (self.dims.n, self.dims.nx, self.dims.nu);
+        self.cond.eval(Some(qp), &self.u, &mut self.x, &mut self.v);
+        self.mult.fill(0.0);
+        for t in 0..self.ws.len {
+            self.mult[self.ws.row[t]] = self.ws.side[t] * self.ws.mu[t];
+        }
+        for &(r, s) in &self.capped {
+            self.mult[r] = s * self.bounds[r].l1;
+        }
+        self.cond.adjoint(
+            Some(qp),
+            Some(&self.mult),
+            &self.x,
+            &self.u,
+            &mut self.du,
+            Some(&mut self.pi),
+            &mut self.buf.lam,
+        );
+        info.res_stationarity = self.du.iter().fold(0.0, |m, g| m.max(g.abs()));
+        let mut res_ineq: f64 = 0.0;
+        for (i, b) in self.bounds.iter().enumerate() {
+            if !b.soft() {
+                res_ineq = res_ineq.max(b.lo - self.v[i]).max(self.v[i] - b.hi);
+            }
+        }
+        info.res_inequality = res_ineq;
+        for k in 0..=n {
+            sol.x[k]
+                .as_mut_slice()
+                .copy_from_slice(&self.x[k * nx..(k + 1) * nx]);
+        }
+        for k in 0..n {
+            sol.u[k]
+                .as_mut_slice()
+                .copy_from_slice(&self.u[k * nu..(k + 1) * nu]);
+            sol.pi[k]
+                .as_mut_slice()
+                .copy_from_slice(&self.pi[k * nx..(k + 1) * nx]);
+        }
+        info.objective = qp.objective(&sol.x, &sol.u);
+    }
+}
+
+/// `y += a x`.
+#[inline]
+fn axpy(y: &mut [f64], a: f64, x: &[f64]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += a * xi;
+    }
+}

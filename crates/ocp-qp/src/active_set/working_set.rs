@@ -1,0 +1,220 @@
+//! The working set of the dual active-set method and the Cholesky factor of its (signed,
+//! regularised) Gram matrix `K = S G_WW S + diag(rho)`, kept up to date row by row: appending
+//! a row costs `O(len^2)`, removing row `p` or changing its `rho` refactors rows `p..` only.
+
+use super::condense::dot;
+use alloc::vec;
+use alloc::vec::Vec;
+
+/// How a working row holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Mode {
+    /// Held with equality (`viol = 0`); a soft row while its multiplier is below `l1`.
+    Hard,
+    /// A soft row with `l2 > 0` past its exact-penalty threshold: `viol = (mu - l1) / l2`.
+    Elastic,
+}
+
+/// Working rows with sides, modes, multipliers and the factor of `K`.
+#[derive(Debug, Clone)]
+pub(crate) struct WorkingSet {
+    cap: usize,
+    /// Number of working rows.
+    pub len: usize,
+    /// Row index of each entry.
+    pub row: Vec<usize>,
+    /// Side of each entry: `+1` upper bound, `-1` lower bound.
+    pub side: Vec<f64>,
+    /// Mode of each entry.
+    pub mode: Vec<Mode>,
+    /// Multiplier magnitude `mu >= 0` of each entry.
+    pub mu: Vec<f64>,
+    /// Diagonal term `rho` (`1 / l2` for elastic entries, else 0).
+    rho: Vec<f64>,
+    /// `K` (lower triangle, row-major with stride `cap`).
+    k: Vec<f64>,
+    /// Its Cholesky factor.
+    l: Vec<f64>,
+}
+
+impl WorkingSet {
+    /// Room for `cap` entries.
+    pub fn new(cap: usize) -> Self {
+        Self {
+            cap,
+            len: 0,
+            row: vec![0; cap],
+            side: vec![0.0; cap],
+            mode: vec![Mode::Hard; cap],
+            mu: vec![0.0; cap],
+            rho: vec![0.0; cap],
+            k: vec![0.0; cap * cap],
+            l: vec![0.0; cap * cap],
+        }
+    }
+
+    /// Empties the set.
+    pub fn clear(&mut self) {
+        self.len = 0;
+    }
+
+    /// Appends an entry; `gram(row_t)` gives `G(row_t, row)` for the rows already in and for
+    /// `row` itself. Returns `false` (and leaves the set unchanged) if the row is linearly
+    /// dependent on the hard entries (its pivot vanishes) or there is no room.
+    pub fn push(
+        &mut self,
+        row: usize,
+        side: f64,
+        mode: Mode,
+        mu: f64,
+        rho: f64,
+        gram: impl Fn(usize) -> f64,
+    ) -> bool {
+        let p = self.len;
+        if p == self.cap {
+            return false;
+        }
+        let c = self.cap;
+        for t in 0..p {
+            self.k[p * c + t] = side * self.side[t] * gram(self.row[t]);
+        }
+        self.k[p * c + p] = gram(row) + rho;
+        self.row[p] = row;
+        self.side[p] = side;
+        self.mode[p] = mode;
+        self.mu[p] = mu;
+        self.rho[p] = rho;
+        self.len += 1;
+        if self.factor_from(p) {
+            true
+        } else {
+            self.len -= 1;
+            false
+        }
+    }
+
+    /// Removes entry `p` (later entries move up one place).
+    pub fn remove(&mut self, p: usize) -> bool {
+        let c = self.cap;
+        for i in p..self.len - 1 {
+            for j in 0..p {
+                self.k[i * c + j] = self.k[(i + 1) * c + j];
+            }
+            for j in p..=i {
+                self.k[i * c + j] = self.k[(i + 1) * c + j + 1];
+            }
+            self.row[i] = self.row[i + 1];
+            self.side[i] = self.side[i + 1];
+            self.mode[i] = self.mode[i + 1];
+            self.mu[i] = self.mu[i + 1];
+            self.rho[i] = self.rho[i + 1];
+        }
+        self.len -= 1;
+        self.factor_from(p)
+    }
+
+    /// Changes the mode (and so `rho`) of entry `p`.
+    pub fn set_mode(&mut self, p: usize, mode: Mode, rho: f64) -> bool {
+        let c = self.cap;
+        self.k[p * c + p] += rho - self.rho[p];
+        self.rho[p] = rho;
+        self.mode[p] = mode;
+        self.factor_from(p)
+    }
+
+    /// Row-wise Cholesky of rows `p..len` (rows before `p` are unchanged). `false` if a pivot
+    /// is not clearly positive.
+    fn factor_from(&mut self, p: usize) -> bool {
+        let c = self.cap;
+        for i in p..self.len {
+            for j in 0..i {
+                let s =
+                    self.k[i * c + j] - dot(&self.l[i * c..i * c + j], &self.l[j * c..j * c + j]);
+                self.l[i * c + j] = s / self.l[j * c + j];
+            }
+            let d = self.k[i * c + i] - dot(&self.l[i * c..i * c + i], &self.l[i * c..i * c + i]);
+            if d.is_nan() || d <= 1e-12 * self.k[i * c + i].abs() {
+                return false;
+            }
+            self.l[i * c + i] = libm::sqrt(d);
+        }
+        true
+    }
+
+    /// Solves `L y = b` in place (first `len` entries).
+    pub fn forward(&self, b: &mut [f64]) {
+        let c = self.cap;
+        for i in 0..self.len {
+            b[i] = (b[i] - dot(&self.l[i * c..i * c + i], &b[..i])) / self.l[i * c + i];
+        }
+    }
+
+    /// Solves `L' y = b` in place (first `len` entries).
+    pub fn backward(&self, b: &mut [f64]) {
+        let c = self.cap;
+        for i in (0..self.len).rev() {
+            let bi = b[i] / self.l[i * c + i];
+            b[i] = bi;
+            for t in 0..i {
+                b[t] -= self.l[i * c + t] * bi;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Gram of a few vectors in R^3 (the third dependent on the first two).
+    fn g(i: usize, j: usize) -> f64 {
+        let v = [
+            [1.0, 0.0, 0.5],
+            [0.2, 1.0, 0.0],
+            [1.2, 1.0, 0.5],
+            [0.0, 0.3, 2.0],
+        ];
+        dot(&v[i], &v[j])
+    }
+
+    fn solve(ws: &WorkingSet, b: &[f64]) -> Vec<f64> {
+        let mut y = b.to_vec();
+        ws.forward(&mut y);
+        ws.backward(&mut y);
+        y
+    }
+
+    #[test]
+    fn push_remove_and_modes_keep_the_factor() {
+        let mut ws = WorkingSet::new(4);
+        assert!(ws.push(0, 1.0, Mode::Hard, 0.0, 0.0, |r| g(r, 0)));
+        assert!(ws.push(1, -1.0, Mode::Hard, 0.0, 0.0, |r| g(r, 1)));
+        // Dependent on the two hard rows: refused.
+        assert!(!ws.push(2, 1.0, Mode::Hard, 0.0, 0.0, |r| g(r, 2)));
+        assert_eq!(ws.len, 2);
+        // With a regularising rho it is accepted.
+        assert!(ws.push(2, 1.0, Mode::Elastic, 0.0, 0.5, |r| g(r, 2)));
+        assert!(ws.push(3, 1.0, Mode::Hard, 0.0, 0.0, |r| g(r, 3)));
+        let check = |ws: &WorkingSet| {
+            let n = ws.len;
+            let kmat = |a: usize, b: usize| {
+                let v = ws.side[a] * ws.side[b] * g(ws.row[a], ws.row[b]);
+                v + if a == b { ws.rho[a] } else { 0.0 }
+            };
+            let b: Vec<f64> = (0..n).map(|i| 1.0 + i as f64).collect();
+            let y = solve(ws, &b);
+            for a in 0..n {
+                let r: f64 = (0..n).map(|c| kmat(a, c) * y[c]).sum::<f64>() - b[a];
+                assert!(r.abs() < 1e-12, "residual {r}");
+            }
+        };
+        check(&ws);
+        assert!(ws.set_mode(2, Mode::Elastic, 2.0));
+        check(&ws);
+        assert!(ws.remove(1));
+        assert_eq!(&ws.row[..3], &[0, 2, 3]);
+        check(&ws);
+        assert!(ws.remove(0));
+        check(&ws);
+    }
+}

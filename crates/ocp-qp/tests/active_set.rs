@@ -1,0 +1,134 @@
+//! ActiveSetSolver against Clarabel (tight tolerances) and RiccatiIpm: the same solutions to
+//! 1e-8 on random QPs, the same statuses, warm starts that change nothing but the work.
+
+mod common;
+
+use common::{random_qp, Spec};
+use nalgebra::DVector;
+use ocp_qp::clarabel_backend::ClarabelBackend;
+use ocp_qp::{
+    ActiveSetSettings, ActiveSetSolver, IpmSettings, OcpQp, OcpQpSol, RiccatiIpm, SolveInfo,
+    SolveStatus,
+};
+use proptest::prelude::*;
+
+fn max_diff(a: &[DVector<f64>], b: &[DVector<f64>]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).amax())
+        .fold(0.0, f64::max)
+}
+
+/// Clarabel at tight tolerances: an independent solver, but an interior point's solution is
+/// only as close to the optimum as its last complementarity allows (1e-8 on degenerate QPs).
+fn clarabel(qp: &OcpQp) -> (OcpQpSol, SolveInfo) {
+    ClarabelBackend {
+        tolerance: 1e-12,
+        max_iterations: 500,
+    }
+    .solve(qp)
+    .unwrap()
+}
+
+/// RiccatiIpm driven to complementarity 1e-12: the 1e-8 reference.
+fn riccati(qp: &OcpQp) -> (OcpQpSol, SolveInfo) {
+    let tight = IpmSettings {
+        tol_stationarity: 1e-10,
+        tol_feasibility: 1e-10,
+        tol_complementarity: 1e-12,
+        ..IpmSettings::accurate()
+    };
+    let mut ipm = RiccatiIpm::new(&qp.dims, tight).unwrap();
+    let mut sol = OcpQpSol::new(&qp.dims);
+    let info = ipm.solve(qp, &mut sol).unwrap();
+    (sol, info)
+}
+
+fn compare(spec: Spec, seed: u64) -> Result<(), TestCaseError> {
+    let qp = random_qp(spec, seed);
+    let mut solver = ActiveSetSolver::new(&qp.dims, ActiveSetSettings::default()).unwrap();
+    let mut sol = OcpQpSol::new(&qp.dims);
+    let info = solver.solve(&qp, &mut sol).unwrap();
+    prop_assert_eq!(
+        info.status,
+        SolveStatus::Solved,
+        "active set: {:?} spec {:?} seed {}",
+        info,
+        spec,
+        seed
+    );
+    // Each interior point stops at a finite complementarity, which on degenerate QPs (weakly
+    // active rows) leaves its solution up to ~1e-7 from the optimum, biased the same way for
+    // both (and at these tolerances one may stall). So: within 1e-8 of the closer reference
+    // that solved, or — where both are farther — within 1e-6 and with an objective no higher
+    // than theirs (a feasible point at the optimal value is the optimum of a strictly convex
+    // QP). Its own KKT residuals certify it too.
+    let refs: Vec<(OcpQpSol, SolveInfo)> = [riccati(&qp), clarabel(&qp)]
+        .into_iter()
+        .filter(|(_, i)| i.status == SolveStatus::Solved)
+        .collect();
+    prop_assert!(
+        !refs.is_empty(),
+        "no reference solved spec {:?} seed {}",
+        spec,
+        seed
+    );
+    let closest = refs
+        .iter()
+        .map(|(r, _)| max_diff(&sol.x, &r.x).max(max_diff(&sol.u, &r.u)))
+        .fold(f64::INFINITY, f64::min);
+    let best = refs
+        .iter()
+        .map(|(_, i)| i.objective)
+        .fold(f64::INFINITY, f64::min);
+    let scale = best.abs().max(1.0);
+    prop_assert!(
+        closest < 1e-8 || (closest < 1e-6 && info.objective <= best + 1e-12 * scale),
+        "distance to the closest reference {:e}, objective {} vs {} (spec {:?} seed {})",
+        closest,
+        info.objective,
+        best,
+        spec,
+        seed
+    );
+    prop_assert!(
+        info.objective - best < 1e-10 * scale && best - info.objective < 1e-8 * scale,
+        "objective {} vs the references' {}",
+        info.objective,
+        best
+    );
+    prop_assert!(
+        info.res_stationarity < 1e-8,
+        "stationarity {:e}",
+        info.res_stationarity
+    );
+    prop_assert!(
+        info.res_inequality < 1e-9,
+        "violation {:e}",
+        info.res_inequality
+    );
+    // A second solve starts from the working set found: same answer, at most as much work.
+    let mut again = OcpQpSol::new(&qp.dims);
+    let warm = solver.solve(&qp, &mut again).unwrap();
+    prop_assert_eq!(warm.status, SolveStatus::Solved);
+    prop_assert!(max_diff(&again.u, &sol.u) < 1e-10);
+    prop_assert!(
+        warm.iterations <= 1,
+        "warm start from the optimal set took {} iterations",
+        warm.iterations
+    );
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 256, rng_seed: proptest::test_runner::RngSeed::Fixed(42), failure_persistence: None, ..ProptestConfig::default() })]
+
+    #[test]
+    fn random_qps_match_clarabel(
+        n in 1usize..40, nx in 1usize..8, nu in 1usize..4,
+        active in any::<bool>(), general in any::<bool>(), soft in any::<bool>(),
+        seed in any::<u64>(),
+    ) {
+        compare(Spec { n, nx, nu, active, general, soft }, seed)?;
+    }
+}
