@@ -14,7 +14,9 @@ mod sequence;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use ocp_qp::clarabel_backend::ClarabelBackend;
-use ocp_qp::{IpmSettings, OcpQp, OcpQpSol, RiccatiIpm, SolveStatus};
+use ocp_qp::{
+    ActiveSetSettings, ActiveSetSolver, IpmSettings, OcpQp, OcpQpSol, RiccatiIpm, SolveStatus,
+};
 use sequence::{closed_loop, Kind};
 use std::time::Instant;
 
@@ -70,7 +72,39 @@ fn report(name: &str, qps: &[OcpQp]) {
         w[3],
         percentiles(it_w)[0]
     );
+    // The active-set solver as an MPC runs it: the working set shifted one stage between
+    // solves (the matrices never change here, so it condenses once, before the first solve).
+    let mut aset = ActiveSetSolver::new(&qps[0].dims, ActiveSetSettings::default()).unwrap();
+    let start = Instant::now();
+    aset.prepare(&qps[0]).unwrap();
+    let t_prep = start.elapsed().as_secs_f64() * 1e6;
+    let mut asol = OcpQpSol::new(&qps[0].dims);
+    let (mut t_a, mut it_a, mut act) = (Vec::new(), Vec::new(), Vec::new());
+    for qp in qps {
+        aset.shift();
+        let start = Instant::now();
+        let info = aset.solve(qp, &mut asol).unwrap();
+        t_a.push(start.elapsed().as_secs_f64() * 1e6);
+        it_a.push(info.iterations as f64);
+        act.push(aset.active_rows() as f64);
+        assert_eq!(
+            info.status,
+            SolveStatus::Solved,
+            "{name} (active set): {info:?}"
+        );
+    }
+    let a = percentiles(t_a);
+    let ia = percentiles(it_a);
+    eprintln!(
+        "{name}: active-set median {:.2} p90 {:.2} p99 {:.2} max {:.2} us (iterations median {} p99 {} max {}; active rows median {} max {}) | prepare {:.1} us",
+        a[0], a[1], a[2], a[3], ia[0], ia[2], ia[3], percentiles(act.clone())[0], percentiles(act)[3], t_prep
+    );
     let (r, c) = (percentiles(t_r), percentiles(t_c));
+    eprintln!(
+        "{name}: ratio of medians clarabel / active-set {:.0}x, riccati / active-set {:.0}x",
+        c[0] / a[0],
+        r[0] / a[0]
+    );
     eprintln!(
         "{name}: riccati median {:.1} p90 {:.1} p99 {:.1} max {:.1} us ({} it) | clarabel median {:.1} p90 {:.1} p99 {:.1} max {:.1} us ({} it) | ratio of medians {:.1}x",
         r[0], r[1], r[2], r[3], percentiles(it_r)[0], c[0], c[1], c[2], c[3], percentiles(it_c)[0], c[0] / r[0]

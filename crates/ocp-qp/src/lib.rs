@@ -1,7 +1,9 @@
 //! # ocp-qp
 //!
 //! Optimal-control quadratic programs (the paper's eq. 7-10 in general form): problem types
-//! ([`OcpDims`], [`OcpQp`], [`OcpQpSol`]), the structure-exploiting [`RiccatiIpm`], a
+//! ([`OcpDims`], [`OcpQp`], [`OcpQpSol`]), the dual active-set [`ActiveSetSolver`] (fastest
+//! on small, warm-started MPC problems), the structure-exploiting [`RiccatiIpm`] (robust,
+//! linear in the horizon), one [`OcpSolver`] interface with a run-time [`Backend`] choice, a
 //! [`ClarabelBackend`](crate::clarabel_backend::ClarabelBackend) for validation (feature
 //! `clarabel`), and the `ocp-qp-json/1` file format (feature `json`). Knows nothing about wrists.
 //!
@@ -22,6 +24,7 @@ pub mod json;
 mod problem;
 mod settings;
 mod solution;
+mod solver;
 
 pub use active_set::{ActiveSetSettings, ActiveSetSolver};
 pub use error::OcpError;
@@ -29,3 +32,4 @@ pub use ipm::RiccatiIpm;
 pub use problem::{OcpDims, OcpQp, SoftPenalty, Stage};
 pub use settings::IpmSettings;
 pub use solution::{OcpQpSol, SolveInfo, SolveStatus};
+pub use solver::{Backend, OcpSolver, SolverKind};

@@ -304,16 +304,71 @@ impl OcpQp {
         Ok(())
     }
 
+    /// Overwrites this QP's data with `other`'s in place, without allocating (dimensions must
+    /// be equal): how a caller that owns one QP updates it from another.
+    pub fn copy_from(&mut self, other: &OcpQp) -> Result<(), OcpError> {
+        if self.dims != other.dims || self.stages.len() != other.stages.len() {
+            return Err(OcpError::DimsMismatch);
+        }
+        self.x0.copy_from(&other.x0);
+        for (d, s) in self.stages.iter_mut().zip(&other.stages) {
+            for (dm, sm) in [
+                (&mut d.a, &s.a),
+                (&mut d.b, &s.b),
+                (&mut d.q_mat, &s.q_mat),
+                (&mut d.s_mat, &s.s_mat),
+                (&mut d.r_mat, &s.r_mat),
+                (&mut d.cg, &s.cg),
+                (&mut d.dg, &s.dg),
+            ] {
+                if dm.shape() != sm.shape() {
+                    return Err(OcpError::DimsMismatch);
+                }
+                dm.copy_from(sm);
+            }
+            for (dv, sv) in [
+                (&mut d.c, &s.c),
+                (&mut d.q, &s.q),
+                (&mut d.r, &s.r),
+                (&mut d.lbu, &s.lbu),
+                (&mut d.ubu, &s.ubu),
+                (&mut d.lbx, &s.lbx),
+                (&mut d.ubx, &s.ubx),
+                (&mut d.lg, &s.lg),
+                (&mut d.ug, &s.ug),
+            ] {
+                if dv.len() != sv.len() {
+                    return Err(OcpError::DimsMismatch);
+                }
+                dv.copy_from(sv);
+            }
+            if d.soft.len() != s.soft.len() {
+                return Err(OcpError::DimsMismatch);
+            }
+            d.soft.copy_from_slice(&s.soft);
+        }
+        Ok(())
+    }
+
     /// The objective at a trajectory (`x`: N + 1 states, `u`: N inputs), including the soft
-    /// penalties of any bound violation.
+    /// penalties of any bound violation. Allocates nothing.
     pub fn objective(&self, x: &[DVector<f64>], u: &[DVector<f64>]) -> f64 {
+        // 1/2 v'M w + m'v with M, m of matching shapes, without temporaries.
+        fn quad(m: &DMatrix<f64>, v: &DVector<f64>, w: &DVector<f64>) -> f64 {
+            let mut s = 0.0;
+            for j in 0..m.ncols() {
+                let col: f64 = (0..m.nrows()).map(|i| v[i] * m[(i, j)]).sum();
+                s += col * w[j];
+            }
+            s
+        }
         let mut j = 0.0;
         for (k, st) in self.stages.iter().enumerate() {
             let xk = &x[k];
-            j += 0.5 * xk.dot(&(&st.q_mat * xk)) + st.q.dot(xk);
+            j += 0.5 * quad(&st.q_mat, xk, xk) + st.q.dot(xk);
             if k < self.dims.n {
                 let uk = &u[k];
-                j += uk.dot(&(&st.s_mat * xk)) + 0.5 * uk.dot(&(&st.r_mat * uk)) + st.r.dot(uk);
+                j += quad(&st.s_mat, uk, xk) + 0.5 * quad(&st.r_mat, uk, uk) + st.r.dot(uk);
             }
             if k > 0 {
                 for (i, p) in st.soft.iter().enumerate() {

@@ -1,4 +1,5 @@
-//! `RiccatiIpm::solve` allocates nothing: counted by a global allocator.
+//! `RiccatiIpm::solve` and `ActiveSetSolver::{prepare, solve}` allocate nothing: counted by a
+//! global allocator.
 // A global allocator must implement the unsafe `GlobalAlloc` trait; it only forwards to the
 // system allocator and counts.
 #![allow(unsafe_code)]
@@ -6,7 +7,7 @@
 mod common;
 
 use common::{random_qp, Spec};
-use ocp_qp::{IpmSettings, OcpQpSol, RiccatiIpm, SolveStatus};
+use ocp_qp::{ActiveSetSettings, ActiveSetSolver, IpmSettings, OcpQpSol, RiccatiIpm, SolveStatus};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
@@ -96,4 +97,39 @@ fn solve_allocates_nothing() {
         ipm.solve(&qp, &mut sol).unwrap();
         assert_eq!(allocations() - before, 0);
     }
+}
+
+#[test]
+fn active_set_prepare_and_solve_allocate_nothing() {
+    let spec = Spec {
+        n: 20,
+        nx: 4,
+        nu: 2,
+        active: true,
+        general: true,
+        soft: true,
+    };
+    let qp = random_qp(spec, 5);
+    let mut solver = ActiveSetSolver::new(&qp.dims, ActiveSetSettings::default()).unwrap();
+    let mut sol = OcpQpSol::new(&qp.dims);
+    let before = allocations();
+    solver.prepare(&qp).unwrap();
+    let info = solver.solve(&qp, &mut sol).unwrap();
+    assert_eq!(allocations() - before, 0, "prepare + cold solve allocated");
+    assert_eq!(info.status, SolveStatus::Solved);
+    assert!(
+        info.iterations > 3,
+        "the test must exercise real iterations"
+    );
+    // Warm-started, shifted, and with new vectors (a changed cost keeps it feasible): still
+    // nothing.
+    let mut shifted = qp.clone();
+    for st in shifted.stages.iter_mut() {
+        st.q *= 1.2;
+    }
+    let before = allocations();
+    solver.shift();
+    let info = solver.solve_prepared(&shifted, &mut sol).unwrap();
+    assert_eq!(allocations() - before, 0, "warm solve allocated");
+    assert_eq!(info.status, SolveStatus::Solved);
 }

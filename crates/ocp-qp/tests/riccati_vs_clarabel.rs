@@ -5,7 +5,10 @@ mod common;
 use common::{random_qp, Spec};
 use nalgebra::{DMatrix, DVector};
 use ocp_qp::clarabel_backend::ClarabelBackend;
-use ocp_qp::{IpmSettings, OcpQpSol, RiccatiIpm, SolveStatus};
+use ocp_qp::{
+    ActiveSetSettings, Backend, IpmSettings, OcpQpSol, OcpSolver, RiccatiIpm, SolveStatus,
+    SolverKind,
+};
 use proptest::prelude::*;
 
 fn max_diff(a: &[DVector<f64>], b: &[DVector<f64>]) -> f64 {
@@ -176,7 +179,7 @@ fn unconstrained_case_matches_a_dense_kkt_solve() {
 }
 
 #[test]
-fn infeasible_qp_is_reported_by_both_solvers() {
+fn infeasible_qp_is_reported_by_every_solver() {
     // u_0 in [1, 2] but the dynamics force x_1 = u_0 while x_1 <= 0.
     let spec = Spec {
         n: 3,
@@ -203,8 +206,20 @@ fn infeasible_qp_is_reported_by_both_solvers() {
     qp.stages[1].ubx[0] = 0.0;
     let (_, cl) = ClarabelBackend::default().solve(&qp).unwrap();
     assert_eq!(cl.status, SolveStatus::PrimalInfeasible);
-    let mut ipm = RiccatiIpm::new(&qp.dims, IpmSettings::default()).unwrap();
-    let mut sol = OcpQpSol::new(&qp.dims);
-    let info = ipm.solve(&qp, &mut sol).unwrap();
-    assert_eq!(info.status, SolveStatus::PrimalInfeasible, "{info:?}");
+    for kind in [SolverKind::Riccati, SolverKind::ActiveSet] {
+        let mut solver = Backend::new(
+            kind,
+            &qp.dims,
+            IpmSettings::default(),
+            ActiveSetSettings::default(),
+        )
+        .unwrap();
+        let mut sol = OcpQpSol::new(&qp.dims);
+        let info = solver.solve(&qp, &mut sol).unwrap();
+        assert_eq!(
+            info.status,
+            SolveStatus::PrimalInfeasible,
+            "{kind:?}: {info:?}"
+        );
+    }
 }

@@ -49,3 +49,68 @@ fn both_sequences_solve_and_agree_with_clarabel() {
         }
     }
 }
+
+#[test]
+fn active_set_follows_both_sequences_exactly_and_its_capped_mode_never_lies() {
+    use ocp_qp::{ActiveSetSettings, ActiveSetSolver};
+    for kind in [Kind::Tracking, Kind::Saturating] {
+        let qps = closed_loop(kind, 20, 300, 2026);
+        let mut aset = ActiveSetSolver::new(&qps[0].dims, ActiveSetSettings::default()).unwrap();
+        let capped_settings = ActiveSetSettings {
+            max_iterations: 3,
+            ..ActiveSetSettings::default()
+        };
+        let mut capped = ActiveSetSolver::new(&qps[0].dims, capped_settings).unwrap();
+        let mut ipm = RiccatiIpm::new(&qps[0].dims, IpmSettings::accurate()).unwrap();
+        let (mut sol, mut csol, mut rsol) = (
+            OcpQpSol::new(&qps[0].dims),
+            OcpQpSol::new(&qps[0].dims),
+            OcpQpSol::new(&qps[0].dims),
+        );
+        let (mut worst, mut capped_hits) = (0, 0);
+        for (k, qp) in qps.iter().enumerate() {
+            aset.shift();
+            let info = aset.solve(qp, &mut sol).unwrap();
+            assert_eq!(
+                info.status,
+                SolveStatus::Solved,
+                "{kind:?} QP {k}: {info:?}"
+            );
+            worst = worst.max(info.iterations);
+            capped.shift();
+            let ci = capped.solve(qp, &mut csol).unwrap();
+            if k % 10 == 0 {
+                let ri = ipm.solve(qp, &mut rsol).unwrap();
+                assert_eq!(ri.status, SolveStatus::Solved);
+                let du = (&sol.u[0] - &rsol.u[0]).amax();
+                // Where the interior point stopped short of the optimum (degenerate rows), the
+                // exact solution has the lower objective.
+                let lower = info.objective <= ri.objective + 1e-12 * ri.objective.abs();
+                assert!(
+                    du < 1e-6 || (du < 1e-4 && lower),
+                    "{kind:?} QP {k}: u0 differs from riccati by {du:e} (objectives {} vs {})",
+                    info.objective,
+                    ri.objective
+                );
+            }
+            match ci.status {
+                SolveStatus::Solved => {
+                    let du = (&csol.u[0] - &sol.u[0]).amax();
+                    assert!(
+                        du < 1e-9,
+                        "{kind:?} QP {k}: capped 'solved' differs by {du:e}"
+                    );
+                }
+                SolveStatus::MaxIterations => {
+                    assert!(ci.iterations == 3);
+                    capped_hits += 1;
+                }
+                other => panic!("{kind:?} QP {k}: capped solve {other:?}"),
+            }
+        }
+        eprintln!("{kind:?}: worst-case iterations {worst}, capped at 3: {capped_hits} of 300 hit the cap");
+        if kind == Kind::Saturating {
+            assert!(capped_hits > 0, "the cap must be exercised");
+        }
+    }
+}

@@ -63,8 +63,12 @@ pub(crate) struct Condensed {
     rm: Vec<f64>,
     cg: Vec<f64>,
     dg: Vec<f64>,
-    /// Cholesky factor of H (lower, nv x nv).
+    /// Every matrix entry of the prepared QP in nalgebra's order (for `matches`).
+    fingerprint: Vec<f64>,
+    /// Cholesky factor of H (lower, nv x nv) and its transpose (upper), both row-major so that
+    /// both triangular solves run over contiguous rows.
     l: Vec<f64>,
+    lt: Vec<f64>,
     /// Condensed rows `a_i` (m x nv).
     pub ac: Vec<f64>,
     /// `w_i = H^-1 a_i` (m x nv).
@@ -115,6 +119,8 @@ impl Condensed {
         }
         let m = rows.len();
         let gtot = goff[n + 1];
+        let fingerprint_len =
+            n * (2 * nx * nx + 2 * nx * nu + nu * nu) + nx * nx + gtot * nx + goff[n] * nu;
         Self {
             n,
             nx,
@@ -130,7 +136,9 @@ impl Condensed {
             rm: vec![0.0; n * nu * nu],
             cg: vec![0.0; gtot * nx],
             dg: vec![0.0; gtot * nu],
+            fingerprint: Vec::with_capacity(fingerprint_len),
             l: vec![0.0; nv * nv],
+            lt: vec![0.0; nv * nv],
             ac: vec![0.0; m * nv],
             w: vec![0.0; m * nv],
             prepared: None,
@@ -142,19 +150,44 @@ impl Condensed {
         self.rows.len()
     }
 
-    /// Visits every matrix entry of `qp` with the slot of its copy (row-major).
-    fn for_each_matrix<F: FnMut(&mut f64, f64) -> bool>(&mut self, qp: &OcpQp, mut f: F) -> bool {
+    /// The matrices of `qp` in the order `matches` compares them.
+    fn matrices(qp: &OcpQp) -> impl Iterator<Item = &[f64]> {
+        qp.stages.iter().flat_map(|st| {
+            [
+                &st.a, &st.b, &st.q_mat, &st.s_mat, &st.r_mat, &st.cg, &st.dg,
+            ]
+            .map(|m| m.as_slice())
+        })
+    }
+
+    /// Whether `qp`'s matrices are those of the last `prepare` (a comparison of contiguous
+    /// slices, `O(N (nx + nu)^2)`).
+    pub fn matches(&self, qp: &OcpQp) -> bool {
+        if self.prepared.is_none() {
+            return false;
+        }
+        let mut at = 0;
+        for m in Self::matrices(qp) {
+            if self.fingerprint.get(at..at + m.len()) != Some(m) {
+                return false;
+            }
+            at += m.len();
+        }
+        at == self.fingerprint.len()
+    }
+
+    /// Copies `qp`'s matrices into the row-major kernel storage and the fingerprint.
+    fn copy_matrices(&mut self, qp: &OcpQp) {
         let (n, nx, nu) = (self.n, self.nx, self.nu);
-        for (k, st) in qp.stages.iter().enumerate() {
-            let mut all = true;
-            let mut copy = |dst: &mut [f64], m: &nalgebra::DMatrix<f64>| {
-                let cols = m.ncols();
-                for i in 0..m.nrows() {
-                    for j in 0..cols {
-                        all &= f(&mut dst[i * cols + j], m[(i, j)]);
-                    }
+        fn copy(dst: &mut [f64], m: &nalgebra::DMatrix<f64>) {
+            let cols = m.ncols();
+            for i in 0..m.nrows() {
+                for j in 0..cols {
+                    dst[i * cols + j] = m[(i, j)];
                 }
-            };
+            }
+        }
+        for (k, st) in qp.stages.iter().enumerate() {
             copy(&mut self.qm[k * nx * nx..(k + 1) * nx * nx], &st.q_mat);
             if k < n {
                 copy(&mut self.a[k * nx * nx..(k + 1) * nx * nx], &st.a);
@@ -170,24 +203,16 @@ impl Condensed {
                 &mut self.cg[self.goff[k] * nx..self.goff[k + 1] * nx],
                 &st.cg,
             );
-            if !all {
-                return false;
-            }
         }
-        true
-    }
-
-    /// Whether `qp`'s matrices are those of the last `prepare`.
-    pub fn matches(&mut self, qp: &OcpQp) -> bool {
-        self.prepared.is_some() && self.for_each_matrix(qp, |slot, v| *slot == v)
+        self.fingerprint.clear();
+        for m in Self::matrices(qp) {
+            self.fingerprint.extend_from_slice(m);
+        }
     }
 
     /// Condenses `qp`'s matrices; returns whether `H` is positive definite.
     pub fn prepare(&mut self, qp: &OcpQp, buf: &mut Scratch) -> bool {
-        self.for_each_matrix(qp, |slot, v| {
-            *slot = v;
-            true
-        });
+        self.copy_matrices(qp);
         let (nv, m) = (self.nv, self.m());
         let mut h = core::mem::take(&mut self.l);
         // Column j of H and of the rows: the responses to the unit input e_j.
@@ -212,6 +237,11 @@ impl Condensed {
             }
         }
         let convex = cholesky(&mut h, nv);
+        for i in 0..nv {
+            for j in 0..=i {
+                self.lt[j * nv + i] = h[i * nv + j];
+            }
+        }
         self.l = h;
         for i in 0..m {
             let row = &self.ac[i * nv..(i + 1) * nv];
@@ -222,7 +252,7 @@ impl Condensed {
             if convex {
                 let w = &mut self.w[i * nv..(i + 1) * nv];
                 w.copy_from_slice(&self.ac[i * nv..(i + 1) * nv]);
-                chol_solve(&self.l, nv, w);
+                chol_solve(&self.l, &self.lt, nv, w);
             }
         }
         self.prepared = Some(convex);
@@ -231,21 +261,7 @@ impl Condensed {
 
     /// `L L' v = b` in place with the factor of `H`.
     pub fn solve_h(&self, b: &mut [f64]) {
-        chol_solve(&self.l, self.nv, b);
-    }
-
-    /// `a_i' v` over the nonzero range of row `i`.
-    #[inline]
-    pub fn row_dot(&self, i: usize, v: &[f64]) -> f64 {
-        let (s, e, nv) = (self.rows[i].start, self.rows[i].end, self.nv);
-        dot(&self.ac[i * nv + s..i * nv + e], &v[s..e])
-    }
-
-    /// `G_ij = a_i' H^-1 a_j`.
-    #[inline]
-    pub fn gram(&self, i: usize, j: usize) -> f64 {
-        let nv = self.nv;
-        self.row_dot(i, &self.w[j * nv..(j + 1) * nv])
+        chol_solve(&self.l, &self.lt, self.nv, b);
     }
 
     /// `w_i = H^-1 a_i`.
@@ -257,7 +273,24 @@ impl Condensed {
     /// The state trajectory `x` ((N+1) nx) and every row's value `vals` (m) for inputs `u`:
     /// with `qp` the affine map (from `x0`, with `c`), without it the linear part.
     pub fn eval(&self, qp: Option<&OcpQp>, u: &[f64], x: &mut [f64], vals: &mut [f64]) {
-        let (n, nx, nu) = (self.n, self.nx, self.nu);
+        match (self.nx, self.nu) {
+            (4, 2) => self.eval_sized::<4, 2>(qp, u, x, vals),
+            _ => self.eval_sized::<0, 0>(qp, u, x, vals),
+        }
+    }
+
+    /// `eval` with the loop lengths known at compile time when `NX, NU > 0` (the wrist MPC's
+    /// 4 and 2: unrolled kernels), read from `self` when 0.
+    fn eval_sized<const NX: usize, const NU: usize>(
+        &self,
+        qp: Option<&OcpQp>,
+        u: &[f64],
+        x: &mut [f64],
+        vals: &mut [f64],
+    ) {
+        let n = self.n;
+        let nx = if NX > 0 { NX } else { self.nx };
+        let nu = if NU > 0 { NU } else { self.nu };
         match qp {
             Some(qp) => x[..nx].copy_from_slice(qp.x0.as_slice()),
             None => x[..nx].fill(0.0),
@@ -310,10 +343,30 @@ impl Condensed {
         x: &[f64],
         u: &[f64],
         grad: &mut [f64],
+        pi: Option<&mut [f64]>,
+        scratch: &mut [f64],
+    ) {
+        match (self.nx, self.nu) {
+            (4, 2) => self.adjoint_sized::<4, 2>(qp, mult, x, u, grad, pi, scratch),
+            _ => self.adjoint_sized::<0, 0>(qp, mult, x, u, grad, pi, scratch),
+        }
+    }
+
+    /// `adjoint` with compile-time loop lengths (see `eval_sized`).
+    #[allow(clippy::too_many_arguments)]
+    fn adjoint_sized<const NX: usize, const NU: usize>(
+        &self,
+        qp: Option<&OcpQp>,
+        mult: Option<&[f64]>,
+        x: &[f64],
+        u: &[f64],
+        grad: &mut [f64],
         mut pi: Option<&mut [f64]>,
         scratch: &mut [f64],
     ) {
-        let (n, nx, nu) = (self.n, self.nx, self.nu);
+        let n = self.n;
+        let nx = if NX > 0 { NX } else { self.nx };
+        let nu = if NU > 0 { NU } else { self.nu };
         let (lam, nxt) = scratch.split_at_mut(nx);
         // dJ/dx_k + row terms, without the propagated costate (added by the caller).
         let local_x = |k: usize, out: &mut [f64]| {
@@ -462,17 +515,14 @@ fn cholesky(h: &mut [f64], n: usize) -> bool {
     true
 }
 
-/// Solves `L L' v = b` in place (`l` row-major lower, `n x n`).
-fn chol_solve(l: &[f64], n: usize, b: &mut [f64]) {
+/// Solves `L L' v = b` in place (`l` = L and `lt` = L', row-major, `n x n`).
+fn chol_solve(l: &[f64], lt: &[f64], n: usize, b: &mut [f64]) {
     for i in 0..n {
         let s = b[i] - dot(&l[i * n..i * n + i], &b[..i]);
         b[i] = s / l[i * n + i];
     }
     for i in (0..n).rev() {
-        let mut s = b[i];
-        for k in i + 1..n {
-            s -= l[k * n + i] * b[k];
-        }
-        b[i] = s / l[i * n + i];
+        let s = b[i] - dot(&lt[i * n + i + 1..(i + 1) * n], &b[i + 1..]);
+        b[i] = s / lt[i * n + i];
     }
 }

@@ -47,7 +47,7 @@ use crate::solution::{OcpQpSol, SolveInfo, SolveStatus};
 use alloc::vec;
 use alloc::vec::Vec;
 use condense::{Condensed, RowKind, Scratch};
-use working_set::{Mode, WorkingSet};
+use working_set::{Mode, WorkingSet, PUSH_PIVOT};
 
 /// Settings of [`ActiveSetSolver`]: a plain struct with documented defaults and `validate()`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -62,6 +62,10 @@ pub struct ActiveSetSettings {
     /// Start from the working set of the previous solve (default true; always safe: the start
     /// is made dual feasible first).
     pub warm_start: bool,
+    /// Also compute the costates `pi`, the stationarity residual and the objective (default
+    /// true). Off, those are NaN and a solve saves two passes over the horizon: for a
+    /// controller that only applies `u_0`.
+    pub full_solution: bool,
 }
 
 impl Default for ActiveSetSettings {
@@ -70,6 +74,7 @@ impl Default for ActiveSetSettings {
             tol_primal: 1e-10,
             max_iterations: 10_000,
             warm_start: true,
+            full_solution: true,
         }
     }
 }
@@ -169,11 +174,19 @@ pub struct ActiveSetSolver {
     /// Per working entry: Gram column of the entering row, then `dmu`.
     col: Vec<f64>,
     dmu: Vec<f64>,
+    /// Columns of the Gram matrix `G = A H^-1 A'` (m x m), computed when a row first enters
+    /// the working set after a `prepare` (one rollout each) and reused until the next.
+    gcol: Vec<f64>,
+    gvalid: Vec<bool>,
+    /// Violations of the capped rows during a step sequence.
+    cviol: Vec<f64>,
     /// Row multipliers (signed) and costates, for the solution.
     mult: Vec<f64>,
     pi: Vec<f64>,
     /// The working set to start the next solve from: (row, side, mode or capped).
     warm: Vec<(usize, f64, Option<Mode>)>,
+    /// Whether `u`, `x`, `v` come from a direct solve (no ratio-test step taken since).
+    exact: bool,
 }
 
 impl ActiveSetSolver {
@@ -208,9 +221,13 @@ impl ActiveSetSolver {
             dx: vec![0.0; (n + 1) * nx],
             col: vec![0.0; m],
             dmu: vec![0.0; m],
+            gcol: vec![0.0; m * m],
+            gvalid: vec![false; m],
+            cviol: vec![0.0; m],
             mult: vec![0.0; m],
             pi: vec![0.0; n * nx],
             warm: Vec::with_capacity(m),
+            exact: false,
             cond,
         })
     }
@@ -234,9 +251,45 @@ impl ActiveSetSolver {
             return Err(OcpError::DimsMismatch);
         }
         if !self.cond.matches(qp) {
-            self.cond.prepare(qp, &mut self.buf);
+            self.condense(qp);
         }
         Ok(())
+    }
+
+    fn condense(&mut self, qp: &OcpQp) {
+        self.cond.prepare(qp, &mut self.buf);
+        self.gvalid.fill(false);
+    }
+
+    /// Makes column `j` of the Gram matrix available: `G[:, j] = A w_j`, the rows' response
+    /// to `w_j` (a rollout, `O(N nx (nx + nu))`).
+    fn ensure_col(&mut self, j: usize) {
+        if !self.gvalid[j] {
+            let m = self.cond.m();
+            let w = &self.cond.w[j * self.cond.nv..(j + 1) * self.cond.nv];
+            self.cond
+                .eval(None, w, &mut self.dx, &mut self.gcol[j * m..(j + 1) * m]);
+            self.gvalid[j] = true;
+        }
+    }
+
+    /// `G_ij` (column `j` must be available).
+    #[inline]
+    fn g(&self, i: usize, j: usize) -> f64 {
+        self.gcol[j * self.cond.m() + i]
+    }
+
+    /// Appends row `r` to the working set (computing its Gram column first).
+    fn push(&mut self, r: usize, side: f64, mode: Mode, mu: f64) -> bool {
+        self.ensure_col(r);
+        let m = self.cond.m();
+        let col = &self.gcol[r * m..(r + 1) * m];
+        let rho = self.bounds[r].rho(mode);
+        let ok = self.ws.push(r, side, mode, mu, rho, |q| col[q]);
+        if ok {
+            self.member[r] = Member::Working;
+        }
+        ok
     }
 
     /// The working set kept for the next warm start, one stage on (stage k takes the rows of
@@ -261,15 +314,7 @@ impl ActiveSetSolver {
     /// Solves `qp` (condensing first if its matrices changed), writing the solution into
     /// `sol`. Errors only on mismatched dimensions; everything else is a status.
     pub fn solve(&mut self, qp: &OcpQp, sol: &mut OcpQpSol) -> Result<SolveInfo, OcpError> {
-        #[cfg(feature = "std")]
-        let start = std::time::Instant::now();
-        self.prepare(qp)?;
-        let mut info = self.solve_condensed(qp, sol)?;
-        #[cfg(feature = "std")]
-        {
-            info.solve_time_us = start.elapsed().as_secs_f64() * 1e6;
-        }
-        Ok(info)
+        self.timed(qp, sol, false)
     }
 
     /// Like [`solve`](Self::solve) but trusting that `qp`'s matrices are those of the last
@@ -280,14 +325,24 @@ impl ActiveSetSolver {
         qp: &OcpQp,
         sol: &mut OcpQpSol,
     ) -> Result<SolveInfo, OcpError> {
+        self.timed(qp, sol, true)
+    }
+
+    fn timed(
+        &mut self,
+        qp: &OcpQp,
+        sol: &mut OcpQpSol,
+        trust: bool,
+    ) -> Result<SolveInfo, OcpError> {
         #[cfg(feature = "std")]
         let start = std::time::Instant::now();
         if qp.dims != self.dims {
             return Err(OcpError::DimsMismatch);
         }
-        if self.cond.prepared.is_none() {
-            self.cond.prepare(qp, &mut self.buf);
+        if self.cond.prepared.is_none() || !(trust || self.cond.matches(qp)) {
+            self.condense(qp);
         }
+        #[allow(unused_mut)]
         let mut info = self.solve_condensed(qp, sol)?;
         #[cfg(feature = "std")]
         {
@@ -334,9 +389,13 @@ impl ActiveSetSolver {
         } else {
             SolveStatus::NumericalError
         };
-        // Keep the working set for the next start.
+        // Keep the working set for the next start (also a capped solve's: it is dual
+        // feasible, and the next solve carries on from it).
         self.warm.clear();
-        if info.status == SolveStatus::Solved {
+        if matches!(
+            info.status,
+            SolveStatus::Solved | SolveStatus::MaxIterations
+        ) {
             for t in 0..self.ws.len {
                 self.warm
                     .push((self.ws.row[t], self.ws.side[t], Some(self.ws.mode[t])));
@@ -387,28 +446,45 @@ impl ActiveSetSolver {
     }
 
     /// Re-solves the equality system of the working set from `U*` (the capped rows at `l1`),
-    /// setting the multipliers, `u` and `v` exactly.
+    /// setting the multipliers, `u`, `x` and `v` exactly.
     fn direct_solve(&mut self, qp: &OcpQp) {
+        let len = self.ws.len;
+        if len > 0 {
+            self.u.copy_from_slice(&self.ustar);
+            for &(r, s) in &self.capped {
+                axpy(&mut self.u, -s * self.bounds[r].l1, self.cond.w_row(r));
+            }
+            self.cond.eval(Some(qp), &self.u, &mut self.x, &mut self.v);
+            for t in 0..len {
+                let (r, s) = (self.ws.row[t], self.ws.side[t]);
+                let b = &self.bounds[r];
+                let rho = b.rho(self.ws.mode[t]);
+                let l1 = if rho > 0.0 { b.l1 } else { 0.0 };
+                self.dmu[t] = self.viol(r, s) + rho * l1;
+            }
+            self.ws.forward(&mut self.dmu);
+            self.ws.backward(&mut self.dmu);
+            self.ws.mu[..len].copy_from_slice(&self.dmu[..len]);
+        }
+        self.primal();
+        self.eval_primal(qp);
+        self.exact = true;
+    }
+
+    /// `u = U* - sum_W s_t mu_t w_t - sum_C s_c l1_c w_c` (the stationarity condition).
+    fn primal(&mut self) {
         self.u.copy_from_slice(&self.ustar);
         for &(r, s) in &self.capped {
             axpy(&mut self.u, -s * self.bounds[r].l1, self.cond.w_row(r));
         }
-        self.cond.eval(Some(qp), &self.u, &mut self.x, &mut self.v);
-        let len = self.ws.len;
-        for t in 0..len {
-            let (r, s) = (self.ws.row[t], self.ws.side[t]);
-            let b = &self.bounds[r];
-            let rho = b.rho(self.ws.mode[t]);
-            let l1 = if rho > 0.0 { b.l1 } else { 0.0 };
-            self.dmu[t] = self.viol(r, s) + rho * l1;
-        }
-        self.ws.forward(&mut self.dmu);
-        self.ws.backward(&mut self.dmu);
-        for t in 0..len {
-            let (r, s, mu) = (self.ws.row[t], self.ws.side[t], self.dmu[t]);
-            self.ws.mu[t] = mu;
+        for t in 0..self.ws.len {
+            let (r, s, mu) = (self.ws.row[t], self.ws.side[t], self.ws.mu[t]);
             axpy(&mut self.u, -s * mu, self.cond.w_row(r));
         }
+    }
+
+    /// States and row values at `u`.
+    fn eval_primal(&mut self, qp: &OcpQp) {
         self.cond.eval(Some(qp), &self.u, &mut self.x, &mut self.v);
     }
 
@@ -450,10 +526,8 @@ impl ActiveSetSolver {
             if self.viol(r, s) < -self.tol(r, s) {
                 // Satisfied strictly: its multiplier must come down from l1.
                 self.capped.swap_remove(c);
-                let l1 = self.bounds[r].l1;
-                let cond = &self.cond;
-                let ok = self.ws.push(r, s, Mode::Hard, l1, 0.0, |q| cond.gram(q, r));
-                self.member[r] = if ok { Member::Working } else { Member::Out };
+                self.member[r] = Member::Out;
+                self.push(r, s, Mode::Hard, self.bounds[r].l1);
                 return true;
             }
         }
@@ -487,13 +561,7 @@ impl ActiveSetSolver {
                             Some(Mode::Elastic) if b.soft() && b.l2 > 0.0 => Mode::Elastic,
                             _ => Mode::Hard,
                         };
-                        let cond = &self.cond;
-                        if self
-                            .ws
-                            .push(r, s, mode, 0.0, b.rho(mode), |q| cond.gram(q, r))
-                        {
-                            self.member[r] = Member::Working;
-                        }
+                        self.push(r, s, mode, 0.0);
                     }
                 }
             }
@@ -512,10 +580,28 @@ impl ActiveSetSolver {
         self.direct_solve(qp);
     }
 
+    /// Refactors the current working set from scratch (dependent rows dropped) and makes it
+    /// dual feasible again.
+    fn rebuild(&mut self, qp: &OcpQp) {
+        self.warm.clear();
+        for t in 0..self.ws.len {
+            self.warm
+                .push((self.ws.row[t], self.ws.side[t], Some(self.ws.mode[t])));
+        }
+        for &(r, s) in &self.capped {
+            self.warm.push((r, s, None));
+        }
+        let warm = self.settings.warm_start;
+        self.settings.warm_start = true;
+        self.warm_start(qp);
+        self.settings.warm_start = warm;
+    }
+
     /// The dual active-set iterations; returns the final status.
     fn iterate(&mut self, qp: &OcpQp, iters: &mut usize) -> SolveStatus {
         self.warm_start(qp);
         let mut polished = false;
+        let mut rebuilds = 0;
         loop {
             // The most violated row not in the working set.
             let mut best = 0.0;
@@ -539,7 +625,7 @@ impl ActiveSetSolver {
                 }
             }
             let Some((p, side)) = enter else {
-                if polished {
+                if polished || self.exact {
                     return SolveStatus::Solved;
                 }
                 // Clear the drift of the steps and look once more.
@@ -552,51 +638,63 @@ impl ActiveSetSolver {
                 continue;
             };
             polished = false;
-            if let Err(status) = self.add(p, side, iters) {
-                return status;
+            let added = self.add(p, side, iters);
+            self.primal();
+            self.eval_primal(qp);
+            match added {
+                Err(SolveStatus::NumericalError) if rebuilds < 3 => {
+                    // A factor update met a (numerically) dependent row: refactor the working
+                    // set from scratch, skipping dependent rows, and restart dual feasible.
+                    rebuilds += 1;
+                    self.rebuild(qp);
+                }
+                Err(status) => return status,
+                Ok(()) => {}
             }
         }
     }
 
-    /// Moves the multipliers until row `p` (violated on `side`) holds; see the module docs.
+    /// Moves the multipliers until row `p` (violated on side `sp`) holds; see the module docs.
+    /// Works on multipliers and Gram entries only (`O(len^2)` per step); the caller recomputes
+    /// `u` from the multipliers afterwards.
     fn add(&mut self, p: usize, sp: f64, iters: &mut usize) -> Result<(), SolveStatus> {
         let bp = self.bounds[p];
         let mut mode_p = Mode::Hard;
         let mut mu_p = 0.0;
+        let mut viol_p = self.viol(p, sp);
+        for (c, &(r, s)) in self.capped.iter().enumerate() {
+            self.cviol[c] = s * (self.v[r] - self.bounds[r].bound(s));
+        }
+        self.ensure_col(p);
+        self.exact = false;
         loop {
             if *iters >= self.settings.max_iterations {
                 return Err(SolveStatus::MaxIterations);
             }
             *iters += 1;
             let len = self.ws.len;
-            let cond = &self.cond;
             for t in 0..len {
-                self.col[t] = sp * self.ws.side[t] * cond.gram(self.ws.row[t], p);
+                self.col[t] = sp * self.ws.side[t] * self.g(self.ws.row[t], p);
             }
-            let gpp = cond.gram(p, p);
+            let gpp = self.g(p, p);
             self.ws.forward(&mut self.col);
             let z_hard = gpp - condense::dot(&self.col[..len], &self.col[..len]);
             let rho_p = bp.rho(mode_p);
             let z = z_hard + rho_p;
             self.dmu[..len].copy_from_slice(&self.col[..len]);
             self.ws.backward(&mut self.dmu);
-            for t in 0..len {
-                self.dmu[t] = -self.dmu[t];
+            for d in &mut self.dmu[..len] {
+                *d = -*d;
             }
-            // dU = -(sp w_p + sum_t s_t dmu_t w_t) per unit increase of mu_p.
-            self.du.fill(0.0);
-            axpy(&mut self.du, -sp, cond.w_row(p));
-            for t in 0..len {
-                axpy(
-                    &mut self.du,
-                    -self.ws.side[t] * self.dmu[t],
-                    cond.w_row(self.ws.row[t]),
-                );
-            }
-            cond.eval(None, &self.du, &mut self.dx, &mut self.dv);
-            // Ratio test.
-            let r_p = self.viol(p, sp) - rho_p * if rho_p > 0.0 { mu_p - bp.l1 } else { 0.0 };
-            let dependent = (z_hard.is_nan() || z_hard <= 1e-12 * gpp) && rho_p == 0.0;
+            // Ratio test. Per unit increase of mu_p, viol_p falls by z_hard and the working
+            // multipliers move by dmu.
+            let r_p = viol_p
+                - if rho_p > 0.0 {
+                    rho_p * (mu_p - bp.l1)
+                } else {
+                    0.0
+                };
+            let dependent = (z_hard.is_nan() || z_hard <= PUSH_PIVOT * gpp) && rho_p == 0.0;
             let mut step = if dependent {
                 f64::INFINITY
             } else {
@@ -618,18 +716,25 @@ impl ActiveSetSolver {
                     Mode::Elastic if dm < 0.0 => Some(((mu - b.l1) / -dm, Event::ToHard(t))),
                     _ => None,
                 };
-                if let Some((s, e)) = cand {
-                    let s = s.max(0.0);
-                    if s < step {
-                        step = s;
+                if let Some((st, e)) = cand {
+                    let st = st.max(0.0);
+                    if st < step {
+                        step = st;
                         event = e;
                     }
                 }
             }
-            for (c, &(r, s)) in self.capped.iter().enumerate() {
-                let rate = s * self.dv[r];
+            for c in 0..self.capped.len() {
+                // The capped row's violation changes by s_c a_c'dU.
+                let (r, s) = self.capped[c];
+                let mut rate = -sp * self.g(r, p);
+                for t in 0..len {
+                    rate -= self.ws.side[t] * self.dmu[t] * self.g(r, self.ws.row[t]);
+                }
+                rate *= s;
+                self.dv[c] = rate;
                 if rate < 0.0 {
-                    let st = (self.viol(r, s) / -rate).max(0.0);
+                    let st = (self.cviol[c] / -rate).max(0.0);
                     if st < step {
                         step = st;
                         event = Event::Uncap(c);
@@ -644,21 +749,13 @@ impl ActiveSetSolver {
                 self.ws.mu[t] += step * self.dmu[t];
             }
             mu_p += step;
-            axpy(&mut self.u, step, &self.du);
-            for (v, dv) in self.v.iter_mut().zip(&self.dv) {
-                *v += step * dv;
-            }
-            for (x, dx) in self.x.iter_mut().zip(&self.dx) {
-                *x += step * dx;
+            viol_p -= step * z_hard;
+            for c in 0..self.capped.len() {
+                self.cviol[c] += step * self.dv[c];
             }
             let ok = match event {
                 Event::Full => {
-                    let cond = &self.cond;
-                    let ok = self
-                        .ws
-                        .push(p, sp, mode_p, mu_p, rho_p, |q| cond.gram(q, p));
-                    self.member[p] = Member::Working;
-                    if !ok {
+                    if !self.push(p, sp, mode_p, mu_p) {
                         return Err(SolveStatus::NumericalError);
                     }
                     return Ok(());
@@ -686,6 +783,8 @@ impl ActiveSetSolver {
                         self.ws.set_mode(t, Mode::Elastic, b.rho(Mode::Elastic))
                     } else {
                         let s = self.ws.side[t];
+                        // Its violation is zero now: it joins the capped rows.
+                        self.cviol[self.capped.len()] = 0.0;
                         self.member[r] = Member::Capped;
                         self.capped.push((r, s));
                         self.ws.remove(t)
@@ -697,11 +796,9 @@ impl ActiveSetSolver {
                 }
                 Event::Uncap(c) => {
                     let (r, s) = self.capped.swap_remove(c);
-                    let l1 = self.bounds[r].l1;
-                    let cond = &self.cond;
-                    let ok = self.ws.push(r, s, Mode::Hard, l1, 0.0, |q| cond.gram(q, r));
-                    self.member[r] = if ok { Member::Working } else { Member::Out };
-                    ok
+                    self.cviol.swap(c, self.capped.len());
+                    self.member[r] = Member::Out;
+                    self.push(r, s, Mode::Hard, self.bounds[r].l1)
                 }
             };
             if !ok {
@@ -713,7 +810,32 @@ impl ActiveSetSolver {
     /// Writes `x`, `u`, the costates and the statistics.
     fn write_solution(&mut self, qp: &OcpQp, sol: &mut OcpQpSol, info: &mut SolveInfo) {
         let (n, nx, nu) = (self.dims.n, self.dims.nx, self.dims.nu);
-        self.cond.eval(Some(qp), &self.u, &mut self.x, &mut self.v);
+        if !self.exact {
+            self.cond.eval(Some(qp), &self.u, &mut self.x, &mut self.v);
+        }
+        let mut res_ineq: f64 = 0.0;
+        for (i, b) in self.bounds.iter().enumerate() {
+            if !b.soft() {
+                res_ineq = res_ineq.max(b.lo - self.v[i]).max(self.v[i] - b.hi);
+            }
+        }
+        info.res_inequality = res_ineq;
+        for k in 0..=n {
+            sol.x[k]
+                .as_mut_slice()
+                .copy_from_slice(&self.x[k * nx..(k + 1) * nx]);
+        }
+        for k in 0..n {
+            sol.u[k]
+                .as_mut_slice()
+                .copy_from_slice(&self.u[k * nu..(k + 1) * nu]);
+        }
+        if !self.settings.full_solution {
+            for pi in sol.pi.iter_mut() {
+                pi.fill(f64::NAN);
+            }
+            return;
+        }
         self.mult.fill(0.0);
         for t in 0..self.ws.len {
             self.mult[self.ws.row[t]] = self.ws.side[t] * self.ws.mu[t];
@@ -731,22 +853,7 @@ impl ActiveSetSolver {
             &mut self.buf.lam,
         );
         info.res_stationarity = self.du.iter().fold(0.0, |m, g| m.max(g.abs()));
-        let mut res_ineq: f64 = 0.0;
-        for (i, b) in self.bounds.iter().enumerate() {
-            if !b.soft() {
-                res_ineq = res_ineq.max(b.lo - self.v[i]).max(self.v[i] - b.hi);
-            }
-        }
-        info.res_inequality = res_ineq;
-        for k in 0..=n {
-            sol.x[k]
-                .as_mut_slice()
-                .copy_from_slice(&self.x[k * nx..(k + 1) * nx]);
-        }
         for k in 0..n {
-            sol.u[k]
-                .as_mut_slice()
-                .copy_from_slice(&self.u[k * nu..(k + 1) * nu]);
             sol.pi[k]
                 .as_mut_slice()
                 .copy_from_slice(&self.pi[k * nx..(k + 1) * nx]);

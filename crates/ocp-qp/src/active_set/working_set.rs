@@ -6,6 +6,11 @@ use super::condense::dot;
 use alloc::vec;
 use alloc::vec::Vec;
 
+/// A row whose squared pivot is below this fraction of its diagonal is treated as dependent
+/// on the rows before it (and not pushed): far above rounding, so that removing rows later
+/// never meets a pivot that cancels.
+pub(crate) const PUSH_PIVOT: f64 = 1e-10;
+
 /// How a working row holds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum Mode {
@@ -85,7 +90,7 @@ impl WorkingSet {
         self.mu[p] = mu;
         self.rho[p] = rho;
         self.len += 1;
-        if self.factor_from(p) {
+        if self.factor_from(p, PUSH_PIVOT) {
             true
         } else {
             self.len -= 1;
@@ -110,7 +115,7 @@ impl WorkingSet {
             self.rho[i] = self.rho[i + 1];
         }
         self.len -= 1;
-        self.factor_from(p)
+        self.factor_from(p, 0.0)
     }
 
     /// Changes the mode (and so `rho`) of entry `p`.
@@ -119,12 +124,12 @@ impl WorkingSet {
         self.k[p * c + p] += rho - self.rho[p];
         self.rho[p] = rho;
         self.mode[p] = mode;
-        self.factor_from(p)
+        self.factor_from(p, 0.0)
     }
 
-    /// Row-wise Cholesky of rows `p..len` (rows before `p` are unchanged). `false` if a pivot
-    /// is not clearly positive.
-    fn factor_from(&mut self, p: usize) -> bool {
+    /// Row-wise Cholesky of rows `p..len` (rows before `p` are unchanged). `false` if a
+    /// squared pivot is not above `rel` times its diagonal entry (and positive).
+    fn factor_from(&mut self, p: usize, rel: f64) -> bool {
         let c = self.cap;
         for i in p..self.len {
             for j in 0..i {
@@ -133,7 +138,7 @@ impl WorkingSet {
                 self.l[i * c + j] = s / self.l[j * c + j];
             }
             let d = self.k[i * c + i] - dot(&self.l[i * c..i * c + i], &self.l[i * c..i * c + i]);
-            if d.is_nan() || d <= 1e-12 * self.k[i * c + i].abs() {
+            if d.is_nan() || d <= 0.0 || d <= rel * self.k[i * c + i].abs() {
                 return false;
             }
             self.l[i * c + i] = libm::sqrt(d);
