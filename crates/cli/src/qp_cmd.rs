@@ -2,15 +2,18 @@
 
 use anyhow::{Context, Result};
 use clap::{Args, Subcommand, ValueEnum};
-use ocp_qp::clarabel_backend::ClarabelBackend;
-use ocp_qp::{json, IpmSettings, OcpQp, OcpQpSol, RiccatiIpm, SolveInfo};
+use ocp_qp::{
+    json, ActiveSetSettings, Backend, IpmSettings, OcpQp, OcpQpSol, OcpSolver, SolveInfo,
+    SolverKind,
+};
 use sim::Percentiles;
 use std::path::{Path, PathBuf};
-use std::time::Instant;
 
 /// Which QP solver.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum Solver {
+    /// The dual active-set method on the condensed QP (exact; the MPC's default).
+    ActiveSet,
     /// The structure-exploiting Riccati interior-point method.
     Riccati,
     /// The clarabel crate on the sparse transcription.
@@ -18,10 +21,11 @@ pub enum Solver {
 }
 
 impl Solver {
-    fn name(self) -> &'static str {
+    fn kind(self) -> SolverKind {
         match self {
-            Solver::Riccati => "riccati-ipm",
-            Solver::Clarabel => "clarabel",
+            Solver::ActiveSet => SolverKind::ActiveSet,
+            Solver::Riccati => SolverKind::Riccati,
+            Solver::Clarabel => SolverKind::Clarabel,
         }
     }
 }
@@ -43,7 +47,7 @@ pub struct SolveArgs {
     /// The QP file (ocp-qp-json/1).
     file: PathBuf,
     /// The solver.
-    #[arg(long, value_enum, default_value = "riccati")]
+    #[arg(long, value_enum, default_value = "active-set")]
     solver: Solver,
     /// Convergence tolerance.
     #[arg(long, default_value_t = 1e-8)]
@@ -56,7 +60,10 @@ pub struct BenchArgs {
     /// QP files (ocp-qp-json/1).
     #[arg(required = true)]
     files: Vec<PathBuf>,
-    /// Solvers to time (default: both).
+    /// Solvers to time (default: all). Files are solved in the order given, each `--repeat`
+    /// times, by one solver object: the active set carries its working set from solve to
+    /// solve (a dumped run's files in order are its warm-started sequence). Times are the
+    /// solvers' own (Clarabel: setup excluded).
     #[arg(long, value_enum)]
     solver: Vec<Solver>,
     /// Solves per file.
@@ -84,20 +91,19 @@ fn settings(tolerance: f64) -> Result<IpmSettings> {
     Ok(s)
 }
 
+fn backend(qp: &OcpQp, solver: Solver, tolerance: f64) -> Result<Backend> {
+    Ok(Backend::new(
+        solver.kind(),
+        &qp.dims,
+        settings(tolerance)?,
+        ActiveSetSettings::default(),
+    )?)
+}
+
 fn solve(qp: &OcpQp, solver: Solver, tolerance: f64) -> Result<(OcpQpSol, SolveInfo)> {
-    match solver {
-        Solver::Riccati => {
-            let mut ipm = RiccatiIpm::new(&qp.dims, settings(tolerance)?)?;
-            let mut sol = OcpQpSol::new(&qp.dims);
-            let info = ipm.solve(qp, &mut sol)?;
-            Ok((sol, info))
-        }
-        Solver::Clarabel => Ok(ClarabelBackend {
-            tolerance,
-            ..Default::default()
-        }
-        .solve(qp)?),
-    }
+    let mut sol = OcpQpSol::new(&qp.dims);
+    let info = backend(qp, solver, tolerance)?.solve(qp, &mut sol)?;
+    Ok((sol, info))
 }
 
 /// Runs a `qp` subcommand.
@@ -108,7 +114,11 @@ pub fn run(cmd: QpCommand) -> Result<()> {
             let (sol, info) = solve(&qp, a.solver, a.tolerance)?;
             println!(
                 "{}",
-                serde_json::to_string_pretty(&json::solution_value(&sol, &info, a.solver.name()))?
+                serde_json::to_string_pretty(&json::solution_value(
+                    &sol,
+                    &info,
+                    a.solver.kind().name()
+                ))?
             );
         }
         QpCommand::Bench(a) => {
@@ -119,7 +129,7 @@ pub fn run(cmd: QpCommand) -> Result<()> {
                 .map(|f| read(f))
                 .collect::<Result<Vec<_>>>()?;
             let solvers = if a.solver.is_empty() {
-                vec![Solver::Riccati, Solver::Clarabel]
+                vec![Solver::ActiveSet, Solver::Riccati, Solver::Clarabel]
             } else {
                 a.solver.clone()
             };
@@ -130,28 +140,18 @@ pub fn run(cmd: QpCommand) -> Result<()> {
             for solver in solvers {
                 let mut times = Vec::new();
                 let mut iters = Vec::new();
+                let mut solver_obj = backend(&qps[0], solver, a.tolerance)?;
+                let mut dims = &qps[0].dims;
                 for qp in &qps {
-                    let mut ipm = RiccatiIpm::new(&qp.dims, settings(a.tolerance)?)?;
+                    if qp.dims != *dims {
+                        solver_obj = backend(qp, solver, a.tolerance)?;
+                        dims = &qp.dims;
+                    }
                     let mut sol = OcpQpSol::new(&qp.dims);
-                    let clarabel = ClarabelBackend {
-                        tolerance: a.tolerance,
-                        ..Default::default()
-                    };
                     for _ in 0..a.repeat {
-                        let (us, it) = match solver {
-                            Solver::Riccati => {
-                                let start = Instant::now();
-                                let info = ipm.solve(qp, &mut sol)?;
-                                (start.elapsed().as_secs_f64() * 1e6, info.iterations)
-                            }
-                            // Clarabel's own timer (its setup of the sparse problem excluded).
-                            Solver::Clarabel => {
-                                let (_, info) = clarabel.solve(qp)?;
-                                (info.solve_time_us, info.iterations)
-                            }
-                        };
-                        times.push(us);
-                        iters.push(it as f64);
+                        let info = solver_obj.solve(qp, &mut sol)?;
+                        times.push(info.solve_time_us);
+                        iters.push(info.iterations as f64);
                     }
                 }
                 let (t, it) = match (Percentiles::of(&times), Percentiles::of(&iters)) {
@@ -160,7 +160,7 @@ pub fn run(cmd: QpCommand) -> Result<()> {
                 };
                 println!(
                     "{:<12} {:>8} {:>10.1} {:>10.1} {:>10.1} {:>10.1} {:>6}",
-                    solver.name(),
+                    solver.kind().name(),
                     times.len(),
                     t.median,
                     t.p90,

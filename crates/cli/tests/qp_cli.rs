@@ -34,7 +34,7 @@ fn write(name: &str, text: &str) -> PathBuf {
 fn solve_prints_the_solution_format_and_solvers_agree() {
     let file = write("small.json", &json::to_value(&small_qp(), None).to_string());
     let mut u0 = Vec::new();
-    for solver in ["riccati", "clarabel"] {
+    for solver in ["active-set", "riccati", "clarabel"] {
         let v = json_output([
             "qp".as_ref(),
             "solve".as_ref(),
@@ -51,7 +51,7 @@ fn solve_prints_the_solution_format_and_solvers_agree() {
         u0.push(v["u"][0][0].as_f64().unwrap());
     }
     assert!(
-        (u0[0] - u0[1]).abs() < 1e-5 && (u0[0] + 1.0).abs() < 1e-5,
+        u0.iter().all(|u| (u - u0[0]).abs() < 1e-5) && (u0[0] + 1.0).abs() < 1e-5,
         "{u0:?}"
     );
 }
@@ -67,7 +67,10 @@ fn bench_prints_percentiles_and_bad_files_are_reported() {
     );
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(
-        text.contains("median_us") && text.contains("riccati-ipm") && text.contains("clarabel"),
+        text.contains("median_us")
+            && text.contains("active-set")
+            && text.contains("riccati-ipm")
+            && text.contains("clarabel"),
         "{text}"
     );
     let mut v = json::to_value(&small_qp(), None);

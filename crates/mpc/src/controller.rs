@@ -15,7 +15,10 @@ use crate::pd::pd_gravity_input;
 use crate::transcribe::{allocate, transcribe_into, Limits, Weights};
 use multibody::{ModelError, Plant, NU, NX};
 use nalgebra::{Vector2, Vector4};
-use ocp_qp::{IpmSettings, OcpError, OcpQp, OcpQpSol, RiccatiIpm, SolveStatus};
+use ocp_qp::{
+    ActiveSetSettings, Backend, IpmSettings, OcpError, OcpQp, OcpQpSol, OcpSolver, SolveStatus,
+    SolverKind,
+};
 
 /// Settings of the MPC (documented defaults: the paper's).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -32,8 +35,13 @@ pub struct MpcSettings {
     pub weights: Weights,
     /// Limits (default the paper's, soft state bounds).
     pub limits: Limits,
-    /// QP solver settings (default 1e-6 tolerances, warm start on).
-    pub solver: IpmSettings,
+    /// The QP solver (default the dual active-set solver: on this problem the fastest, and
+    /// exact; `riccati` for the interior point, `clarabel` for validation).
+    pub qp_solver: SolverKind,
+    /// Settings of the interior-point solver (default 1e-6 tolerances, warm start on).
+    pub ipm: IpmSettings,
+    /// Settings of the active-set solver (default: warm start, no costates).
+    pub active_set: ActiveSetSettings,
     /// Re-linearise along the predicted trajectory (one linearisation per stage, at the last
     /// plan's states and inputs) instead of once at the predicted state (default false).
     pub along_prediction: bool,
@@ -51,9 +59,14 @@ impl Default for MpcSettings {
             discretization: Discretization::Euler,
             weights: Weights::paper(),
             limits: Limits::paper(),
-            solver: IpmSettings {
+            qp_solver: SolverKind::ActiveSet,
+            ipm: IpmSettings {
                 warm_start: true,
                 ..IpmSettings::realtime()
+            },
+            active_set: ActiveSetSettings {
+                full_solution: false,
+                ..ActiveSetSettings::default()
             },
             along_prediction: false,
             fallback_pd: [10.0, 0.1],
@@ -101,8 +114,9 @@ impl MpcSettings {
         {
             return bad("fallback PD gains must be finite and >= 0");
         }
-        self.solver
+        self.ipm
             .validate()
+            .and_then(|_| self.active_set.validate())
             .map_err(|e| ControlError::Settings(e.to_string()))
     }
 }
@@ -170,7 +184,7 @@ pub struct Mpc<P: Plant> {
     plant: P,
     settings: MpcSettings,
     qp: OcpQp,
-    ipm: RiccatiIpm,
+    solver: Backend,
     sol: OcpQpSol,
     stages: Vec<StageModel>,
     /// Device-to-wrist torque map `B` at the linearisation point.
@@ -191,7 +205,13 @@ impl<P: Plant> Mpc<P> {
     pub fn new(plant: P, settings: MpcSettings) -> Result<Self, ControlError> {
         settings.validate()?;
         let qp = allocate(settings.horizon, &settings.limits).map_err(ControlError::Qp)?;
-        let ipm = RiccatiIpm::new(&qp.dims, settings.solver).map_err(ControlError::Qp)?;
+        let solver = Backend::new(
+            settings.qp_solver,
+            &qp.dims,
+            settings.ipm,
+            settings.active_set,
+        )
+        .map_err(ControlError::Qp)?;
         let sol = OcpQpSol::new(&qp.dims);
         let zero = StageModel {
             a: nalgebra::Matrix4::identity(),
@@ -206,7 +226,7 @@ impl<P: Plant> Mpc<P> {
             wrist_map: nalgebra::Matrix2::identity(),
             settings,
             qp,
-            ipm,
+            solver,
             sol,
             step: 0,
             u_last: Vector2::zeros(),
@@ -321,7 +341,15 @@ impl<P: Plant> Mpc<P> {
             &self.settings.weights,
             &self.settings.limits,
         )
-        .map_err(ControlError::Qp)
+        .map_err(ControlError::Qp)?;
+        // The solver's matrix-only work (the active set's condensing, when the matrices
+        // changed); `feedback` then trusts that only x0 differs.
+        self.solver.prepare(&self.qp).map_err(ControlError::Qp)
+    }
+
+    /// The QP solver's name.
+    pub fn solver_name(&self) -> &'static str {
+        self.solver.name()
     }
 
     /// The saturated PD + gravity feed-forward torque at `x` towards the current reference,
@@ -346,12 +374,12 @@ impl<P: Plant> Mpc<P> {
         let limits = self.settings.limits;
         if self.have_plan && self.plan_age == 0 {
             // Receding-horizon warm start: the previous plan and multipliers, one stage on.
-            self.ipm.shift();
+            self.solver.shift();
             self.sol.shift();
         }
         let info = self
-            .ipm
-            .solve(&self.qp, &mut self.sol)
+            .solver
+            .solve_prepared(&self.qp, &mut self.sol)
             .map_err(ControlError::Qp)?;
         let solved =
             info.status == SolveStatus::Solved && self.sol.u[0].iter().all(|v| v.is_finite());

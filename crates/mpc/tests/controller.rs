@@ -7,7 +7,7 @@ use exo_models::{ForearmModel, TaweModel, TaweParams};
 use mpc::{ControlError, Mpc, MpcSettings};
 use multibody::Plant;
 use nalgebra::{Vector2, Vector4};
-use ocp_qp::IpmSettings;
+use ocp_qp::{ActiveSetSettings, IpmSettings, SolverKind};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
@@ -109,24 +109,36 @@ fn holds_a_pose_on_both_models_under_tremor() {
 #[test]
 fn a_failing_qp_falls_back_and_stays_inside_the_limits() {
     let forearm = ForearmModel::new(&TaweParams::simulation()).unwrap();
-    // One IPM iteration cannot converge: every step falls back.
-    let settings = MpcSettings {
-        solver: IpmSettings {
+    // One IPM iteration cannot converge: every step falls back. The active set capped at one
+    // step cannot bring the wrist from this pose inside its limits either.
+    let riccati = MpcSettings {
+        qp_solver: SolverKind::Riccati,
+        ipm: IpmSettings {
             max_iterations: 1,
             ..IpmSettings::realtime()
         },
         ..MpcSettings::default()
     };
-    let mut mpc = Mpc::new(forearm.clone(), settings).unwrap();
-    let (_, umax, _) = run(
-        &mut mpc,
-        &forearm,
-        Vector4::new(0.3, 1.2, 0.0, 0.0),
-        2.0,
-        50,
-    );
-    assert_eq!(mpc.stats().fallbacks, 50);
-    assert!(umax <= 12.0);
+    let active_set = MpcSettings {
+        active_set: ActiveSetSettings {
+            max_iterations: 1,
+            ..MpcSettings::default().active_set
+        },
+        ..MpcSettings::default()
+    };
+    for settings in [riccati, active_set] {
+        let mut mpc = Mpc::new(forearm.clone(), settings).unwrap();
+        let (_, umax, _) = run(
+            &mut mpc,
+            &forearm,
+            Vector4::new(0.3, 1.2, 0.0, 0.0),
+            2.0,
+            50,
+        );
+        assert!(mpc.stats().fallbacks > 0, "{}", mpc.solver_name());
+        assert_eq!(mpc.stats().fallbacks, mpc.stats().qp_failures);
+        assert!(umax <= 12.0);
+    }
 }
 
 #[test]

@@ -134,6 +134,7 @@ pub fn mpc_settings(s: &Scenario) -> MpcSettings {
         },
         limits: Limits::paper(),
         along_prediction: s.mpc.along_prediction,
+        qp_solver: s.mpc.solver.kind(),
         ..MpcSettings::default()
     }
 }

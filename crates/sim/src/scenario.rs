@@ -33,6 +33,7 @@
 //! linearize_every = 5
 //! discretization = "euler"       # euler | zoh
 //! along_prediction = false       # re-linearise at every stage of the last plan
+//! solver = "active-set"          # active-set | riccati | clarabel
 //! ```
 
 use serde::Deserialize;
@@ -180,6 +181,8 @@ pub struct MpcSpec {
     pub discretization: DiscretizationSpec,
     /// Re-linearise along the predicted trajectory (default false).
     pub along_prediction: bool,
+    /// The QP solver (default `active-set`).
+    pub solver: SolverSpec,
 }
 
 impl Default for MpcSpec {
@@ -189,6 +192,30 @@ impl Default for MpcSpec {
             linearize_every: 5,
             discretization: DiscretizationSpec::Euler,
             along_prediction: false,
+            solver: SolverSpec::ActiveSet,
+        }
+    }
+}
+
+/// QP solver names of a scenario.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SolverSpec {
+    /// The dual active-set solver.
+    ActiveSet,
+    /// The Riccati interior-point solver.
+    Riccati,
+    /// Clarabel (for validation: allocates every step).
+    Clarabel,
+}
+
+impl SolverSpec {
+    /// The solver it names.
+    pub fn kind(&self) -> ocp_qp::SolverKind {
+        match self {
+            SolverSpec::ActiveSet => ocp_qp::SolverKind::ActiveSet,
+            SolverSpec::Riccati => ocp_qp::SolverKind::Riccati,
+            SolverSpec::Clarabel => ocp_qp::SolverKind::Clarabel,
         }
     }
 }
