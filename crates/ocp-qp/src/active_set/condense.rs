@@ -35,10 +35,6 @@ pub(crate) struct RowInfo {
     pub k: usize,
     /// Index within its stage and kind.
     pub j: usize,
-    /// Nonzero range `start..end` of `a_i` (set by `prepare`).
-    pub start: usize,
-    /// End of the nonzero range.
-    pub end: usize,
     /// The same row one stage earlier, for the receding-horizon shift.
     pub prev: Option<usize>,
 }
@@ -69,10 +65,10 @@ pub(crate) struct Condensed {
     /// both triangular solves run over contiguous rows.
     l: Vec<f64>,
     lt: Vec<f64>,
-    /// Condensed rows `a_i` (m x nv).
-    pub ac: Vec<f64>,
     /// `w_i = H^-1 a_i` (m x nv).
     pub w: Vec<f64>,
+    /// The condensed rows as columns, `A'` (nv x m), solved in place into `W'`.
+    wt: Vec<f64>,
     /// `Some(convex)` once prepared: whether H was positive definite.
     pub prepared: Option<bool>,
 }
@@ -93,8 +89,6 @@ impl Condensed {
                         kind,
                         k,
                         j,
-                        start: 0,
-                        end: 0,
                         prev: None,
                     });
                 }
@@ -139,8 +133,8 @@ impl Condensed {
             fingerprint: Vec::with_capacity(fingerprint_len),
             l: vec![0.0; nv * nv],
             lt: vec![0.0; nv * nv],
-            ac: vec![0.0; m * nv],
             w: vec![0.0; m * nv],
+            wt: vec![0.0; nv * m],
             prepared: None,
         }
     }
@@ -215,14 +209,12 @@ impl Condensed {
         self.copy_matrices(qp);
         let (nv, m) = (self.nv, self.m());
         let mut h = core::mem::take(&mut self.l);
+        let mut wt = core::mem::take(&mut self.wt);
         // Column j of H and of the rows: the responses to the unit input e_j.
         for j in 0..nv {
             buf.u.fill(0.0);
             buf.u[j] = 1.0;
-            self.eval(None, &buf.u, &mut buf.x, &mut buf.vals);
-            for i in 0..m {
-                self.ac[i * nv + j] = buf.vals[i];
-            }
+            self.eval(None, &buf.u, &mut buf.x, &mut wt[j * m..(j + 1) * m]);
             self.adjoint(
                 None,
                 None,
@@ -243,18 +235,50 @@ impl Condensed {
             }
         }
         self.l = h;
-        for i in 0..m {
-            let row = &self.ac[i * nv..(i + 1) * nv];
-            let start = row.iter().position(|v| *v != 0.0).unwrap_or(0);
-            let end = row.iter().rposition(|v| *v != 0.0).map_or(0, |e| e + 1);
-            self.rows[i].start = start;
-            self.rows[i].end = end.max(start);
-            if convex {
-                let w = &mut self.w[i * nv..(i + 1) * nv];
-                w.copy_from_slice(&self.ac[i * nv..(i + 1) * nv]);
-                chol_solve(&self.l, &self.lt, nv, w);
+        if convex {
+            // W' = L^-T L^-1 A', all m right-hand sides at once: each update is an axpy over a
+            // contiguous row of m entries.
+            let l = &self.l;
+            for i in 0..nv {
+                let (done, rest) = wt.split_at_mut(i * m);
+                let row = &mut rest[..m];
+                for k in 0..i {
+                    let lik = l[i * nv + k];
+                    if lik != 0.0 {
+                        for (r, d) in row.iter_mut().zip(&done[k * m..(k + 1) * m]) {
+                            *r -= lik * d;
+                        }
+                    }
+                }
+                let inv = 1.0 / l[i * nv + i];
+                for r in row.iter_mut() {
+                    *r *= inv;
+                }
+            }
+            for i in (0..nv).rev() {
+                let (head, done) = wt.split_at_mut((i + 1) * m);
+                let row = &mut head[i * m..];
+                for k in i + 1..nv {
+                    let lki = l[k * nv + i];
+                    if lki != 0.0 {
+                        let off = (k - i - 1) * m;
+                        for (r, d) in row.iter_mut().zip(&done[off..off + m]) {
+                            *r -= lki * d;
+                        }
+                    }
+                }
+                let inv = 1.0 / l[i * nv + i];
+                for r in row.iter_mut() {
+                    *r *= inv;
+                }
+            }
+            for j in 0..nv {
+                for i in 0..m {
+                    self.w[i * nv + j] = wt[j * m + i];
+                }
             }
         }
+        self.wt = wt;
         self.prepared = Some(convex);
         convex
     }
@@ -467,8 +491,6 @@ pub(crate) struct Scratch {
     pub u: Vec<f64>,
     /// States ((N+1) nx).
     pub x: Vec<f64>,
-    /// Row values (m).
-    pub vals: Vec<f64>,
     /// Gradient (nv).
     pub grad: Vec<f64>,
     /// Two costates (2 nx).
@@ -481,7 +503,6 @@ impl Scratch {
         Self {
             u: vec![0.0; c.nv],
             x: vec![0.0; (c.n + 1) * c.nx],
-            vals: vec![0.0; c.m()],
             grad: vec![0.0; c.nv],
             lam: vec![0.0; 2 * c.nx],
         }
