@@ -76,10 +76,12 @@ pub fn summary(result: &ScenarioResult) -> Value {
     let mut controllers = Map::new();
     for run in &result.runs {
         let m = &run.metrics;
-        let solve = m.solve_time_us.map_or(
-            Value::Null,
-            |p| json!({"median": p.median, "p99": p.p99, "max": p.max}),
-        );
+        let times = |p: Option<sim::Percentiles>| {
+            p.map_or(
+                Value::Null,
+                |p| json!({"median": p.median, "p99": p.p99, "max": p.max}),
+            )
+        };
         controllers.insert(
             run.key.clone(),
             json!({
@@ -98,7 +100,9 @@ pub fn summary(result: &ScenarioResult) -> Value {
                 "state_limit_violations": m.state_limit_violations,
                 "worst_state_violation": m.worst_state_violation,
                 "qp_failures": m.qp_failures,
-                "solve_time_us": solve,
+                "solve_time_us": times(m.solve_time_us),
+                "prepare_time_us": times(m.prepare_time_us),
+                "feedback_time_us": times(m.feedback_time_us),
                 "realtime_factor": run.realtime_factor,
             }),
         );

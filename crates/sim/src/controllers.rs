@@ -19,6 +19,11 @@ pub struct Measurement {
 pub struct QpStats {
     /// Solve times \[us\], one per step.
     pub solve_times_us: Vec<f64>,
+    /// Wall time of the controller's prepare phase (linearisation, transcription, the
+    /// solver's matrix work) \[us\], one per step.
+    pub prepare_times_us: Vec<f64>,
+    /// Wall time of the feedback phase (measurement in, torque out, QP included) \[us\].
+    pub feedback_times_us: Vec<f64>,
     /// Iterations, one per step.
     pub iterations: Vec<usize>,
     /// QPs not solved.
@@ -130,6 +135,8 @@ impl<P: Plant> MpcController<P> {
             h_pred: vec![Vector2::zeros(); n],
             stats: QpStats {
                 solve_times_us: Vec::with_capacity(steps),
+                prepare_times_us: Vec::with_capacity(steps),
+                feedback_times_us: Vec::with_capacity(steps),
                 iterations: Vec::with_capacity(steps),
                 ..QpStats::default()
             },
@@ -153,8 +160,17 @@ impl<P: Plant> Controller for MpcController<P> {
         for (k, r) in self.refs.iter_mut().enumerate() {
             *r = reference.state(t + k as f64 * dt);
         }
+        let start = std::time::Instant::now();
         self.mpc.prepare(&m.x, &self.refs, &self.h_pred)?;
+        let prepared = std::time::Instant::now();
         let out = self.mpc.feedback(&m.x)?;
+        let done = std::time::Instant::now();
+        self.stats
+            .prepare_times_us
+            .push((prepared - start).as_secs_f64() * 1e6);
+        self.stats
+            .feedback_times_us
+            .push((done - prepared).as_secs_f64() * 1e6);
         if self.record_qps {
             self.stats.qps.push((t, self.mpc.qp().clone()));
         }

@@ -61,6 +61,10 @@ pub struct Metrics {
     pub worst_state_violation: f64,
     /// QP solve times, if the controller solved QPs.
     pub solve_time_us: Option<Percentiles>,
+    /// Prepare-phase times of a QP controller (wall clock, us).
+    pub prepare_time_us: Option<Percentiles>,
+    /// Feedback-phase times of a QP controller (wall clock, us).
+    pub feedback_time_us: Option<Percentiles>,
     /// QPs not solved.
     pub qp_failures: usize,
     /// Fallback torques applied.
@@ -114,6 +118,8 @@ pub fn metrics(
         state_limit_violations: 0,
         worst_state_violation: 0.0,
         solve_time_us: qp.and_then(|q| Percentiles::of(&q.solve_times_us)),
+        prepare_time_us: qp.and_then(|q| Percentiles::of(&q.prepare_times_us)),
+        feedback_time_us: qp.and_then(|q| Percentiles::of(&q.feedback_times_us)),
         qp_failures: qp.map_or(0, |q| q.failures),
         fallbacks: qp.map_or(0, |q| q.fallbacks),
         qp_iterations: qp.map_or([0, 0], |q| {

@@ -11,6 +11,7 @@
 //! row offsets `a0` come from a rollout of the dynamics, the gradient `g` from the adjoint
 //! (costate) recursion, both `O(N nx (nx + nu))` per solve.
 
+use super::riccati::{Riccati, StageMatrices};
 use crate::problem::{OcpDims, OcpQp};
 use alloc::vec;
 use alloc::vec::Vec;
@@ -61,14 +62,15 @@ pub(crate) struct Condensed {
     dg: Vec<f64>,
     /// Every matrix entry of the prepared QP in nalgebra's order (for `matches`).
     fingerprint: Vec<f64>,
-    /// Cholesky factor of H (lower, nv x nv) and its transpose (upper), both row-major so that
-    /// both triangular solves run over contiguous rows.
+    /// Cholesky factor of H (lower, nv x nv, row-major).
     l: Vec<f64>,
-    lt: Vec<f64>,
     /// `w_i = H^-1 a_i` (m x nv).
     pub w: Vec<f64>,
     /// The condensed rows as columns, `A'` (nv x m), solved in place into `W'`.
     wt: Vec<f64>,
+    /// The Riccati factorisation of the same matrices (for the unconstrained minimiser).
+    riccati: Riccati,
+    riccati_scratch: Vec<f64>,
     /// `Some(convex)` once prepared: whether H was positive definite.
     pub prepared: Option<bool>,
 }
@@ -132,9 +134,10 @@ impl Condensed {
             dg: vec![0.0; gtot * nu],
             fingerprint: Vec::with_capacity(fingerprint_len),
             l: vec![0.0; nv * nv],
-            lt: vec![0.0; nv * nv],
             w: vec![0.0; m * nv],
             wt: vec![0.0; nv * m],
+            riccati: Riccati::new(n, nx, nu),
+            riccati_scratch: vec![0.0; 2 * nx * nx + 2 * nx * nu + 2 * nu * nu],
             prepared: None,
         }
     }
@@ -228,12 +231,15 @@ impl Condensed {
                 h[i * nv + j] = buf.grad[i];
             }
         }
-        let convex = cholesky(&mut h, nv);
-        for i in 0..nv {
-            for j in 0..=i {
-                self.lt[j * nv + i] = h[i * nv + j];
-            }
-        }
+        let mut convex = cholesky(&mut h, nv);
+        let mats = StageMatrices {
+            a: &self.a,
+            b: &self.b,
+            q: &self.qm,
+            s: &self.sm,
+            r: &self.rm,
+        };
+        convex &= self.riccati.factor(&mats, &mut self.riccati_scratch);
         self.l = h;
         if convex {
             // W' = L^-T L^-1 A', all m right-hand sides at once: each update is an axpy over a
@@ -283,9 +289,18 @@ impl Condensed {
         convex
     }
 
-    /// `L L' v = b` in place with the factor of `H`.
-    pub fn solve_h(&self, b: &mut [f64]) {
-        chol_solve(&self.l, &self.lt, self.nv, b);
+    /// The unconstrained minimiser `U* = -H^-1 g` (inputs `u`, states `x`) and its row values,
+    /// by the cached Riccati recursion.
+    pub fn unconstrained(&mut self, v: &Vectors, u: &mut [f64], x: &mut [f64], vals: &mut [f64]) {
+        let mats = StageMatrices {
+            a: &self.a,
+            b: &self.b,
+            q: &self.qm,
+            s: &self.sm,
+            r: &self.rm,
+        };
+        self.riccati.solve(&mats, v, u, x);
+        self.row_values(u, x, vals);
     }
 
     /// `w_i = H^-1 a_i`.
@@ -296,7 +311,7 @@ impl Condensed {
 
     /// The state trajectory `x` ((N+1) nx) and every row's value `vals` (m) for inputs `u`:
     /// with `qp` the affine map (from `x0`, with `c`), without it the linear part.
-    pub fn eval(&self, qp: Option<&OcpQp>, u: &[f64], x: &mut [f64], vals: &mut [f64]) {
+    pub fn eval(&self, qp: Option<&Vectors>, u: &[f64], x: &mut [f64], vals: &mut [f64]) {
         match (self.nx, self.nu) {
             (4, 2) => self.eval_sized::<4, 2>(qp, u, x, vals),
             _ => self.eval_sized::<0, 0>(qp, u, x, vals),
@@ -307,7 +322,7 @@ impl Condensed {
     /// 4 and 2: unrolled kernels), read from `self` when 0.
     fn eval_sized<const NX: usize, const NU: usize>(
         &self,
-        qp: Option<&OcpQp>,
+        qp: Option<&Vectors>,
         u: &[f64],
         x: &mut [f64],
         vals: &mut [f64],
@@ -316,7 +331,7 @@ impl Condensed {
         let nx = if NX > 0 { NX } else { self.nx };
         let nu = if NU > 0 { NU } else { self.nu };
         match qp {
-            Some(qp) => x[..nx].copy_from_slice(qp.x0.as_slice()),
+            Some(qp) => x[..nx].copy_from_slice(&qp.x0),
             None => x[..nx].fill(0.0),
         }
         for k in 0..n {
@@ -328,11 +343,17 @@ impl Condensed {
                 next[i] = dot(&a[i * nx..(i + 1) * nx], cur) + dot(&b[i * nu..(i + 1) * nu], uk);
             }
             if let Some(qp) = qp {
-                for (xi, ci) in next.iter_mut().zip(qp.stages[k].c.iter()) {
+                for (xi, ci) in next.iter_mut().zip(&qp.c[k * nx..(k + 1) * nx]) {
                     *xi += ci;
                 }
             }
         }
+        self.row_values(u, x, vals);
+    }
+
+    /// Every row's value for inputs `u` and states `x`.
+    pub fn row_values(&self, u: &[f64], x: &[f64], vals: &mut [f64]) {
+        let (n, nx, nu) = (self.n, self.nx, self.nu);
         for k in 0..=n {
             let mut i = self.row_off[k];
             let xk = &x[k * nx..(k + 1) * nx];
@@ -362,7 +383,7 @@ impl Condensed {
     #[allow(clippy::too_many_arguments)]
     pub fn adjoint(
         &self,
-        qp: Option<&OcpQp>,
+        qp: Option<&Vectors>,
         mult: Option<&[f64]>,
         x: &[f64],
         u: &[f64],
@@ -380,7 +401,7 @@ impl Condensed {
     #[allow(clippy::too_many_arguments)]
     fn adjoint_sized<const NX: usize, const NU: usize>(
         &self,
-        qp: Option<&OcpQp>,
+        qp: Option<&Vectors>,
         mult: Option<&[f64]>,
         x: &[f64],
         u: &[f64],
@@ -408,7 +429,7 @@ impl Condensed {
                 }
             }
             if let Some(qp) = qp {
-                for (o, q) in out.iter_mut().zip(qp.stages[k].q.iter()) {
+                for (o, q) in out.iter_mut().zip(&qp.q[k * nx..(k + 1) * nx]) {
                     *o += q;
                 }
             }
@@ -451,7 +472,7 @@ impl Condensed {
                 gk[i] = v;
             }
             if let Some(qp) = qp {
-                for (gi, ri) in gk.iter_mut().zip(qp.stages[k].r.iter()) {
+                for (gi, ri) in gk.iter_mut().zip(&qp.r[k * nu..(k + 1) * nu]) {
                     *gi += ri;
                 }
             }
@@ -484,6 +505,45 @@ impl Condensed {
     }
 }
 
+/// The vectors of a QP that enter the rollout and the adjoint (`x0`, `c`, `q`, `r`), gathered
+/// into contiguous storage once per solve.
+#[derive(Debug, Clone)]
+pub(crate) struct Vectors {
+    /// Initial state (nx).
+    pub x0: Vec<f64>,
+    /// Dynamics offsets (N nx).
+    pub c: Vec<f64>,
+    /// State gradients ((N+1) nx).
+    pub q: Vec<f64>,
+    /// Input gradients (N nu).
+    pub r: Vec<f64>,
+}
+
+impl Vectors {
+    /// Sized for `c`.
+    pub fn new(c: &Condensed) -> Self {
+        Self {
+            x0: vec![0.0; c.nx],
+            c: vec![0.0; c.n * c.nx],
+            q: vec![0.0; (c.n + 1) * c.nx],
+            r: vec![0.0; c.n * c.nu],
+        }
+    }
+
+    /// Copies `qp`'s vectors.
+    pub fn gather(&mut self, qp: &OcpQp) {
+        let (nx, nu) = (self.x0.len(), self.r.len() / qp.dims.n);
+        self.x0.copy_from_slice(qp.x0.as_slice());
+        for (k, st) in qp.stages.iter().enumerate() {
+            self.q[k * nx..(k + 1) * nx].copy_from_slice(st.q.as_slice());
+            if k < qp.dims.n {
+                self.c[k * nx..(k + 1) * nx].copy_from_slice(st.c.as_slice());
+                self.r[k * nu..(k + 1) * nu].copy_from_slice(st.r.as_slice());
+            }
+        }
+    }
+}
+
 /// Scratch vectors of a solve (sized in `new`).
 #[derive(Debug, Clone)]
 pub(crate) struct Scratch {
@@ -509,10 +569,28 @@ impl Scratch {
     }
 }
 
-/// `a' b` of two equally long slices.
+/// `a' b` of two equally long slices, with four partial sums (a plain `sum()` is one serial
+/// chain of dependent additions; four chains run in parallel and vectorise).
 #[inline]
 pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    if n < 16 {
+        return a.iter().zip(b).map(|(x, y)| x * y).sum();
+    }
+    let mut acc = [0.0; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for l in 0..4 {
+            acc[l] += x[l] * y[l];
+        }
+    }
+    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    for (x, y) in ra.iter().zip(rb) {
+        s += x * y;
+    }
+    s
 }
 
 /// In-place Cholesky of the row-major `n x n` matrix `h` (lower triangle); `false` if a pivot
@@ -534,16 +612,4 @@ fn cholesky(h: &mut [f64], n: usize) -> bool {
         }
     }
     true
-}
-
-/// Solves `L L' v = b` in place (`l` = L and `lt` = L', row-major, `n x n`).
-fn chol_solve(l: &[f64], lt: &[f64], n: usize, b: &mut [f64]) {
-    for i in 0..n {
-        let s = b[i] - dot(&l[i * n..i * n + i], &b[..i]);
-        b[i] = s / l[i * n + i];
-    }
-    for i in (0..n).rev() {
-        let s = b[i] - dot(&lt[i * n + i + 1..(i + 1) * n], &b[i + 1..]);
-        b[i] = s / lt[i * n + i];
-    }
 }

@@ -39,6 +39,7 @@
 //! Hessians are positive semi-definite); otherwise the status is `NumericalError`.
 
 mod condense;
+mod riccati;
 mod working_set;
 
 use crate::error::OcpError;
@@ -46,7 +47,7 @@ use crate::problem::{OcpDims, OcpQp};
 use crate::solution::{OcpQpSol, SolveInfo, SolveStatus};
 use alloc::vec;
 use alloc::vec::Vec;
-use condense::{Condensed, RowKind, Scratch};
+use condense::{Condensed, Scratch, Vectors};
 use working_set::{Mode, WorkingSet, PUSH_PIVOT};
 
 /// Settings of [`ActiveSetSolver`]: a plain struct with documented defaults and `validate()`.
@@ -157,13 +158,17 @@ pub struct ActiveSetSolver {
     settings: ActiveSetSettings,
     cond: Condensed,
     buf: Scratch,
+    /// The vectors of the QP being solved.
+    vecs: Vectors,
     ws: WorkingSet,
     member: Vec<Member>,
     /// Capped rows and their sides.
     capped: Vec<(usize, f64)>,
     bounds: Vec<RowBounds>,
-    /// Unconstrained minimiser, current iterate and step.
+    /// Unconstrained minimiser, its states and row values; current iterate and step.
     ustar: Vec<f64>,
+    xstar: Vec<f64>,
+    vstar: Vec<f64>,
     u: Vec<f64>,
     du: Vec<f64>,
     /// Row values at `u` and their step; states at `u` and of the step.
@@ -200,6 +205,7 @@ impl ActiveSetSolver {
             dims: dims.clone(),
             settings,
             buf: Scratch::new(&cond),
+            vecs: Vectors::new(&cond),
             ws: WorkingSet::new(m),
             member: vec![Member::Out; m],
             capped: Vec::with_capacity(m),
@@ -213,6 +219,8 @@ impl ActiveSetSolver {
                 m
             ],
             ustar: vec![0.0; nv],
+            xstar: vec![0.0; (n + 1) * nx],
+            vstar: vec![0.0; m],
             u: vec![0.0; nv],
             du: vec![0.0; nv],
             v: vec![0.0; m],
@@ -376,8 +384,8 @@ impl ActiveSetSolver {
             return Ok(info);
         }
         self.load_bounds(qp);
-        self.unconstrained(qp);
-        let status = self.iterate(qp, &mut info.iterations);
+        self.unconstrained();
+        let status = self.iterate(&mut info.iterations);
         self.write_solution(qp, sol, &mut info);
         info.status = if sol
             .u
@@ -409,35 +417,48 @@ impl ActiveSetSolver {
 
     /// Reads every row's bounds and soft penalty from `qp`.
     fn load_bounds(&mut self, qp: &OcpQp) {
-        for (i, r) in self.cond.rows.iter().enumerate() {
-            let st = &qp.stages[r.k];
-            let (lo, hi, soft) = match r.kind {
-                RowKind::Input => (st.lbu[r.j], st.ubu[r.j], None),
-                RowKind::State => (st.lbx[r.j], st.ubx[r.j], st.soft[r.j]),
-                RowKind::General => (st.lg[r.j], st.ug[r.j], None),
-            };
-            let (l1, l2) = soft.map_or((f64::INFINITY, 0.0), |p| (p.l1, p.l2));
-            self.bounds[i] = RowBounds { lo, hi, l1, l2 };
+        self.vecs.gather(qp);
+        // Rows are stored stage by stage: inputs, states (k >= 1), general rows.
+        let mut i = 0;
+        let hard = |lo: f64, hi: f64| RowBounds {
+            lo,
+            hi,
+            l1: f64::INFINITY,
+            l2: 0.0,
+        };
+        for (k, st) in qp.stages.iter().enumerate() {
+            for (lo, hi) in st.lbu.iter().zip(st.ubu.iter()) {
+                self.bounds[i] = hard(*lo, *hi);
+                i += 1;
+            }
+            if k > 0 {
+                for ((lo, hi), soft) in st.lbx.iter().zip(st.ubx.iter()).zip(&st.soft) {
+                    let (l1, l2) = soft.map_or((f64::INFINITY, 0.0), |p| (p.l1, p.l2));
+                    self.bounds[i] = RowBounds {
+                        lo: *lo,
+                        hi: *hi,
+                        l1,
+                        l2,
+                    };
+                    i += 1;
+                }
+            }
+            for (lo, hi) in st.lg.iter().zip(st.ug.iter()) {
+                self.bounds[i] = hard(*lo, *hi);
+                i += 1;
+            }
         }
+        debug_assert_eq!(i, self.bounds.len());
     }
 
     /// `U* = -H^-1 g` with `g` from the free response.
-    fn unconstrained(&mut self, qp: &OcpQp) {
-        self.u.fill(0.0);
-        self.cond.eval(Some(qp), &self.u, &mut self.x, &mut self.v);
-        self.cond.adjoint(
-            Some(qp),
-            None,
-            &self.x,
-            &self.u,
+    fn unconstrained(&mut self) {
+        self.cond.unconstrained(
+            &self.vecs,
             &mut self.ustar,
-            None,
-            &mut self.buf.lam,
+            &mut self.xstar,
+            &mut self.vstar,
         );
-        for g in self.ustar.iter_mut() {
-            *g = -*g;
-        }
-        self.cond.solve_h(&mut self.ustar);
     }
 
     /// Signed violation of row `i` on side `side` at the values `v`.
@@ -447,14 +468,15 @@ impl ActiveSetSolver {
 
     /// Re-solves the equality system of the working set from `U*` (the capped rows at `l1`),
     /// setting the multipliers, `u`, `x` and `v` exactly.
-    fn direct_solve(&mut self, qp: &OcpQp) {
+    fn direct_solve(&mut self) {
         let len = self.ws.len;
         if len > 0 {
             self.u.copy_from_slice(&self.ustar);
             for &(r, s) in &self.capped {
                 axpy(&mut self.u, -s * self.bounds[r].l1, self.cond.w_row(r));
             }
-            self.cond.eval(Some(qp), &self.u, &mut self.x, &mut self.v);
+            self.cond
+                .eval(Some(&self.vecs), &self.u, &mut self.x, &mut self.v);
             for t in 0..len {
                 let (r, s) = (self.ws.row[t], self.ws.side[t]);
                 let b = &self.bounds[r];
@@ -466,8 +488,14 @@ impl ActiveSetSolver {
             self.ws.backward(&mut self.dmu);
             self.ws.mu[..len].copy_from_slice(&self.dmu[..len]);
         }
-        self.primal();
-        self.eval_primal(qp);
+        if len == 0 && self.capped.is_empty() {
+            self.u.copy_from_slice(&self.ustar);
+            self.x.copy_from_slice(&self.xstar);
+            self.v.copy_from_slice(&self.vstar);
+        } else {
+            self.primal();
+            self.eval_primal();
+        }
         self.exact = true;
     }
 
@@ -484,8 +512,9 @@ impl ActiveSetSolver {
     }
 
     /// States and row values at `u`.
-    fn eval_primal(&mut self, qp: &OcpQp) {
-        self.cond.eval(Some(qp), &self.u, &mut self.x, &mut self.v);
+    fn eval_primal(&mut self) {
+        self.cond
+            .eval(Some(&self.vecs), &self.u, &mut self.x, &mut self.v);
     }
 
     /// The first invalid entry after a direct solve, fixed in place; `false` if all are valid.
@@ -540,7 +569,7 @@ impl ActiveSetSolver {
     }
 
     /// Starts from the kept working set, made dual feasible; else from `U*`.
-    fn warm_start(&mut self, qp: &OcpQp) {
+    fn warm_start(&mut self) {
         self.ws.clear();
         self.capped.clear();
         self.member.fill(Member::Out);
@@ -568,7 +597,7 @@ impl ActiveSetSolver {
         }
         let rounds = 2 * self.warm.len() + 2;
         for _ in 0..rounds {
-            self.direct_solve(qp);
+            self.direct_solve();
             if !self.fix_one() {
                 return;
             }
@@ -577,12 +606,12 @@ impl ActiveSetSolver {
         self.ws.clear();
         self.capped.clear();
         self.member.fill(Member::Out);
-        self.direct_solve(qp);
+        self.direct_solve();
     }
 
     /// Refactors the current working set from scratch (dependent rows dropped) and makes it
     /// dual feasible again.
-    fn rebuild(&mut self, qp: &OcpQp) {
+    fn rebuild(&mut self) {
         self.warm.clear();
         for t in 0..self.ws.len {
             self.warm
@@ -593,13 +622,13 @@ impl ActiveSetSolver {
         }
         let warm = self.settings.warm_start;
         self.settings.warm_start = true;
-        self.warm_start(qp);
+        self.warm_start();
         self.settings.warm_start = warm;
     }
 
     /// The dual active-set iterations; returns the final status.
-    fn iterate(&mut self, qp: &OcpQp, iters: &mut usize) -> SolveStatus {
-        self.warm_start(qp);
+    fn iterate(&mut self, iters: &mut usize) -> SolveStatus {
+        self.warm_start();
         let mut polished = false;
         let mut rebuilds = 0;
         loop {
@@ -629,24 +658,24 @@ impl ActiveSetSolver {
                     return SolveStatus::Solved;
                 }
                 // Clear the drift of the steps and look once more.
-                self.direct_solve(qp);
+                self.direct_solve();
                 polished = true;
                 if self.fix_one() {
                     polished = false;
-                    self.direct_solve(qp);
+                    self.direct_solve();
                 }
                 continue;
             };
             polished = false;
             let added = self.add(p, side, iters);
             self.primal();
-            self.eval_primal(qp);
+            self.eval_primal();
             match added {
                 Err(SolveStatus::NumericalError) if rebuilds < 3 => {
                     // A factor update met a (numerically) dependent row: refactor the working
                     // set from scratch, skipping dependent rows, and restart dual feasible.
                     rebuilds += 1;
-                    self.rebuild(qp);
+                    self.rebuild();
                 }
                 Err(status) => return status,
                 Ok(()) => {}
@@ -811,7 +840,8 @@ impl ActiveSetSolver {
     fn write_solution(&mut self, qp: &OcpQp, sol: &mut OcpQpSol, info: &mut SolveInfo) {
         let (n, nx, nu) = (self.dims.n, self.dims.nx, self.dims.nu);
         if !self.exact {
-            self.cond.eval(Some(qp), &self.u, &mut self.x, &mut self.v);
+            self.cond
+                .eval(Some(&self.vecs), &self.u, &mut self.x, &mut self.v);
         }
         let mut res_ineq: f64 = 0.0;
         for (i, b) in self.bounds.iter().enumerate() {
@@ -844,7 +874,7 @@ impl ActiveSetSolver {
             self.mult[r] = s * self.bounds[r].l1;
         }
         self.cond.adjoint(
-            Some(qp),
+            Some(&self.vecs),
             Some(&self.mult),
             &self.x,
             &self.u,

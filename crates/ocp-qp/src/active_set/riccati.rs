@@ -1,0 +1,250 @@
+//! The unconstrained minimiser `U* = -H^-1 g` by a cached Riccati recursion: the matrix part
+//! (`P_k`, the gains `K_k`, `R_bar_k^-1`, `S_bar_k`) is factored once per `prepare`, and each
+//! solve runs only the vector pass — `O(N (nx^2 + nx nu + nu^2))` in two sweeps, about half
+//! the work of the condensed route (adjoint gradient, two dense triangular solves, rollout),
+//! and it yields the states along with the inputs.
+//!
+//! ```text
+//! matrix (prepare):  R_bar = R + B'P+B,  S_bar = S + B'P+A,  K = -R_bar^-1 S_bar,
+//!                    P = Q + A'P+A + S_bar'K,            P_N = Q_N
+//! vector (solve):    h = P+ c + p+,  r_bar = r + B'h,  k = -R_bar^-1 r_bar,
+//!                    p = q + A'h + S_bar'k,             p_N = q_N
+//! forward:           u = K x + k,  x+ = A x + B u + c
+//! ```
+//! (`p = q + A'h + K'(r_bar + R_bar k) + S_bar'k` and `R_bar k = -r_bar`.)
+
+use super::condense::{dot, Vectors};
+use alloc::vec;
+use alloc::vec::Vec;
+
+/// The Riccati factorisation of an LQ problem with fixed matrices (row-major storage).
+#[derive(Debug, Clone)]
+pub(crate) struct Riccati {
+    n: usize,
+    nx: usize,
+    nu: usize,
+    /// `P_{k+1}` for k = 0..N-1 (N nx^2).
+    p_next: Vec<f64>,
+    /// Gains `K_k` (N nu nx).
+    k: Vec<f64>,
+    /// `S_bar_k` (N nu nx).
+    s_bar: Vec<f64>,
+    /// `R_bar_k^-1` (N nu^2).
+    r_inv: Vec<f64>,
+    /// Feed-forward terms `k_k` of the vector pass (N nu).
+    kk: Vec<f64>,
+    /// Scratch (2 nu).
+    tmp: Vec<f64>,
+}
+
+/// The stage matrices the recursion reads (row-major, as stored by the condensing).
+pub(crate) struct StageMatrices<'a> {
+    pub a: &'a [f64],
+    pub b: &'a [f64],
+    pub q: &'a [f64],
+    pub s: &'a [f64],
+    pub r: &'a [f64],
+}
+
+impl Riccati {
+    /// Sized for `n` stages of `nx` states and `nu` inputs.
+    pub fn new(n: usize, nx: usize, nu: usize) -> Self {
+        Self {
+            n,
+            nx,
+            nu,
+            p_next: vec![0.0; n * nx * nx],
+            k: vec![0.0; n * nu * nx],
+            s_bar: vec![0.0; n * nu * nx],
+            r_inv: vec![0.0; n * nu * nu],
+            kk: vec![0.0; n * nu],
+            tmp: vec![0.0; 2 * nu],
+        }
+    }
+
+    /// Factors the matrix recursion; `false` if some `R_bar_k` is not positive definite (then
+    /// `H` is not either). `scratch` holds `2 nx^2 + 2 nx nu + 2 nu^2`.
+    pub fn factor(&mut self, m: &StageMatrices<'_>, scratch: &mut [f64]) -> bool {
+        let (n, nx, nu) = (self.n, self.nx, self.nu);
+        let (p, rest) = scratch.split_at_mut(nx * nx);
+        let (bp, rest) = rest.split_at_mut(nu * nx);
+        let (rb, rest) = rest.split_at_mut(nu * nu);
+        let (chol, rest) = rest.split_at_mut(nu * nu);
+        let (pa, _) = rest.split_at_mut(nx * nx);
+        p.copy_from_slice(&m.q[n * nx * nx..(n + 1) * nx * nx]);
+        for k in (0..n).rev() {
+            let a = &m.a[k * nx * nx..(k + 1) * nx * nx];
+            let b = &m.b[k * nx * nu..(k + 1) * nx * nu];
+            self.p_next[k * nx * nx..(k + 1) * nx * nx].copy_from_slice(p);
+            // bp = B'P (nu x nx), pa = P A (nx x nx).
+            for i in 0..nu {
+                for j in 0..nx {
+                    bp[i * nx + j] = (0..nx).map(|l| b[l * nu + i] * p[l * nx + j]).sum();
+                }
+            }
+            for i in 0..nx {
+                for j in 0..nx {
+                    pa[i * nx + j] = (0..nx).map(|l| p[i * nx + l] * a[l * nx + j]).sum();
+                }
+            }
+            let sb = &mut self.s_bar[k * nu * nx..(k + 1) * nu * nx];
+            for i in 0..nu {
+                for j in 0..nu {
+                    rb[i * nu + j] = m.r[k * nu * nu + i * nu + j]
+                        + (0..nx).map(|l| bp[i * nx + l] * b[l * nu + j]).sum::<f64>();
+                }
+                for j in 0..nx {
+                    sb[i * nx + j] = m.s[k * nu * nx + i * nx + j]
+                        + (0..nx).map(|l| bp[i * nx + l] * a[l * nx + j]).sum::<f64>();
+                }
+            }
+            // R_bar^-1 through its Cholesky factor, column by column.
+            if !small_cholesky(rb, chol, nu) {
+                return false;
+            }
+            let ri = &mut self.r_inv[k * nu * nu..(k + 1) * nu * nu];
+            for c in 0..nu {
+                let col = &mut self.tmp[..nu];
+                col.fill(0.0);
+                col[c] = 1.0;
+                small_chol_solve(chol, nu, col);
+                for i in 0..nu {
+                    ri[i * nu + c] = col[i];
+                }
+            }
+            // K = -R_bar^-1 S_bar.
+            let kg = &mut self.k[k * nu * nx..(k + 1) * nu * nx];
+            for i in 0..nu {
+                for j in 0..nx {
+                    kg[i * nx + j] = -(0..nu)
+                        .map(|l| ri[i * nu + l] * sb[l * nx + j])
+                        .sum::<f64>();
+                }
+            }
+            // P = Q + A'P A + S_bar'K (symmetrised).
+            let q = &m.q[k * nx * nx..(k + 1) * nx * nx];
+            for i in 0..nx {
+                for j in 0..nx {
+                    let apa: f64 = (0..nx).map(|l| a[l * nx + i] * pa[l * nx + j]).sum();
+                    let sk: f64 = (0..nu).map(|l| sb[l * nx + i] * kg[l * nx + j]).sum();
+                    p[i * nx + j] = q[i * nx + j] + apa + sk;
+                }
+            }
+            for i in 0..nx {
+                for j in 0..i {
+                    let v = 0.5 * (p[i * nx + j] + p[j * nx + i]);
+                    p[i * nx + j] = v;
+                    p[j * nx + i] = v;
+                }
+            }
+        }
+        true
+    }
+
+    /// The unconstrained minimiser: inputs `u` (N nu) and states `x` ((N+1) nx) for the
+    /// vectors `v`.
+    pub fn solve(&mut self, m: &StageMatrices<'_>, v: &Vectors, u: &mut [f64], x: &mut [f64]) {
+        match (self.nx, self.nu) {
+            (4, 2) => self.solve_sized::<4, 2>(m, v, u, x),
+            _ => self.solve_sized::<0, 0>(m, v, u, x),
+        }
+    }
+
+    /// `solve` with compile-time loop lengths when `NX, NU > 0` (0: read at run time).
+    fn solve_sized<const NX: usize, const NU: usize>(
+        &mut self,
+        m: &StageMatrices<'_>,
+        v: &Vectors,
+        u: &mut [f64],
+        x: &mut [f64],
+    ) {
+        let n = self.n;
+        let nx = if NX > 0 { NX } else { self.nx };
+        let nu = if NU > 0 { NU } else { self.nu };
+        // The costate p lives in x[N] (the last state is written only by the forward sweep)
+        // and h in x[0] (written last, from x0).
+        let (head, tail) = x.split_at_mut(n * nx);
+        let p = &mut tail[..nx];
+        let h = &mut head[..nx];
+        p.copy_from_slice(&v.q[n * nx..(n + 1) * nx]);
+        for k in (0..n).rev() {
+            let pn = &self.p_next[k * nx * nx..(k + 1) * nx * nx];
+            let c = &v.c[k * nx..(k + 1) * nx];
+            for i in 0..nx {
+                h[i] = dot(&pn[i * nx..(i + 1) * nx], c) + p[i];
+            }
+            let b = &m.b[k * nx * nu..(k + 1) * nx * nu];
+            let ri = &self.r_inv[k * nu * nu..(k + 1) * nu * nu];
+            let sb = &self.s_bar[k * nu * nx..(k + 1) * nu * nx];
+            let rbar = &mut self.tmp[..nu];
+            for i in 0..nu {
+                let mut s = v.r[k * nu + i];
+                for l in 0..nx {
+                    s += b[l * nu + i] * h[l];
+                }
+                rbar[i] = s;
+            }
+            let kk = &mut self.kk[k * nu..(k + 1) * nu];
+            for i in 0..nu {
+                kk[i] = -dot(&ri[i * nu..(i + 1) * nu], rbar);
+            }
+            let a = &m.a[k * nx * nx..(k + 1) * nx * nx];
+            let q = &v.q[k * nx..(k + 1) * nx];
+            for i in 0..nx {
+                let mut s = q[i];
+                for l in 0..nx {
+                    s += a[l * nx + i] * h[l];
+                }
+                for l in 0..nu {
+                    s += sb[l * nx + i] * kk[l];
+                }
+                p[i] = s;
+            }
+        }
+        x[..nx].copy_from_slice(&v.x0);
+        for k in 0..n {
+            let (cur, next) = x[k * nx..(k + 2) * nx].split_at_mut(nx);
+            let kg = &self.k[k * nu * nx..(k + 1) * nu * nx];
+            let uk = &mut u[k * nu..(k + 1) * nu];
+            for i in 0..nu {
+                uk[i] = dot(&kg[i * nx..(i + 1) * nx], cur) + self.kk[k * nu + i];
+            }
+            let a = &m.a[k * nx * nx..(k + 1) * nx * nx];
+            let b = &m.b[k * nx * nu..(k + 1) * nx * nu];
+            let c = &v.c[k * nx..(k + 1) * nx];
+            for i in 0..nx {
+                next[i] =
+                    dot(&a[i * nx..(i + 1) * nx], cur) + dot(&b[i * nu..(i + 1) * nu], uk) + c[i];
+            }
+        }
+    }
+}
+
+/// Cholesky of a small SPD matrix; `false` if not positive definite.
+fn small_cholesky(a: &[f64], l: &mut [f64], n: usize) -> bool {
+    let scale = (0..n).map(|i| a[i * n + i].abs()).fold(0.0, f64::max);
+    for i in 0..n {
+        for j in 0..=i {
+            let s = a[i * n + j] - (0..j).map(|t| l[i * n + t] * l[j * n + t]).sum::<f64>();
+            if i == j {
+                if s.is_nan() || s <= 1e-13 * scale {
+                    return false;
+                }
+                l[i * n + i] = libm::sqrt(s);
+            } else {
+                l[i * n + j] = s / l[j * n + j];
+            }
+        }
+    }
+    true
+}
+
+/// `L L' x = b` in place for the small factor `l`.
+fn small_chol_solve(l: &[f64], n: usize, b: &mut [f64]) {
+    for i in 0..n {
+        b[i] = (b[i] - (0..i).map(|t| l[i * n + t] * b[t]).sum::<f64>()) / l[i * n + i];
+    }
+    for i in (0..n).rev() {
+        b[i] = (b[i] - (i + 1..n).map(|t| l[t * n + i] * b[t]).sum::<f64>()) / l[i * n + i];
+    }
+}
