@@ -375,7 +375,10 @@ impl<P: Plant> Mpc<P> {
         if self.have_plan && self.plan_age == 0 {
             // Receding-horizon warm start: the previous plan and multipliers, one stage on.
             self.solver.shift();
-            self.sol.shift();
+            if self.settings.qp_solver == SolverKind::Riccati {
+                // Only the interior point starts from the primal iterate in `sol`.
+                self.sol.shift();
+            }
         }
         let info = self
             .solver

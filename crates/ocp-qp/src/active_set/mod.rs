@@ -164,7 +164,11 @@ pub struct ActiveSetSolver {
     member: Vec<Member>,
     /// Capped rows and their sides.
     capped: Vec<(usize, f64)>,
-    bounds: Vec<RowBounds>,
+    /// Row bounds and soft penalties (structure of arrays: filled by slice copies).
+    lo: Vec<f64>,
+    hi: Vec<f64>,
+    l1: Vec<f64>,
+    l2: Vec<f64>,
     /// Unconstrained minimiser, its states and row values; current iterate and step.
     ustar: Vec<f64>,
     xstar: Vec<f64>,
@@ -209,15 +213,10 @@ impl ActiveSetSolver {
             ws: WorkingSet::new(m),
             member: vec![Member::Out; m],
             capped: Vec::with_capacity(m),
-            bounds: vec![
-                RowBounds {
-                    lo: 0.0,
-                    hi: 0.0,
-                    l1: f64::INFINITY,
-                    l2: 0.0
-                };
-                m
-            ],
+            lo: vec![0.0; m],
+            hi: vec![0.0; m],
+            l1: vec![f64::INFINITY; m],
+            l2: vec![0.0; m],
             ustar: vec![0.0; nv],
             xstar: vec![0.0; (n + 1) * nx],
             vstar: vec![0.0; m],
@@ -292,7 +291,7 @@ impl ActiveSetSolver {
         self.ensure_col(r);
         let m = self.cond.m();
         let col = &self.gcol[r * m..(r + 1) * m];
-        let rho = self.bounds[r].rho(mode);
+        let rho = self.rb(r).rho(mode);
         let ok = self.ws.push(r, side, mode, mu, rho, |q| col[q]);
         if ok {
             self.member[r] = Member::Working;
@@ -418,40 +417,40 @@ impl ActiveSetSolver {
     /// Reads every row's bounds and soft penalty from `qp`.
     fn load_bounds(&mut self, qp: &OcpQp) {
         self.vecs.gather(qp);
-        // Rows are stored stage by stage: inputs, states (k >= 1), general rows.
+        // Rows are stored stage by stage: inputs, states (k >= 1), general rows. Only state
+        // rows can be soft.
         let mut i = 0;
-        let hard = |lo: f64, hi: f64| RowBounds {
-            lo,
-            hi,
-            l1: f64::INFINITY,
-            l2: 0.0,
-        };
         for (k, st) in qp.stages.iter().enumerate() {
-            for (lo, hi) in st.lbu.iter().zip(st.ubu.iter()) {
-                self.bounds[i] = hard(*lo, *hi);
-                i += 1;
-            }
-            if k > 0 {
-                for ((lo, hi), soft) in st.lbx.iter().zip(st.ubx.iter()).zip(&st.soft) {
-                    let (l1, l2) = soft.map_or((f64::INFINITY, 0.0), |p| (p.l1, p.l2));
-                    self.bounds[i] = RowBounds {
-                        lo: *lo,
-                        hi: *hi,
-                        l1,
-                        l2,
-                    };
-                    i += 1;
+            for (lo, hi) in [(&st.lbu, &st.ubu), (&st.lbx, &st.ubx), (&st.lg, &st.ug)] {
+                if k == 0 && core::ptr::eq(lo, &st.lbx) {
+                    continue;
                 }
-            }
-            for (lo, hi) in st.lg.iter().zip(st.ug.iter()) {
-                self.bounds[i] = hard(*lo, *hi);
-                i += 1;
+                let len = lo.len();
+                self.lo[i..i + len].copy_from_slice(lo.as_slice());
+                self.hi[i..i + len].copy_from_slice(hi.as_slice());
+                if core::ptr::eq(lo, &st.lbx) {
+                    for (j, p) in st.soft.iter().enumerate() {
+                        (self.l1[i + j], self.l2[i + j]) =
+                            p.map_or((f64::INFINITY, 0.0), |p| (p.l1, p.l2));
+                    }
+                }
+                i += len;
             }
         }
-        debug_assert_eq!(i, self.bounds.len());
+        debug_assert_eq!(i, self.lo.len());
     }
 
-    /// `U* = -H^-1 g` with `g` from the free response.
+    /// The bounds of row `i`.
+    #[inline]
+    fn rb(&self, i: usize) -> RowBounds {
+        RowBounds {
+            lo: self.lo[i],
+            hi: self.hi[i],
+            l1: self.l1[i],
+            l2: self.l2[i],
+        }
+    }
+
     fn unconstrained(&mut self) {
         self.cond.unconstrained(
             &self.vecs,
@@ -463,7 +462,7 @@ impl ActiveSetSolver {
 
     /// Signed violation of row `i` on side `side` at the values `v`.
     fn viol(&self, i: usize, side: f64) -> f64 {
-        side * (self.v[i] - self.bounds[i].bound(side))
+        side * (self.v[i] - self.rb(i).bound(side))
     }
 
     /// Re-solves the equality system of the working set from `U*` (the capped rows at `l1`),
@@ -473,13 +472,13 @@ impl ActiveSetSolver {
         if len > 0 {
             self.u.copy_from_slice(&self.ustar);
             for &(r, s) in &self.capped {
-                axpy(&mut self.u, -s * self.bounds[r].l1, self.cond.w_row(r));
+                axpy(&mut self.u, -s * self.l1[r], self.cond.w_row(r));
             }
             self.cond
                 .eval(Some(&self.vecs), &self.u, &mut self.x, &mut self.v);
             for t in 0..len {
                 let (r, s) = (self.ws.row[t], self.ws.side[t]);
-                let b = &self.bounds[r];
+                let b = self.rb(r);
                 let rho = b.rho(self.ws.mode[t]);
                 let l1 = if rho > 0.0 { b.l1 } else { 0.0 };
                 self.dmu[t] = self.viol(r, s) + rho * l1;
@@ -503,7 +502,7 @@ impl ActiveSetSolver {
     fn primal(&mut self) {
         self.u.copy_from_slice(&self.ustar);
         for &(r, s) in &self.capped {
-            axpy(&mut self.u, -s * self.bounds[r].l1, self.cond.w_row(r));
+            axpy(&mut self.u, -s * self.l1[r], self.cond.w_row(r));
         }
         for t in 0..self.ws.len {
             let (r, s, mu) = (self.ws.row[t], self.ws.side[t], self.ws.mu[t]);
@@ -525,7 +524,7 @@ impl ActiveSetSolver {
         let tol = 1e-9 * (1.0 + mu_max);
         for t in 0..self.ws.len {
             let (r, mu, mode) = (self.ws.row[t], self.ws.mu[t], self.ws.mode[t]);
-            let b = self.bounds[r];
+            let b = self.rb(r);
             match mode {
                 Mode::Hard if mu < -tol => {
                     self.member[r] = Member::Out;
@@ -556,7 +555,7 @@ impl ActiveSetSolver {
                 // Satisfied strictly: its multiplier must come down from l1.
                 self.capped.swap_remove(c);
                 self.member[r] = Member::Out;
-                self.push(r, s, Mode::Hard, self.bounds[r].l1);
+                self.push(r, s, Mode::Hard, self.rb(r).l1);
                 return true;
             }
         }
@@ -565,7 +564,7 @@ impl ActiveSetSolver {
 
     /// The violation tolerance of row `i` on `side`.
     fn tol(&self, i: usize, side: f64) -> f64 {
-        self.settings.tol_primal * (1.0 + self.bounds[i].bound(side).abs())
+        self.settings.tol_primal * (1.0 + self.rb(i).bound(side).abs())
     }
 
     /// Starts from the kept working set, made dual feasible; else from `U*`.
@@ -576,7 +575,7 @@ impl ActiveSetSolver {
         if self.settings.warm_start {
             for e in 0..self.warm.len() {
                 let (r, s, mode) = self.warm[e];
-                let b = self.bounds[r];
+                let b = self.rb(r);
                 if !b.bound(s).is_finite() || self.member[r] != Member::Out {
                     continue;
                 }
@@ -639,7 +638,7 @@ impl ActiveSetSolver {
                 if self.member[i] != Member::Out {
                     continue;
                 }
-                let b = &self.bounds[i];
+                let b = self.rb(i);
                 let (side, viol) = if self.v[i] > b.hi {
                     (1.0, self.v[i] - b.hi)
                 } else if self.v[i] < b.lo {
@@ -687,12 +686,12 @@ impl ActiveSetSolver {
     /// Works on multipliers and Gram entries only (`O(len^2)` per step); the caller recomputes
     /// `u` from the multipliers afterwards.
     fn add(&mut self, p: usize, sp: f64, iters: &mut usize) -> Result<(), SolveStatus> {
-        let bp = self.bounds[p];
+        let bp = self.rb(p);
         let mut mode_p = Mode::Hard;
         let mut mu_p = 0.0;
         let mut viol_p = self.viol(p, sp);
         for (c, &(r, s)) in self.capped.iter().enumerate() {
-            self.cviol[c] = s * (self.v[r] - self.bounds[r].bound(s));
+            self.cviol[c] = s * (self.v[r] - self.rb(r).bound(s));
         }
         self.ensure_col(p);
         self.exact = false;
@@ -736,7 +735,7 @@ impl ActiveSetSolver {
             }
             for t in 0..len {
                 let (mu, dm) = (self.ws.mu[t], self.dmu[t]);
-                let b = &self.bounds[self.ws.row[t]];
+                let b = self.rb(self.ws.row[t]);
                 let cand = match self.ws.mode[t] {
                     Mode::Hard if dm < 0.0 => Some((mu / -dm, Event::Leave(t))),
                     Mode::Hard if dm > 0.0 && b.soft() => {
@@ -806,7 +805,7 @@ impl ActiveSetSolver {
                 }
                 Event::ToPenalty(t) => {
                     let r = self.ws.row[t];
-                    let b = self.bounds[r];
+                    let b = self.rb(r);
                     self.ws.mu[t] = b.l1;
                     if b.l2 > 0.0 {
                         self.ws.set_mode(t, Mode::Elastic, b.rho(Mode::Elastic))
@@ -820,14 +819,14 @@ impl ActiveSetSolver {
                     }
                 }
                 Event::ToHard(t) => {
-                    self.ws.mu[t] = self.bounds[self.ws.row[t]].l1;
+                    self.ws.mu[t] = self.l1[self.ws.row[t]];
                     self.ws.set_mode(t, Mode::Hard, 0.0)
                 }
                 Event::Uncap(c) => {
                     let (r, s) = self.capped.swap_remove(c);
                     self.cviol.swap(c, self.capped.len());
                     self.member[r] = Member::Out;
-                    self.push(r, s, Mode::Hard, self.bounds[r].l1)
+                    self.push(r, s, Mode::Hard, self.rb(r).l1)
                 }
             };
             if !ok {
@@ -844,9 +843,9 @@ impl ActiveSetSolver {
                 .eval(Some(&self.vecs), &self.u, &mut self.x, &mut self.v);
         }
         let mut res_ineq: f64 = 0.0;
-        for (i, b) in self.bounds.iter().enumerate() {
-            if !b.soft() {
-                res_ineq = res_ineq.max(b.lo - self.v[i]).max(self.v[i] - b.hi);
+        for (((v, lo), hi), l1) in self.v.iter().zip(&self.lo).zip(&self.hi).zip(&self.l1) {
+            if l1.is_infinite() {
+                res_ineq = res_ineq.max(lo - v).max(v - hi);
             }
         }
         info.res_inequality = res_ineq;
@@ -871,7 +870,7 @@ impl ActiveSetSolver {
             self.mult[self.ws.row[t]] = self.ws.side[t] * self.ws.mu[t];
         }
         for &(r, s) in &self.capped {
-            self.mult[r] = s * self.bounds[r].l1;
+            self.mult[r] = s * self.rb(r).l1;
         }
         self.cond.adjoint(
             Some(&self.vecs),
