@@ -516,20 +516,25 @@ impl ActiveSetSolver {
             .eval(Some(&self.vecs), &self.u, &mut self.x, &mut self.v);
     }
 
-    /// The first invalid entry after a direct solve, fixed in place; `false` if all are valid.
-    fn fix_one(&mut self) -> bool {
+    /// Fixes every invalid entry after a direct solve (multiplier of the wrong sign: out; a
+    /// soft row's multiplier on the wrong side of `l1`: other mode); `false` if all were valid.
+    /// All at once: a warm start after a shift often has several, and each round costs a
+    /// direct solve.
+    fn fix_invalid(&mut self) -> bool {
         let mu_max = self.ws.mu[..self.ws.len]
             .iter()
             .fold(0.0, |m: f64, v| m.max(v.abs()));
         let tol = 1e-9 * (1.0 + mu_max);
-        for t in 0..self.ws.len {
+        let mut fixed = false;
+        // From the back: a removal moves only the entries already visited.
+        for t in (0..self.ws.len).rev() {
             let (r, mu, mode) = (self.ws.row[t], self.ws.mu[t], self.ws.mode[t]);
             let b = self.rb(r);
             match mode {
                 Mode::Hard if mu < -tol => {
                     self.member[r] = Member::Out;
                     self.ws.remove(t);
-                    return true;
+                    fixed = true;
                 }
                 Mode::Hard if b.soft() && mu > b.l1 + tol => {
                     if b.l2 > 0.0 {
@@ -540,26 +545,26 @@ impl ActiveSetSolver {
                         self.member[r] = Member::Capped;
                         self.capped.push((r, s));
                     }
-                    return true;
+                    fixed = true;
                 }
                 Mode::Elastic if mu < b.l1 - tol => {
                     self.ws.set_mode(t, Mode::Hard, 0.0);
-                    return true;
+                    fixed = true;
                 }
                 _ => {}
             }
         }
-        for c in 0..self.capped.len() {
+        for c in (0..self.capped.len()).rev() {
             let (r, s) = self.capped[c];
             if self.viol(r, s) < -self.tol(r, s) {
                 // Satisfied strictly: its multiplier must come down from l1.
                 self.capped.swap_remove(c);
                 self.member[r] = Member::Out;
                 self.push(r, s, Mode::Hard, self.rb(r).l1);
-                return true;
+                fixed = true;
             }
         }
-        false
+        fixed
     }
 
     /// The violation tolerance of row `i` on `side`.
@@ -597,7 +602,7 @@ impl ActiveSetSolver {
         let rounds = 2 * self.warm.len() + 2;
         for _ in 0..rounds {
             self.direct_solve();
-            if !self.fix_one() {
+            if !self.fix_invalid() {
                 return;
             }
         }
@@ -659,7 +664,7 @@ impl ActiveSetSolver {
                 // Clear the drift of the steps and look once more.
                 self.direct_solve();
                 polished = true;
-                if self.fix_one() {
+                if self.fix_invalid() {
                     polished = false;
                     self.direct_solve();
                 }

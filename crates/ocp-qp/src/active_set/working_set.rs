@@ -40,6 +40,8 @@ pub(crate) struct WorkingSet {
     k: Vec<f64>,
     /// Its Cholesky factor.
     l: Vec<f64>,
+    /// Scratch of the rank-one update (cap).
+    w: Vec<f64>,
 }
 
 impl WorkingSet {
@@ -55,6 +57,7 @@ impl WorkingSet {
             rho: vec![0.0; cap],
             k: vec![0.0; cap * cap],
             l: vec![0.0; cap * cap],
+            w: vec![0.0; cap],
         }
     }
 
@@ -98,15 +101,21 @@ impl WorkingSet {
         }
     }
 
-    /// Removes entry `p` (later entries move up one place).
+    /// Removes entry `p` (later entries move up one place). The factor is updated in
+    /// `O(len^2)`: with `L = [L11; l21' l22; L31 l32 L33]`, the new trailing factor is the
+    /// rank-one update `L33 L33' + l32 l32'` (Givens-like, always positive).
     pub fn remove(&mut self, p: usize) -> bool {
         let c = self.cap;
-        for i in p..self.len - 1 {
+        let m = self.len - 1;
+        for i in p..m {
+            self.w[i] = self.l[(i + 1) * c + p];
             for j in 0..p {
                 self.k[i * c + j] = self.k[(i + 1) * c + j];
+                self.l[i * c + j] = self.l[(i + 1) * c + j];
             }
             for j in p..=i {
                 self.k[i * c + j] = self.k[(i + 1) * c + j + 1];
+                self.l[i * c + j] = self.l[(i + 1) * c + j + 1];
             }
             self.row[i] = self.row[i + 1];
             self.side[i] = self.side[i + 1];
@@ -114,17 +123,49 @@ impl WorkingSet {
             self.mu[i] = self.mu[i + 1];
             self.rho[i] = self.rho[i + 1];
         }
-        self.len -= 1;
-        self.factor_from(p, 0.0)
+        self.len = m;
+        for k in p..m {
+            let (lkk, wk) = (self.l[k * c + k], self.w[k]);
+            let r = libm::hypot(lkk, wk);
+            let (cs, sn) = (r / lkk, wk / lkk);
+            self.l[k * c + k] = r;
+            for i in k + 1..m {
+                let lik = (self.l[i * c + k] + sn * self.w[i]) / cs;
+                self.l[i * c + k] = lik;
+                self.w[i] = cs * self.w[i] - sn * lik;
+            }
+        }
+        (p..m).all(|k| self.l[k * c + k] > 0.0 && self.l[k * c + k].is_finite())
     }
 
-    /// Changes the mode (and so `rho`) of entry `p`.
+    /// Changes the mode (and so `rho`) of entry `p`: `K + (rho' - rho) e_p e_p'`, a rank-one
+    /// update (or downdate) of the factor from row `p` on, `O(len^2)`. A downdate that would
+    /// lose positive definiteness (the row is dependent without its `rho`) fails.
     pub fn set_mode(&mut self, p: usize, mode: Mode, rho: f64) -> bool {
         let c = self.cap;
-        self.k[p * c + p] += rho - self.rho[p];
+        let delta = rho - self.rho[p];
+        self.k[p * c + p] += delta;
         self.rho[p] = rho;
         self.mode[p] = mode;
-        self.factor_from(p, 0.0)
+        let sign = if delta >= 0.0 { 1.0 } else { -1.0 };
+        self.w[..self.len].fill(0.0);
+        self.w[p] = libm::sqrt(delta.abs());
+        for k in p..self.len {
+            let (lkk, wk) = (self.l[k * c + k], self.w[k]);
+            let r2 = lkk * lkk + sign * wk * wk;
+            if r2.is_nan() || r2 <= PUSH_PIVOT * self.k[k * c + k].abs() {
+                return false;
+            }
+            let r = libm::sqrt(r2);
+            let (cs, sn) = (r / lkk, wk / lkk);
+            self.l[k * c + k] = r;
+            for i in k + 1..self.len {
+                let lik = (self.l[i * c + k] + sign * sn * self.w[i]) / cs;
+                self.l[i * c + k] = lik;
+                self.w[i] = cs * self.w[i] - sn * lik;
+            }
+        }
+        true
     }
 
     /// Row-wise Cholesky of rows `p..len` (rows before `p` are unchanged). `false` if a
