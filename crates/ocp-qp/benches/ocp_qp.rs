@@ -1,10 +1,10 @@
-//! Benchmark `ocp_qp`: RiccatiIpm and the clarabel crate on two closed-loop sequences of the
-//! paper's QP (tracking, saturating; 1000 QPs each, fixed seed), at 1e-6 accuracy, and the
-//! growth of the Riccati solve time with the horizon.
+//! Benchmark `ocp_qp`: ActiveSetSolver, RiccatiIpm and the clarabel crate on two closed-loop
+//! sequences of the paper's QP (tracking, saturating; 1000 QPs each, fixed seed; the IPMs at
+//! 1e-6 accuracy, the active set exact), and the growth of the solve time with the horizon.
 //!
 //! Besides criterion's statistics it prints, per solver and sequence, the median / p90 / p99 /
-//! max of the individual solve times (Riccati: wall clock around `solve`; Clarabel: its
-//! internal timer, setup excluded) and the median iteration count.
+//! max of the individual solve times (each solver's own timer: ours the wall clock inside
+//! `solve`, Clarabel's setup excluded) and iteration counts, measured side by side in one run.
 #![allow(missing_docs)] // criterion_group! generates an undocumented function
 
 #[path = "../tests/common/paper.rs"]
@@ -15,10 +15,11 @@ mod sequence;
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use ocp_qp::clarabel_backend::ClarabelBackend;
 use ocp_qp::{
-    ActiveSetSettings, ActiveSetSolver, IpmSettings, OcpQp, OcpQpSol, RiccatiIpm, SolveStatus,
+    ActiveSetSettings, ActiveSetSolver, IpmSettings, OcpQp, OcpQpSol, OcpSolver, RiccatiIpm,
+    SolveStatus,
 };
 use sequence::{closed_loop, Kind};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 fn percentiles(mut v: Vec<f64>) -> [f64; 4] {
     v.sort_by(f64::total_cmp);
@@ -26,88 +27,77 @@ fn percentiles(mut v: Vec<f64>) -> [f64; 4] {
     [at(0.5), at(0.9), at(0.99), v[v.len() - 1]]
 }
 
-/// Solves every QP once with each solver and prints the per-solve statistics.
-fn report(name: &str, qps: &[OcpQp]) {
-    let mut ipm = RiccatiIpm::new(&qps[0].dims, IpmSettings::realtime()).unwrap();
+/// Per-solve times (each solver's own timer) and iterations of `solver` over the sequence.
+/// Every QP is first copied into one working QP (untimed), as an MPC rewrites its QP in place:
+/// the data are in cache, as they are on the device.
+fn run(solver: &mut dyn OcpSolver, qps: &[OcpQp], shift: bool) -> (Vec<f64>, Vec<f64>) {
+    let mut hot = qps[0].clone();
     let mut sol = OcpQpSol::new(&qps[0].dims);
-    let (mut t_r, mut it_r, mut t_c, mut it_c) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    let clarabel = ClarabelBackend {
-        tolerance: 1e-6,
-        ..Default::default()
-    };
+    let (mut t, mut it) = (Vec::new(), Vec::new());
     for qp in qps {
-        let start = Instant::now();
-        let info = ipm.solve(qp, &mut sol).unwrap();
-        t_r.push(start.elapsed().as_secs_f64() * 1e6);
-        it_r.push(info.iterations as f64);
-        assert_eq!(info.status, SolveStatus::Solved, "{name}: {info:?}");
-        let (_, ci) = clarabel.solve(qp).unwrap();
-        t_c.push(ci.solve_time_us);
-        it_c.push(ci.iterations as f64);
+        hot.copy_from(qp).unwrap();
+        if shift {
+            solver.shift();
+            sol.shift();
+        }
+        solver.prepare(&hot).unwrap();
+        let info = solver.solve_prepared(&hot, &mut sol).unwrap();
+        assert_eq!(
+            info.status,
+            SolveStatus::Solved,
+            "{}: {info:?}",
+            solver.name()
+        );
+        t.push(info.solve_time_us);
+        it.push(info.iterations as f64);
     }
-    // Warm-started from the previous QP's solution and multipliers (the primal is not shifted).
+    (t, it)
+}
+
+/// Solves every QP with each solver and prints the per-solve statistics side by side.
+fn report(name: &str, qps: &[OcpQp]) {
+    let dims = &qps[0].dims;
+    let line = |label: &str, (t, it): (Vec<f64>, Vec<f64>)| {
+        let (p, i) = (percentiles(t), percentiles(it));
+        eprintln!(
+            "{name}: {label:<22} median {:>8.2} p90 {:>8.2} p99 {:>8.2} max {:>8.2} us | iterations median {} p99 {} max {}",
+            p[0], p[1], p[2], p[3], i[0], i[2], i[3]
+        );
+        p[0]
+    };
+    let mut aset = ActiveSetSolver::new(
+        dims,
+        ActiveSetSettings {
+            full_solution: false,
+            ..ActiveSetSettings::default()
+        },
+    )
+    .unwrap();
+    let start = Instant::now();
+    aset.prepare(&qps[0]).unwrap();
+    let t_prep = start.elapsed().as_secs_f64() * 1e6;
+    let a = line("active-set (shifted)", run(&mut aset, qps, true));
+    let mut ipm = RiccatiIpm::new(dims, IpmSettings::realtime()).unwrap();
+    let r = line("riccati-ipm (cold)", run(&mut ipm, qps, false));
     let mut warm = RiccatiIpm::new(
-        &qps[0].dims,
+        dims,
         IpmSettings {
             warm_start: true,
             ..IpmSettings::realtime()
         },
     )
     .unwrap();
-    let mut wsol = OcpQpSol::new(&qps[0].dims);
-    let (mut t_w, mut it_w) = (Vec::new(), Vec::new());
-    for qp in qps {
-        let start = Instant::now();
-        let info = warm.solve(qp, &mut wsol).unwrap();
-        t_w.push(start.elapsed().as_secs_f64() * 1e6);
-        it_w.push(info.iterations as f64);
-        assert_eq!(info.status, SolveStatus::Solved, "{name} (warm): {info:?}");
-    }
-    let w = percentiles(t_w);
+    line("riccati-ipm (shifted)", run(&mut warm, qps, true));
+    let mut clarabel = ClarabelBackend {
+        tolerance: 1e-6,
+        ..Default::default()
+    };
+    let c = line("clarabel", run(&mut clarabel, qps, false));
     eprintln!(
-        "{name}: riccati warm-started median {:.1} p90 {:.1} p99 {:.1} max {:.1} us ({} it)",
-        w[0],
-        w[1],
-        w[2],
-        w[3],
-        percentiles(it_w)[0]
-    );
-    // The active-set solver as an MPC runs it: the working set shifted one stage between
-    // solves (the matrices never change here, so it condenses once, before the first solve).
-    let mut aset = ActiveSetSolver::new(&qps[0].dims, ActiveSetSettings::default()).unwrap();
-    let start = Instant::now();
-    aset.prepare(&qps[0]).unwrap();
-    let t_prep = start.elapsed().as_secs_f64() * 1e6;
-    let mut asol = OcpQpSol::new(&qps[0].dims);
-    let (mut t_a, mut it_a, mut act) = (Vec::new(), Vec::new(), Vec::new());
-    for qp in qps {
-        aset.shift();
-        let start = Instant::now();
-        let info = aset.solve(qp, &mut asol).unwrap();
-        t_a.push(start.elapsed().as_secs_f64() * 1e6);
-        it_a.push(info.iterations as f64);
-        act.push(aset.active_rows() as f64);
-        assert_eq!(
-            info.status,
-            SolveStatus::Solved,
-            "{name} (active set): {info:?}"
-        );
-    }
-    let a = percentiles(t_a);
-    let ia = percentiles(it_a);
-    eprintln!(
-        "{name}: active-set median {:.2} p90 {:.2} p99 {:.2} max {:.2} us (iterations median {} p99 {} max {}; active rows median {} max {}) | prepare {:.1} us",
-        a[0], a[1], a[2], a[3], ia[0], ia[2], ia[3], percentiles(act.clone())[0], percentiles(act)[3], t_prep
-    );
-    let (r, c) = (percentiles(t_r), percentiles(t_c));
-    eprintln!(
-        "{name}: ratio of medians clarabel / active-set {:.0}x, riccati / active-set {:.0}x",
-        c[0] / a[0],
-        r[0] / a[0]
-    );
-    eprintln!(
-        "{name}: riccati median {:.1} p90 {:.1} p99 {:.1} max {:.1} us ({} it) | clarabel median {:.1} p90 {:.1} p99 {:.1} max {:.1} us ({} it) | ratio of medians {:.1}x",
-        r[0], r[1], r[2], r[3], percentiles(it_r)[0], c[0], c[1], c[2], c[3], percentiles(it_c)[0], c[0] / r[0]
+        "{name}: active-set prepare (condensing, once: the matrices never change here) {t_prep:.1} us; ratio of medians clarabel / active-set {:.0}x, riccati / active-set {:.0}x, clarabel / riccati {:.1}x",
+        c / a,
+        r / a,
+        c / r
     );
 }
 
@@ -119,6 +109,10 @@ fn sequences(c: &mut Criterion) {
     ] {
         let qps = closed_loop(kind, 20, 1000, 2026);
         report(name, &qps);
+        let mut aset = ActiveSetSolver::new(&qps[0].dims, ActiveSetSettings::default()).unwrap();
+        group.bench_function(BenchmarkId::new("active-set", name), |b| {
+            b.iter_custom(|iters| hot_loop(&mut aset, &qps, iters))
+        });
         let mut ipm = RiccatiIpm::new(&qps[0].dims, IpmSettings::realtime()).unwrap();
         let mut sol = OcpQpSol::new(&qps[0].dims);
         let mut k = 0;
@@ -144,10 +138,29 @@ fn sequences(c: &mut Criterion) {
     group.finish();
 }
 
+/// `iters` shifted solves of the sequence, each on the QP copied in place first (untimed).
+fn hot_loop(solver: &mut dyn OcpSolver, qps: &[OcpQp], iters: u64) -> Duration {
+    let mut hot = qps[0].clone();
+    let mut sol = OcpQpSol::new(&qps[0].dims);
+    let mut total = Duration::ZERO;
+    for i in 0..iters as usize {
+        hot.copy_from(&qps[i % qps.len()]).unwrap();
+        solver.shift();
+        let start = Instant::now();
+        solver.solve(&hot, &mut sol).unwrap();
+        total += start.elapsed();
+    }
+    total
+}
+
 fn horizon(c: &mut Criterion) {
     let mut group = c.benchmark_group("ocp_qp_horizon");
     for n in [10, 20, 40, 80, 160] {
         let qps = closed_loop(Kind::Tracking, n, 50, 7);
+        let mut aset = ActiveSetSolver::new(&qps[0].dims, ActiveSetSettings::default()).unwrap();
+        group.bench_function(BenchmarkId::new("active-set", n), |b| {
+            b.iter_custom(|iters| hot_loop(&mut aset, &qps, iters))
+        });
         let mut ipm = RiccatiIpm::new(&qps[0].dims, IpmSettings::realtime()).unwrap();
         let mut sol = OcpQpSol::new(&qps[0].dims);
         let mut k = 0;
