@@ -27,6 +27,14 @@ fn percentiles(mut v: Vec<f64>) -> [f64; 4] {
     [at(0.5), at(0.9), at(0.99), v[v.len() - 1]]
 }
 
+/// The active set as the MPC runs it: no costates (only `u_0` is applied).
+fn realtime_active_set() -> ActiveSetSettings {
+    ActiveSetSettings {
+        full_solution: false,
+        ..ActiveSetSettings::default()
+    }
+}
+
 /// Per-solve times (each solver's own timer) and iterations of `solver` over the sequence.
 /// Every QP is first copied into one working QP (untimed), as an MPC rewrites its QP in place:
 /// the data are in cache, as they are on the device.
@@ -65,14 +73,7 @@ fn report(name: &str, qps: &[OcpQp]) {
         );
         p[0]
     };
-    let mut aset = ActiveSetSolver::new(
-        dims,
-        ActiveSetSettings {
-            full_solution: false,
-            ..ActiveSetSettings::default()
-        },
-    )
-    .unwrap();
+    let mut aset = ActiveSetSolver::new(dims, realtime_active_set()).unwrap();
     let start = Instant::now();
     aset.prepare(&qps[0]).unwrap();
     let t_prep = start.elapsed().as_secs_f64() * 1e6;
@@ -109,7 +110,7 @@ fn sequences(c: &mut Criterion) {
     ] {
         let qps = closed_loop(kind, 20, 1000, 2026);
         report(name, &qps);
-        let mut aset = ActiveSetSolver::new(&qps[0].dims, ActiveSetSettings::default()).unwrap();
+        let mut aset = ActiveSetSolver::new(&qps[0].dims, realtime_active_set()).unwrap();
         group.bench_function(BenchmarkId::new("active-set", name), |b| {
             b.iter_custom(|iters| hot_loop(&mut aset, &qps, iters))
         });
@@ -157,7 +158,7 @@ fn horizon(c: &mut Criterion) {
     let mut group = c.benchmark_group("ocp_qp_horizon");
     for n in [10, 20, 40, 80, 160] {
         let qps = closed_loop(Kind::Tracking, n, 50, 7);
-        let mut aset = ActiveSetSolver::new(&qps[0].dims, ActiveSetSettings::default()).unwrap();
+        let mut aset = ActiveSetSolver::new(&qps[0].dims, realtime_active_set()).unwrap();
         group.bench_function(BenchmarkId::new("active-set", n), |b| {
             b.iter_custom(|iters| hot_loop(&mut aset, &qps, iters))
         });

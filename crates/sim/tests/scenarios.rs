@@ -20,6 +20,10 @@ fn builtins_parse_and_bad_files_name_the_key() {
         ),
         (format!("{base}\nbogus = 1\n"), "unknown field `bogus`"),
         (
+            format!("{base}\n[mpc]\nsolver = \"osqp\"\n"),
+            "unknown variant `osqp`, expected one of `active-set`, `riccati`, `clarabel`",
+        ),
+        (
             base.replace("amplitude = 0.1", "amplitude = \"big\""),
             "invalid type",
         ),

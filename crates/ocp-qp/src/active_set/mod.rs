@@ -386,12 +386,10 @@ impl ActiveSetSolver {
         self.unconstrained();
         let status = self.iterate(&mut info.iterations);
         self.write_solution(qp, sol, &mut info);
-        info.status = if sol
-            .u
-            .iter()
-            .chain(&sol.x)
-            .all(|v| v.iter().all(|e| e.is_finite()))
-        {
+        // Any NaN or infinity in u or x makes the probe NaN, without a branch per entry.
+        let probe: f64 = self.u.iter().map(|e| e * 0.0).sum::<f64>()
+            + self.x.iter().map(|e| e * 0.0).sum::<f64>();
+        info.status = if probe == 0.0 {
             status
         } else {
             SolveStatus::NumericalError
