@@ -64,10 +64,15 @@ pub(crate) struct Condensed {
     fingerprint: Vec<f64>,
     /// Cholesky factor of H (lower, nv x nv, row-major).
     l: Vec<f64>,
-    /// `w_i = H^-1 a_i` (m x nv).
-    pub w: Vec<f64>,
-    /// The condensed rows as columns, `A'` (nv x m), solved in place into `W'`.
+    /// `w_i = H^-1 a_i` (m x nv), row `i` valid where `w_valid[i]`.
+    w: Vec<f64>,
+    w_valid: Vec<bool>,
+    /// The condensed rows as columns, `A'` (nv x m).
     wt: Vec<f64>,
+    /// Scratch of `solve_rows`: the rows picked, a mark per row, the gathered columns.
+    pick: Vec<usize>,
+    picked: Vec<bool>,
+    rhs: Vec<f64>,
     /// The Riccati factorisation of the same matrices (for the unconstrained minimiser).
     riccati: Riccati,
     riccati_scratch: Vec<f64>,
@@ -135,7 +140,11 @@ impl Condensed {
             fingerprint: Vec::with_capacity(fingerprint_len),
             l: vec![0.0; nv * nv],
             w: vec![0.0; m * nv],
+            w_valid: vec![false; m],
             wt: vec![0.0; nv * m],
+            pick: vec![0; m],
+            picked: vec![false; m],
+            rhs: vec![0.0; nv * m],
             riccati: Riccati::new(n, nx, nu),
             riccati_scratch: vec![0.0; 2 * nx * nx + 2 * nx * nu + 2 * nu * nu],
             prepared: None,
@@ -210,27 +219,10 @@ impl Condensed {
     /// Condenses `qp`'s matrices; returns whether `H` is positive definite.
     pub fn prepare(&mut self, qp: &OcpQp, buf: &mut Scratch) -> bool {
         self.copy_matrices(qp);
-        let (nv, m) = (self.nv, self.m());
+        let nv = self.nv;
         let mut h = core::mem::take(&mut self.l);
         let mut wt = core::mem::take(&mut self.wt);
-        // Column j of H and of the rows: the responses to the unit input e_j.
-        for j in 0..nv {
-            buf.u.fill(0.0);
-            buf.u[j] = 1.0;
-            self.eval(None, &buf.u, &mut buf.x, &mut wt[j * m..(j + 1) * m]);
-            self.adjoint(
-                None,
-                None,
-                &buf.x,
-                &buf.u,
-                &mut buf.grad,
-                None,
-                &mut buf.lam,
-            );
-            for i in 0..nv {
-                h[i * nv + j] = buf.grad[i];
-            }
-        }
+        self.hessian_and_rows(&mut h, &mut wt, buf);
         let mut convex = cholesky(&mut h, nv);
         let mats = StageMatrices {
             a: &self.a,
@@ -241,52 +233,114 @@ impl Condensed {
         };
         convex &= self.riccati.factor(&mats, &mut self.riccati_scratch);
         self.l = h;
-        if convex {
-            // W' = L^-T L^-1 A', all m right-hand sides at once: each update is an axpy over a
-            // contiguous row of m entries.
-            let l = &self.l;
-            for i in 0..nv {
-                let (done, rest) = wt.split_at_mut(i * m);
-                let row = &mut rest[..m];
-                for k in 0..i {
-                    let lik = l[i * nv + k];
-                    if lik != 0.0 {
-                        for (r, d) in row.iter_mut().zip(&done[k * m..(k + 1) * m]) {
-                            *r -= lik * d;
-                        }
-                    }
-                }
-                let inv = 1.0 / l[i * nv + i];
-                for r in row.iter_mut() {
-                    *r *= inv;
-                }
-            }
-            for i in (0..nv).rev() {
-                let (head, done) = wt.split_at_mut((i + 1) * m);
-                let row = &mut head[i * m..];
-                for k in i + 1..nv {
-                    let lki = l[k * nv + i];
-                    if lki != 0.0 {
-                        let off = (k - i - 1) * m;
-                        for (r, d) in row.iter_mut().zip(&done[off..off + m]) {
-                            *r -= lki * d;
-                        }
-                    }
-                }
-                let inv = 1.0 / l[i * nv + i];
-                for r in row.iter_mut() {
-                    *r *= inv;
-                }
-            }
-            for j in 0..nv {
-                for i in 0..m {
-                    self.w[i * nv + j] = wt[j * m + i];
-                }
-            }
-        }
+        self.w_valid.fill(false);
         self.wt = wt;
         self.prepared = Some(convex);
         convex
+    }
+
+    /// `H` (nv x nv) and the rows as columns `A'` (nv x m), for all unit inputs at once: the
+    /// state sensitivities `X_k = dx_k/dU` (nx x nv each) by one forward sweep and the
+    /// costates `Lambda_k` by one backward sweep, every update an axpy over a contiguous row
+    /// of nv entries.
+    fn hessian_and_rows(&self, h: &mut [f64], wt: &mut [f64], buf: &mut Scratch) {
+        let (n, nx, nu, nv, m) = (self.n, self.nx, self.nu, self.nv, self.m());
+        let xs = &mut buf.sens;
+        xs[..nx * nv].fill(0.0);
+        for k in 0..n {
+            let (done, next) = xs.split_at_mut((k + 1) * nx * nv);
+            let cur = &done[k * nx * nv..];
+            let next = &mut next[..nx * nv];
+            let (a, b) = (
+                &self.a[k * nx * nx..(k + 1) * nx * nx],
+                &self.b[k * nx * nu..(k + 1) * nx * nu],
+            );
+            for i in 0..nx {
+                let row = &mut next[i * nv..(i + 1) * nv];
+                row.fill(0.0);
+                for l in 0..nx {
+                    axpy(row, a[i * nx + l], &cur[l * nv..(l + 1) * nv]);
+                }
+                for j in 0..nu {
+                    row[k * nu + j] += b[i * nu + j];
+                }
+            }
+        }
+        // Row values of every unit input (column c of A'): inputs, states, general rows.
+        for c in 0..nv {
+            let col = &mut wt[c * m..(c + 1) * m];
+            for k in 0..=n {
+                let mut i = self.row_off[k];
+                let xk = &xs[k * nx * nv..(k + 1) * nx * nv];
+                if k < n {
+                    for j in 0..nu {
+                        col[i + j] = if c == k * nu + j { 1.0 } else { 0.0 };
+                    }
+                    i += nu;
+                }
+                if k > 0 {
+                    for j in 0..nx {
+                        col[i + j] = xk[j * nv + c];
+                    }
+                    i += nx;
+                }
+                for g in self.goff[k]..self.goff[k + 1] {
+                    let mut v: f64 = (0..nx).map(|l| self.cg[g * nx + l] * xk[l * nv + c]).sum();
+                    if k < n && c / nu == k {
+                        v += self.dg[g * nu + c % nu];
+                    }
+                    col[i] = v;
+                    i += 1;
+                }
+            }
+        }
+        // Backward: Lambda_N = Q_N X_N; H rows of stage k = R E_k + S X_k + B' Lambda_{k+1};
+        // Lambda_k = Q X_k + S' E_k + A' Lambda_{k+1}.
+        let (lam, nxt) = buf.lam_mat.split_at_mut(nx * nv);
+        let qn = &self.qm[n * nx * nx..(n + 1) * nx * nx];
+        let xn = &xs[n * nx * nv..(n + 1) * nx * nv];
+        for i in 0..nx {
+            let row = &mut lam[i * nv..(i + 1) * nv];
+            row.fill(0.0);
+            for l in 0..nx {
+                axpy(row, qn[i * nx + l], &xn[l * nv..(l + 1) * nv]);
+            }
+        }
+        for k in (0..n).rev() {
+            let xk = &xs[k * nx * nv..(k + 1) * nx * nv];
+            let (a, b, q, sm, r) = (
+                &self.a[k * nx * nx..(k + 1) * nx * nx],
+                &self.b[k * nx * nu..(k + 1) * nx * nu],
+                &self.qm[k * nx * nx..(k + 1) * nx * nx],
+                &self.sm[k * nu * nx..(k + 1) * nu * nx],
+                &self.rm[k * nu * nu..(k + 1) * nu * nu],
+            );
+            for i in 0..nu {
+                let row = &mut h[(k * nu + i) * nv..(k * nu + i + 1) * nv];
+                row.fill(0.0);
+                for j in 0..nu {
+                    row[k * nu + j] += r[i * nu + j];
+                }
+                for l in 0..nx {
+                    axpy(row, sm[i * nx + l], &xk[l * nv..(l + 1) * nv]);
+                    axpy(row, b[l * nu + i], &lam[l * nv..(l + 1) * nv]);
+                }
+            }
+            if k > 0 {
+                for i in 0..nx {
+                    let row = &mut nxt[i * nv..(i + 1) * nv];
+                    row.fill(0.0);
+                    for l in 0..nx {
+                        axpy(row, q[i * nx + l], &xk[l * nv..(l + 1) * nv]);
+                        axpy(row, a[l * nx + i], &lam[l * nv..(l + 1) * nv]);
+                    }
+                    for j in 0..nu {
+                        row[k * nu + j] += sm[j * nx + i];
+                    }
+                }
+                lam.copy_from_slice(nxt);
+            }
+        }
     }
 
     /// The unconstrained minimiser `U* = -H^-1 g` (inputs `u`, states `x`) and its row values,
@@ -303,10 +357,66 @@ impl Condensed {
         self.row_values(u, x, vals);
     }
 
-    /// `w_i = H^-1 a_i`.
+    /// `w_i = H^-1 a_i` (computed by [`solve_rows`](Self::solve_rows) first).
     #[inline]
     pub fn w_row(&self, i: usize) -> &[f64] {
+        debug_assert!(self.w_valid[i]);
         &self.w[i * self.nv..(i + 1) * self.nv]
+    }
+
+    /// Computes `w_i = H^-1 a_i` for the rows of `rows` that lack it, all at once: `L L'` is
+    /// solved for the gathered columns of `A'`, each update an axpy over a contiguous row of
+    /// `rows.len()` entries. A row is solved at most once per `prepare`: the method works on
+    /// the rows it meets, and most rows of an MPC problem never become active.
+    pub fn solve_rows(&mut self, rows: impl Iterator<Item = usize> + Clone) {
+        if self.prepared != Some(true) {
+            return;
+        }
+        let (nv, m) = (self.nv, self.m());
+        let mut s = 0;
+        for r in rows.clone() {
+            if !self.w_valid[r] && !self.picked[r] {
+                self.picked[r] = true;
+                self.pick[s] = r;
+                s += 1;
+            }
+        }
+        if s == 0 {
+            return;
+        }
+        let buf = &mut self.rhs[..nv * s];
+        for i in 0..nv {
+            for (t, &r) in self.pick[..s].iter().enumerate() {
+                buf[i * s + t] = self.wt[i * m + r];
+            }
+        }
+        let l = &self.l;
+        for i in 0..nv {
+            let (done, rest) = buf.split_at_mut(i * s);
+            let row = &mut rest[..s];
+            for k in 0..i {
+                axpy(row, -l[i * nv + k], &done[k * s..(k + 1) * s]);
+            }
+            let inv = 1.0 / l[i * nv + i];
+            row.iter_mut().for_each(|r| *r *= inv);
+        }
+        for i in (0..nv).rev() {
+            let (head, done) = buf.split_at_mut((i + 1) * s);
+            let row = &mut head[i * s..];
+            for k in i + 1..nv {
+                let off = (k - i - 1) * s;
+                axpy(row, -l[k * nv + i], &done[off..off + s]);
+            }
+            let inv = 1.0 / l[i * nv + i];
+            row.iter_mut().for_each(|r| *r *= inv);
+        }
+        for (t, &r) in self.pick[..s].iter().enumerate() {
+            for i in 0..nv {
+                self.w[r * nv + i] = buf[i * s + t];
+            }
+            self.w_valid[r] = true;
+            self.picked[r] = false;
+        }
     }
 
     /// The state trajectory `x` ((N+1) nx) and every row's value `vals` (m) for inputs `u`:
@@ -547,24 +657,31 @@ impl Vectors {
 /// Scratch vectors of a solve (sized in `new`).
 #[derive(Debug, Clone)]
 pub(crate) struct Scratch {
-    /// Inputs (nv).
-    pub u: Vec<f64>,
-    /// States ((N+1) nx).
-    pub x: Vec<f64>,
-    /// Gradient (nv).
-    pub grad: Vec<f64>,
     /// Two costates (2 nx).
     pub lam: Vec<f64>,
+    /// State sensitivities to every input ((N+1) nx nv).
+    pub sens: Vec<f64>,
+    /// Two costate matrices (2 nx nv).
+    pub lam_mat: Vec<f64>,
 }
 
 impl Scratch {
     /// Sized for `c`.
     pub fn new(c: &Condensed) -> Self {
         Self {
-            u: vec![0.0; c.nv],
-            x: vec![0.0; (c.n + 1) * c.nx],
-            grad: vec![0.0; c.nv],
             lam: vec![0.0; 2 * c.nx],
+            sens: vec![0.0; (c.n + 1) * c.nx * c.nv],
+            lam_mat: vec![0.0; 2 * c.nx * c.nv],
+        }
+    }
+}
+
+/// `y += a x`.
+#[inline]
+fn axpy(y: &mut [f64], a: f64, x: &[f64]) {
+    if a != 0.0 {
+        for (yi, xi) in y.iter_mut().zip(x) {
+            *yi += a * xi;
         }
     }
 }

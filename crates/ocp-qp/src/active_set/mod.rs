@@ -196,6 +196,8 @@ pub struct ActiveSetSolver {
     warm: Vec<(usize, f64, Option<Mode>)>,
     /// Whether `u`, `x`, `v` come from a direct solve (no ratio-test step taken since).
     exact: bool,
+    /// Rows prepared ahead (scratch of `condense`).
+    likely: Vec<usize>,
 }
 
 impl ActiveSetSolver {
@@ -235,6 +237,7 @@ impl ActiveSetSolver {
             pi: vec![0.0; n * nx],
             warm: Vec::with_capacity(m),
             exact: false,
+            likely: Vec::with_capacity(2 * m),
             cond,
         })
     }
@@ -264,18 +267,38 @@ impl ActiveSetSolver {
     }
 
     fn condense(&mut self, qp: &OcpQp) {
-        self.cond.prepare(qp, &mut self.buf);
         self.gvalid.fill(false);
+        if !self.cond.prepare(qp, &mut self.buf) {
+            return;
+        }
+        // The rows the next solves will most likely work with — the kept working set, as it
+        // is and shifted one stage — get `w_i` and their Gram columns now, in the prepare
+        // phase; any other row that enters later gets them then (once per prepare).
+        self.likely.clear();
+        for &(r, _, _) in &self.warm {
+            self.likely.push(r);
+            if let Some(p) = self.cond.rows[r].prev {
+                self.likely.push(p);
+            }
+        }
+        self.cond.solve_rows(self.likely.iter().copied());
+        for t in 0..self.likely.len() {
+            self.ensure_col(self.likely[t]);
+        }
     }
 
     /// Makes column `j` of the Gram matrix available: `G[:, j] = A w_j`, the rows' response
     /// to `w_j` (a rollout, `O(N nx (nx + nu))`).
     fn ensure_col(&mut self, j: usize) {
         if !self.gvalid[j] {
+            self.cond.solve_rows(core::iter::once(j));
             let m = self.cond.m();
-            let w = &self.cond.w[j * self.cond.nv..(j + 1) * self.cond.nv];
-            self.cond
-                .eval(None, w, &mut self.dx, &mut self.gcol[j * m..(j + 1) * m]);
+            self.cond.eval(
+                None,
+                self.cond.w_row(j),
+                &mut self.dx,
+                &mut self.gcol[j * m..(j + 1) * m],
+            );
             self.gvalid[j] = true;
         }
     }
@@ -584,6 +607,7 @@ impl ActiveSetSolver {
                 }
                 match mode {
                     None if b.soft() && b.l2 == 0.0 => {
+                        self.ensure_col(r);
                         self.member[r] = Member::Capped;
                         self.capped.push((r, s));
                     }
