@@ -60,8 +60,8 @@ fn compare(spec: Spec, seed: u64) -> Result<(), TestCaseError> {
     // Each interior point stops at a finite complementarity, which on degenerate QPs (weakly
     // active rows) leaves its solution up to ~1e-7 from the optimum, biased the same way for
     // both (and at these tolerances one may stall). So: within 1e-8 of the closer reference
-    // that solved, or — where both are farther — within 1e-6 and with an objective no higher
-    // than theirs (a feasible point at the optimal value is the optimum of a strictly convex
+    // that solved, or — where both are farther — within 1e-5 (ill-conditioned long horizons:
+    // a 1e-10 objective gap can be 1e-6 apart) and with an objective no higher than theirs (a feasible point at the optimal value is the optimum of a strictly convex
     // QP). Its own KKT residuals certify it too.
     let refs: Vec<(OcpQpSol, SolveInfo)> = [riccati(&qp), clarabel(&qp)]
         .into_iter()
@@ -83,7 +83,7 @@ fn compare(spec: Spec, seed: u64) -> Result<(), TestCaseError> {
         .fold(f64::INFINITY, f64::min);
     let scale = best.abs().max(1.0);
     prop_assert!(
-        closest < 1e-8 || (closest < 1e-6 && info.objective <= best + 1e-12 * scale),
+        closest < 1e-8 || (closest < 1e-5 && info.objective <= best + 1e-12 * scale),
         "distance to the closest reference {:e}, objective {} vs {} (spec {:?} seed {})",
         closest,
         info.objective,
