@@ -1,15 +1,17 @@
-//! Condensing for the active-set solver: the states are eliminated through the dynamics, leaving
-//! the inputs `U = (u_0, .., u_{N-1})` (`nv = N nu` unknowns) and
+//! The condensed view of an OCP-QP for the active-set solver: the states eliminated through
+//! the dynamics leave the inputs `U = (u_0, .., u_{N-1})` (`nv = N nu` unknowns) and
 //!
 //! ```text
 //! minimise 1/2 U'H U + g'U   subject to   lo_i <= a_i'U + a0_i <= hi_i   (one row i per bound)
 //! ```
 //!
-//! What depends only on the matrices (`A, B, Q, S, R, C, D`) is built in [`Condensed::prepare`]:
-//! the Hessian `H` and its Cholesky factor `L`, the condensed rows `a_i` and `w_i = H^-1 a_i`.
-//! What depends on the vectors (`x0, c, q, r` and the bounds) is never condensed densely: the
-//! row offsets `a0` come from a rollout of the dynamics, the gradient `g` from the adjoint
-//! (costate) recursion, both `O(N nx (nx + nu))` per solve.
+//! Neither `H` nor the rows `a_i` are ever formed. What the dual method needs is reached through
+//! the stage structure: `U* = -H^-1 g` and `w_i = H^-1 a_i` are Riccati solves with the
+//! factorisation cached by [`Condensed::prepare`] (matrices only, [`riccati`](super::riccati));
+//! row values `a_i'U + a0_i` and Gram columns `A w_j` are rollouts of the dynamics
+//! ([`Condensed::eval`]); costates and the stationarity residual come from the adjoint
+//! recursion. Each is `O(N nx (nx + nu))`; `w_i` is computed once per `prepare`, for the rows
+//! that become active.
 
 use super::riccati::{Riccati, StageMatrices};
 use crate::problem::{OcpDims, OcpQp};
@@ -62,17 +64,12 @@ pub(crate) struct Condensed {
     dg: Vec<f64>,
     /// Every matrix entry of the prepared QP in nalgebra's order (for `matches`).
     fingerprint: Vec<f64>,
-    /// Cholesky factor of H (lower, nv x nv, row-major).
-    l: Vec<f64>,
     /// `w_i = H^-1 a_i` (m x nv), row `i` valid where `w_valid[i]`.
     w: Vec<f64>,
     w_valid: Vec<bool>,
-    /// The condensed rows as columns, `A'` (nv x m).
-    wt: Vec<f64>,
-    /// Scratch of `solve_rows`: the rows picked, a mark per row, the gathered columns.
-    pick: Vec<usize>,
-    picked: Vec<bool>,
-    rhs: Vec<f64>,
+    /// Scratch of `solve_rows`: the (zero) vectors of a unit row functional, and states.
+    unit: Vectors,
+    xtmp: Vec<f64>,
     /// The Riccati factorisation of the same matrices (for the unconstrained minimiser).
     riccati: Riccati,
     riccati_scratch: Vec<f64>,
@@ -138,13 +135,15 @@ impl Condensed {
             cg: vec![0.0; gtot * nx],
             dg: vec![0.0; gtot * nu],
             fingerprint: Vec::with_capacity(fingerprint_len),
-            l: vec![0.0; nv * nv],
             w: vec![0.0; m * nv],
             w_valid: vec![false; m],
-            wt: vec![0.0; nv * m],
-            pick: vec![0; m],
-            picked: vec![false; m],
-            rhs: vec![0.0; nv * m],
+            unit: Vectors {
+                x0: vec![0.0; nx],
+                c: vec![0.0; n * nx],
+                q: vec![0.0; (n + 1) * nx],
+                r: vec![0.0; n * nu],
+            },
+            xtmp: vec![0.0; (n + 1) * nx],
             riccati: Riccati::new(n, nx, nu),
             riccati_scratch: vec![0.0; 2 * nx * nx + 2 * nx * nu + 2 * nu * nu],
             prepared: None,
@@ -217,13 +216,8 @@ impl Condensed {
     }
 
     /// Condenses `qp`'s matrices; returns whether `H` is positive definite.
-    pub fn prepare(&mut self, qp: &OcpQp, buf: &mut Scratch) -> bool {
+    pub fn prepare(&mut self, qp: &OcpQp) -> bool {
         self.copy_matrices(qp);
-        let nv = self.nv;
-        let mut h = core::mem::take(&mut self.l);
-        let mut wt = core::mem::take(&mut self.wt);
-        self.hessian_and_rows(&mut h, &mut wt, buf);
-        let mut convex = cholesky(&mut h, nv);
         let mats = StageMatrices {
             a: &self.a,
             b: &self.b,
@@ -231,116 +225,10 @@ impl Condensed {
             s: &self.sm,
             r: &self.rm,
         };
-        convex &= self.riccati.factor(&mats, &mut self.riccati_scratch);
-        self.l = h;
+        let convex = self.riccati.factor(&mats, &mut self.riccati_scratch);
         self.w_valid.fill(false);
-        self.wt = wt;
         self.prepared = Some(convex);
         convex
-    }
-
-    /// `H` (nv x nv) and the rows as columns `A'` (nv x m), for all unit inputs at once: the
-    /// state sensitivities `X_k = dx_k/dU` (nx x nv each) by one forward sweep and the
-    /// costates `Lambda_k` by one backward sweep, every update an axpy over a contiguous row
-    /// of nv entries.
-    fn hessian_and_rows(&self, h: &mut [f64], wt: &mut [f64], buf: &mut Scratch) {
-        let (n, nx, nu, nv, m) = (self.n, self.nx, self.nu, self.nv, self.m());
-        let xs = &mut buf.sens;
-        xs[..nx * nv].fill(0.0);
-        for k in 0..n {
-            let (done, next) = xs.split_at_mut((k + 1) * nx * nv);
-            let cur = &done[k * nx * nv..];
-            let next = &mut next[..nx * nv];
-            let (a, b) = (
-                &self.a[k * nx * nx..(k + 1) * nx * nx],
-                &self.b[k * nx * nu..(k + 1) * nx * nu],
-            );
-            for i in 0..nx {
-                let row = &mut next[i * nv..(i + 1) * nv];
-                row.fill(0.0);
-                for l in 0..nx {
-                    axpy(row, a[i * nx + l], &cur[l * nv..(l + 1) * nv]);
-                }
-                for j in 0..nu {
-                    row[k * nu + j] += b[i * nu + j];
-                }
-            }
-        }
-        // Row values of every unit input (column c of A'): inputs, states, general rows.
-        for c in 0..nv {
-            let col = &mut wt[c * m..(c + 1) * m];
-            for k in 0..=n {
-                let mut i = self.row_off[k];
-                let xk = &xs[k * nx * nv..(k + 1) * nx * nv];
-                if k < n {
-                    for j in 0..nu {
-                        col[i + j] = if c == k * nu + j { 1.0 } else { 0.0 };
-                    }
-                    i += nu;
-                }
-                if k > 0 {
-                    for j in 0..nx {
-                        col[i + j] = xk[j * nv + c];
-                    }
-                    i += nx;
-                }
-                for g in self.goff[k]..self.goff[k + 1] {
-                    let mut v: f64 = (0..nx).map(|l| self.cg[g * nx + l] * xk[l * nv + c]).sum();
-                    if k < n && c / nu == k {
-                        v += self.dg[g * nu + c % nu];
-                    }
-                    col[i] = v;
-                    i += 1;
-                }
-            }
-        }
-        // Backward: Lambda_N = Q_N X_N; H rows of stage k = R E_k + S X_k + B' Lambda_{k+1};
-        // Lambda_k = Q X_k + S' E_k + A' Lambda_{k+1}.
-        let (lam, nxt) = buf.lam_mat.split_at_mut(nx * nv);
-        let qn = &self.qm[n * nx * nx..(n + 1) * nx * nx];
-        let xn = &xs[n * nx * nv..(n + 1) * nx * nv];
-        for i in 0..nx {
-            let row = &mut lam[i * nv..(i + 1) * nv];
-            row.fill(0.0);
-            for l in 0..nx {
-                axpy(row, qn[i * nx + l], &xn[l * nv..(l + 1) * nv]);
-            }
-        }
-        for k in (0..n).rev() {
-            let xk = &xs[k * nx * nv..(k + 1) * nx * nv];
-            let (a, b, q, sm, r) = (
-                &self.a[k * nx * nx..(k + 1) * nx * nx],
-                &self.b[k * nx * nu..(k + 1) * nx * nu],
-                &self.qm[k * nx * nx..(k + 1) * nx * nx],
-                &self.sm[k * nu * nx..(k + 1) * nu * nx],
-                &self.rm[k * nu * nu..(k + 1) * nu * nu],
-            );
-            for i in 0..nu {
-                let row = &mut h[(k * nu + i) * nv..(k * nu + i + 1) * nv];
-                row.fill(0.0);
-                for j in 0..nu {
-                    row[k * nu + j] += r[i * nu + j];
-                }
-                for l in 0..nx {
-                    axpy(row, sm[i * nx + l], &xk[l * nv..(l + 1) * nv]);
-                    axpy(row, b[l * nu + i], &lam[l * nv..(l + 1) * nv]);
-                }
-            }
-            if k > 0 {
-                for i in 0..nx {
-                    let row = &mut nxt[i * nv..(i + 1) * nv];
-                    row.fill(0.0);
-                    for l in 0..nx {
-                        axpy(row, q[i * nx + l], &xk[l * nv..(l + 1) * nv]);
-                        axpy(row, a[l * nx + i], &lam[l * nv..(l + 1) * nv]);
-                    }
-                    for j in 0..nu {
-                        row[k * nu + j] += sm[j * nx + i];
-                    }
-                }
-                lam.copy_from_slice(nxt);
-            }
-        }
     }
 
     /// The unconstrained minimiser `U* = -H^-1 g` (inputs `u`, states `x`) and its row values,
@@ -364,58 +252,55 @@ impl Condensed {
         &self.w[i * self.nv..(i + 1) * self.nv]
     }
 
-    /// Computes `w_i = H^-1 a_i` for the rows of `rows` that lack it, all at once: `L L'` is
-    /// solved for the gathered columns of `A'`, each update an axpy over a contiguous row of
-    /// `rows.len()` entries. A row is solved at most once per `prepare`: the method works on
-    /// the rows it meets, and most rows of an MPC problem never become active.
-    pub fn solve_rows(&mut self, rows: impl Iterator<Item = usize> + Clone) {
+    /// Computes `w_i = H^-1 a_i` for the rows of `rows` that lack it. `w_i` is the minimiser
+    /// of `1/2 U'H U - a_i'U`: the cached Riccati recursion with the row's functional as the
+    /// only linear cost term (an input row: `r_k = -e_j`; a state row: `q_k = -e_j`; a general
+    /// row: `q_k = -C_j'`, `r_k = -D_j'`), `O(N (nx^2 + nx nu))`. A row is solved at most once
+    /// per `prepare`, when it is first met: most rows of an MPC problem never become active.
+    pub fn solve_rows(&mut self, rows: impl Iterator<Item = usize>) {
         if self.prepared != Some(true) {
             return;
         }
-        let (nv, m) = (self.nv, self.m());
-        let mut s = 0;
-        for r in rows.clone() {
-            if !self.w_valid[r] && !self.picked[r] {
-                self.picked[r] = true;
-                self.pick[s] = r;
-                s += 1;
+        let (n, nx, nu, nv) = (self.n, self.nx, self.nu, self.nv);
+        for r in rows {
+            if self.w_valid[r] {
+                continue;
             }
-        }
-        if s == 0 {
-            return;
-        }
-        let buf = &mut self.rhs[..nv * s];
-        for i in 0..nv {
-            for (t, &r) in self.pick[..s].iter().enumerate() {
-                buf[i * s + t] = self.wt[i * m + r];
+            let RowInfo { kind, k, j, .. } = self.rows[r];
+            let unit = &mut self.unit;
+            match kind {
+                RowKind::Input => unit.r[k * nu + j] = -1.0,
+                RowKind::State => unit.q[k * nx + j] = -1.0,
+                RowKind::General => {
+                    let g = self.goff[k] + j;
+                    for l in 0..nx {
+                        unit.q[k * nx + l] = -self.cg[g * nx + l];
+                    }
+                    if k < n {
+                        for l in 0..nu {
+                            unit.r[k * nu + l] = -self.dg[g * nu + l];
+                        }
+                    }
+                }
             }
-        }
-        let l = &self.l;
-        for i in 0..nv {
-            let (done, rest) = buf.split_at_mut(i * s);
-            let row = &mut rest[..s];
-            for k in 0..i {
-                axpy(row, -l[i * nv + k], &done[k * s..(k + 1) * s]);
-            }
-            let inv = 1.0 / l[i * nv + i];
-            row.iter_mut().for_each(|r| *r *= inv);
-        }
-        for i in (0..nv).rev() {
-            let (head, done) = buf.split_at_mut((i + 1) * s);
-            let row = &mut head[i * s..];
-            for k in i + 1..nv {
-                let off = (k - i - 1) * s;
-                axpy(row, -l[k * nv + i], &done[off..off + s]);
-            }
-            let inv = 1.0 / l[i * nv + i];
-            row.iter_mut().for_each(|r| *r *= inv);
-        }
-        for (t, &r) in self.pick[..s].iter().enumerate() {
-            for i in 0..nv {
-                self.w[r * nv + i] = buf[i * s + t];
+            let mats = StageMatrices {
+                a: &self.a,
+                b: &self.b,
+                q: &self.qm,
+                s: &self.sm,
+                r: &self.rm,
+            };
+            self.riccati.solve(
+                &mats,
+                &self.unit,
+                &mut self.w[r * nv..(r + 1) * nv],
+                &mut self.xtmp,
+            );
+            self.unit.q[k * nx..(k + 1) * nx].fill(0.0);
+            if k < n {
+                self.unit.r[k * nu..(k + 1) * nu].fill(0.0);
             }
             self.w_valid[r] = true;
-            self.picked[r] = false;
         }
     }
 
@@ -659,10 +544,6 @@ impl Vectors {
 pub(crate) struct Scratch {
     /// Two costates (2 nx).
     pub lam: Vec<f64>,
-    /// State sensitivities to every input ((N+1) nx nv).
-    pub sens: Vec<f64>,
-    /// Two costate matrices (2 nx nv).
-    pub lam_mat: Vec<f64>,
 }
 
 impl Scratch {
@@ -670,18 +551,6 @@ impl Scratch {
     pub fn new(c: &Condensed) -> Self {
         Self {
             lam: vec![0.0; 2 * c.nx],
-            sens: vec![0.0; (c.n + 1) * c.nx * c.nv],
-            lam_mat: vec![0.0; 2 * c.nx * c.nv],
-        }
-    }
-}
-
-/// `y += a x`.
-#[inline]
-fn axpy(y: &mut [f64], a: f64, x: &[f64]) {
-    if a != 0.0 {
-        for (yi, xi) in y.iter_mut().zip(x) {
-            *yi += a * xi;
         }
     }
 }
@@ -708,25 +577,4 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
         s += x * y;
     }
     s
-}
-
-/// In-place Cholesky of the row-major `n x n` matrix `h` (lower triangle); `false` if a pivot
-/// is not clearly positive (below `1e-13` of the largest diagonal entry): `H` is then treated
-/// as not positive definite.
-fn cholesky(h: &mut [f64], n: usize) -> bool {
-    let scale = (0..n).map(|i| h[i * n + i].abs()).fold(0.0, f64::max);
-    for i in 0..n {
-        for j in 0..=i {
-            let s = h[i * n + j] - dot(&h[i * n..i * n + j], &h[j * n..j * n + j]);
-            if i == j {
-                if s.is_nan() || s <= 1e-13 * scale {
-                    return false;
-                }
-                h[i * n + i] = libm::sqrt(s);
-            } else {
-                h[i * n + j] = s / h[j * n + j];
-            }
-        }
-    }
-    true
 }

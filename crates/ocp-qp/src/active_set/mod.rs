@@ -8,11 +8,11 @@
 //! # Method
 //! The states are eliminated ([`condense`]): `min 1/2 U'H U + g'U` over the inputs `U`
 //! (`nv = N nu`) with rows `lo_i <= a_i'U + a0_i <= hi_i`. `prepare` (matrices only, done when
-//! they change: every re-linearisation of an MPC) forms `H = L L'`, the rows `a_i` and
-//! `w_i = H^-1 a_i`: `O(N^2 nu (nx^2 + m))` once. A solve then
+//! they change: every re-linearisation of an MPC) factors the Riccati recursion of the stage
+//! matrices, `O(N (nx + nu)^3)`. A solve then
 //!
-//! 1. computes the unconstrained minimiser `U* = -H^-1 g`, with `g` from the adjoint
-//!    recursion (`O(N nx (nx + nu) + nv^2)`);
+//! 1. computes the unconstrained minimiser `U* = -H^-1 g` by the recursion's vector pass
+//!    (`O(N nx (nx + nu))`, with the states);
 //! 2. starts from the working set of the previous solve (shifted one stage for a receding
 //!    horizon), re-solving its equality system and dropping entries whose multipliers have the
 //!    wrong sign — a dual-feasible start, whatever the previous set was;
@@ -20,9 +20,13 @@
 //!    `dmu = -K^-1 G_Wp` and `U` along `dU = -(w_p + sum_W dmu_t w_t)` (signed), with a ratio
 //!    test for the first event — `p` satisfied (added), a working multiplier reaching zero
 //!    (that row leaves), a soft row reaching its exact-penalty threshold `l1` (it turns elastic,
-//!    or with `l2 = 0` its multiplier stays at `l1`) or leaving it. Each step costs
-//!    `O(len nv)` for `dU`, `O(N nx (nx + nu))` for the row values (a rollout, not a dense
-//!    product) and `O(len^2)` for the factor of `K` ([`working_set`]).
+//!    or with `l2 = 0` its multiplier stays at `l1`) or leaving it. A step costs `O(len^2)` on
+//!    the multipliers (the Cholesky factor of `K = S G_WW S + diag(rho)` is kept up to date by
+//!    `O(len^2)` appends, removals and rank-one mode changes, [`working_set`]); after each
+//!    added row `U` is recomputed from the multipliers (`O(len nv)`) and the row values by a
+//!    rollout. A row's `w_i = H^-1 a_i` (a Riccati solve) and Gram column `G e_i = A w_i` (a
+//!    rollout) are computed once per `prepare`, in `prepare` for the rows of the kept working
+//!    set, else when the row first enters.
 //!
 //! A row whose `a_p` lies in the span of the hard working rows (`K`'s pivot vanishes) moves the
 //! multipliers only; if none can decrease the QP is primal infeasible (Goldfarb-Idnani's test).
@@ -268,7 +272,7 @@ impl ActiveSetSolver {
 
     fn condense(&mut self, qp: &OcpQp) {
         self.gvalid.fill(false);
-        if !self.cond.prepare(qp, &mut self.buf) {
+        if !self.cond.prepare(qp) {
             return;
         }
         // The rows the next solves will most likely work with — the kept working set, as it
