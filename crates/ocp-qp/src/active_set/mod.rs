@@ -1,6 +1,6 @@
-//! `ActiveSetSolver`: a dual active-set method (Goldfarb-Idnani) on the condensed QP, with the
-//! condensing cached while the matrices stay the same and the working set carried from solve
-//! to solve.
+//! `ActiveSetSolver`: a dual active-set method (Goldfarb-Idnani) on the condensed QP, reached
+//! through the stage structure (a Riccati factorisation cached while the matrices stay the
+//! same, rollouts), with the working set carried from solve to solve.
 //!
 //! Written by hand because no crate does this for OCP-QPs in Rust without allocating (DAQP and
 //! qpOASES, the methods it follows, are C/C++).
