@@ -124,7 +124,17 @@ pub fn run_scenario_with_progress(
 
 /// The MPC settings a scenario asks for.
 pub fn mpc_settings(s: &Scenario) -> MpcSettings {
+    let base = MpcSettings::default();
+    let cap = |own: usize| s.mpc.max_iterations.unwrap_or(own);
     MpcSettings {
+        ipm: ocp_qp::IpmSettings {
+            max_iterations: cap(base.ipm.max_iterations),
+            ..base.ipm
+        },
+        active_set: ocp_qp::ActiveSetSettings {
+            max_iterations: cap(base.active_set.max_iterations),
+            ..base.active_set
+        },
         horizon: s.mpc.horizon,
         dt: s.dt,
         linearize_every: s.mpc.linearize_every,
@@ -135,7 +145,7 @@ pub fn mpc_settings(s: &Scenario) -> MpcSettings {
         limits: Limits::paper(),
         along_prediction: s.mpc.along_prediction,
         qp_solver: s.mpc.solver.kind(),
-        ..MpcSettings::default()
+        ..base
     }
 }
 

@@ -34,6 +34,7 @@
 //! discretization = "euler"       # euler | zoh
 //! along_prediction = false       # re-linearise at every stage of the last plan
 //! solver = "active-set"          # active-set | riccati | clarabel
+//! max_iterations = 1000          # QP iteration cap (bounded-time mode; capped = fallback)
 //! ```
 
 use serde::Deserialize;
@@ -183,6 +184,9 @@ pub struct MpcSpec {
     pub along_prediction: bool,
     /// The QP solver (default `active-set`).
     pub solver: SolverSpec,
+    /// The QP solver's iteration cap, 1..=100000 (default: the solver's own). A capped solve
+    /// is a failed one: the MPC applies its documented fallback and counts it.
+    pub max_iterations: Option<usize>,
 }
 
 impl Default for MpcSpec {
@@ -193,6 +197,7 @@ impl Default for MpcSpec {
             discretization: DiscretizationSpec::Euler,
             along_prediction: false,
             solver: SolverSpec::ActiveSet,
+            max_iterations: None,
         }
     }
 }
@@ -365,6 +370,9 @@ impl Scenario {
             0.0,
             50.0,
         )?;
+        if let Some(it) = self.mpc.max_iterations {
+            range(source, "mpc.max_iterations", it as f64, 1.0, 1e5)?;
+        }
         range(
             source,
             "mpc.linearize_every",

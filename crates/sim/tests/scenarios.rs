@@ -20,6 +20,10 @@ fn builtins_parse_and_bad_files_name_the_key() {
         ),
         (format!("{base}\nbogus = 1\n"), "unknown field `bogus`"),
         (
+            format!("{base}\n[mpc]\nmax_iterations = 0\n"),
+            "`mpc.max_iterations`",
+        ),
+        (
             format!("{base}\n[mpc]\nsolver = \"osqp\"\n"),
             "unknown variant `osqp`, expected one of `active-set`, `riccati`, `clarabel`",
         ),
@@ -206,4 +210,37 @@ fn tracking_stays_far_inside_the_papers_bound() {
         );
         assert!(mpc.metrics.max_error[1] < 0.002);
     }
+}
+
+#[test]
+fn solver_choice_and_bounded_time_mode_from_a_scenario() {
+    let base = Scenario::builtin("tawe-tremor").unwrap();
+    let mut runs = Vec::new();
+    for (solver, cap) in [
+        ("active-set", None),
+        ("riccati", None),
+        ("riccati", Some(1)),
+    ] {
+        let mut text = BUILTINS[0].1.replace("duration = 5.0", "duration = 1.5");
+        text.push_str(&format!("\n[mpc]\nsolver = \"{solver}\"\n"));
+        if let Some(c) = cap {
+            text.push_str(&format!("max_iterations = {c}\n"));
+        }
+        let mut s = Scenario::from_toml(&text, "solver.toml").unwrap();
+        s.controllers = vec![sim::scenario::ControllerKind::Mpc];
+        assert_eq!(s.name, base.name);
+        let r = run_scenario(&s).unwrap();
+        let m = r.runs[0].metrics.clone();
+        assert_eq!(m.torque_limit_violations, 0, "{solver} {cap:?}");
+        runs.push(m);
+    }
+    // The two solvers give the same closed loop; one interior-point iteration never converges:
+    // every step falls back (counted), inside the limits.
+    let d = (runs[0].rms_error[1] - runs[1].rms_error[1]).abs();
+    assert!(
+        d < 1e-6,
+        "active set vs riccati rms FE error differ by {d:e}"
+    );
+    assert_eq!(runs[0].fallbacks, 0);
+    assert!(runs[2].fallbacks > 0 && runs[2].fallbacks == runs[2].qp_failures);
 }
