@@ -348,7 +348,22 @@ impl Condensed {
 
     /// Every row's value for inputs `u` and states `x`.
     pub fn row_values(&self, u: &[f64], x: &[f64], vals: &mut [f64]) {
-        let (n, nx, nu) = (self.n, self.nx, self.nu);
+        match (self.nx, self.nu) {
+            (4, 2) => self.row_values_sized::<4, 2>(u, x, vals),
+            _ => self.row_values_sized::<0, 0>(u, x, vals),
+        }
+    }
+
+    /// `row_values` with compile-time lengths (see `eval_sized`).
+    fn row_values_sized<const NX: usize, const NU: usize>(
+        &self,
+        u: &[f64],
+        x: &[f64],
+        vals: &mut [f64],
+    ) {
+        let n = self.n;
+        let nx = if NX > 0 { NX } else { self.nx };
+        let nu = if NU > 0 { NU } else { self.nu };
         for k in 0..=n {
             let mut i = self.row_off[k];
             let xk = &x[k * nx..(k + 1) * nx];
@@ -527,13 +542,23 @@ impl Vectors {
 
     /// Copies `qp`'s vectors.
     pub fn gather(&mut self, qp: &OcpQp) {
-        let (nx, nu) = (self.x0.len(), self.r.len() / qp.dims.n);
-        self.x0.copy_from_slice(qp.x0.as_slice());
+        match (self.x0.len(), self.r.len() / qp.dims.n) {
+            (4, 2) => self.gather_sized::<4, 2>(qp),
+            _ => self.gather_sized::<0, 0>(qp),
+        }
+    }
+
+    /// `gather` with copy lengths known at compile time when `NX, NU > 0` (moves instead of
+    /// `memmove` calls for the wrist MPC's 4- and 2-vectors).
+    fn gather_sized<const NX: usize, const NU: usize>(&mut self, qp: &OcpQp) {
+        let nx = if NX > 0 { NX } else { self.x0.len() };
+        let nu = if NU > 0 { NU } else { self.r.len() / qp.dims.n };
+        self.x0[..nx].copy_from_slice(&qp.x0.as_slice()[..nx]);
         for (k, st) in qp.stages.iter().enumerate() {
-            self.q[k * nx..(k + 1) * nx].copy_from_slice(st.q.as_slice());
+            self.q[k * nx..(k + 1) * nx].copy_from_slice(&st.q.as_slice()[..nx]);
             if k < qp.dims.n {
-                self.c[k * nx..(k + 1) * nx].copy_from_slice(st.c.as_slice());
-                self.r[k * nu..(k + 1) * nu].copy_from_slice(st.r.as_slice());
+                self.c[k * nx..(k + 1) * nx].copy_from_slice(&st.c.as_slice()[..nx]);
+                self.r[k * nu..(k + 1) * nu].copy_from_slice(&st.r.as_slice()[..nu]);
             }
         }
     }

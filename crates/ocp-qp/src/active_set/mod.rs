@@ -442,25 +442,41 @@ impl ActiveSetSolver {
     /// Reads every row's bounds and soft penalty from `qp`.
     fn load_bounds(&mut self, qp: &OcpQp) {
         self.vecs.gather(qp);
+        match (self.dims.nx, self.dims.nu) {
+            (4, 2) => self.load_bounds_sized::<4, 2>(qp),
+            _ => self.load_bounds_sized::<0, 0>(qp),
+        }
+    }
+
+    /// `load_bounds` with copy lengths known at compile time when `NX, NU > 0` (see
+    /// `Vectors::gather`).
+    fn load_bounds_sized<const NX: usize, const NU: usize>(&mut self, qp: &OcpQp) {
+        let nx = if NX > 0 { NX } else { self.dims.nx };
+        let nu = if NU > 0 { NU } else { self.dims.nu };
         // Rows are stored stage by stage: inputs, states (k >= 1), general rows. Only state
         // rows can be soft.
         let mut i = 0;
+        let n = self.dims.n;
         for (k, st) in qp.stages.iter().enumerate() {
-            for (lo, hi) in [(&st.lbu, &st.ubu), (&st.lbx, &st.ubx), (&st.lg, &st.ug)] {
-                if k == 0 && core::ptr::eq(lo, &st.lbx) {
-                    continue;
-                }
-                let len = lo.len();
-                self.lo[i..i + len].copy_from_slice(lo.as_slice());
-                self.hi[i..i + len].copy_from_slice(hi.as_slice());
-                if core::ptr::eq(lo, &st.lbx) {
-                    for (j, p) in st.soft.iter().enumerate() {
-                        (self.l1[i + j], self.l2[i + j]) =
-                            p.map_or((f64::INFINITY, 0.0), |p| (p.l1, p.l2));
-                    }
-                }
-                i += len;
+            if k < n {
+                self.lo[i..i + nu].copy_from_slice(&st.lbu.as_slice()[..nu]);
+                self.hi[i..i + nu].copy_from_slice(&st.ubu.as_slice()[..nu]);
+                i += nu;
             }
+            if k > 0 {
+                self.lo[i..i + nx].copy_from_slice(&st.lbx.as_slice()[..nx]);
+                self.hi[i..i + nx].copy_from_slice(&st.ubx.as_slice()[..nx]);
+                for (j, p) in st.soft[..nx].iter().enumerate() {
+                    (self.l1[i + j], self.l2[i + j]) =
+                        p.map_or((f64::INFINITY, 0.0), |p| (p.l1, p.l2));
+                }
+                i += nx;
+            }
+            for (g, (lo, hi)) in st.lg.iter().zip(st.ug.iter()).enumerate() {
+                self.lo[i + g] = *lo;
+                self.hi[i + g] = *hi;
+            }
+            i += st.lg.len();
         }
         debug_assert_eq!(i, self.lo.len());
     }
@@ -880,15 +896,9 @@ impl ActiveSetSolver {
             }
         }
         info.res_inequality = res_ineq;
-        for k in 0..=n {
-            sol.x[k]
-                .as_mut_slice()
-                .copy_from_slice(&self.x[k * nx..(k + 1) * nx]);
-        }
-        for k in 0..n {
-            sol.u[k]
-                .as_mut_slice()
-                .copy_from_slice(&self.u[k * nu..(k + 1) * nu]);
+        match (nx, nu) {
+            (4, 2) => copy_out::<4, 2>(&self.x, &self.u, sol),
+            _ => copy_out::<0, 0>(&self.x, &self.u, sol),
         }
         if !self.settings.full_solution {
             for pi in sol.pi.iter_mut() {
@@ -919,6 +929,18 @@ impl ActiveSetSolver {
                 .copy_from_slice(&self.pi[k * nx..(k + 1) * nx]);
         }
         info.objective = qp.objective(&sol.x, &sol.u);
+    }
+}
+
+/// Copies the flat trajectory into `sol` (compile-time lengths when `NX, NU > 0`).
+fn copy_out<const NX: usize, const NU: usize>(x: &[f64], u: &[f64], sol: &mut OcpQpSol) {
+    let nx = if NX > 0 { NX } else { sol.x[0].len() };
+    let nu = if NU > 0 { NU } else { sol.u[0].len() };
+    for (k, xk) in sol.x.iter_mut().enumerate() {
+        xk.as_mut_slice()[..nx].copy_from_slice(&x[k * nx..(k + 1) * nx]);
+    }
+    for (k, uk) in sol.u.iter_mut().enumerate() {
+        uk.as_mut_slice()[..nu].copy_from_slice(&u[k * nu..(k + 1) * nu]);
     }
 }
 
