@@ -181,3 +181,61 @@ fn shifting_moves_the_plan_one_stage_on() {
         SolveStatus::Solved
     );
 }
+
+#[test]
+fn active_set_misuse_is_an_error_and_a_non_convex_qp_a_status() {
+    use ocp_qp::{ActiveSetSettings, ActiveSetSolver};
+    let dims = OcpDims::new(3, 2, 1).unwrap();
+    for bad in [
+        ActiveSetSettings {
+            tol_primal: 0.0,
+            ..ActiveSetSettings::default()
+        },
+        ActiveSetSettings {
+            tol_primal: f64::NAN,
+            ..ActiveSetSettings::default()
+        },
+        ActiveSetSettings {
+            max_iterations: 0,
+            ..ActiveSetSettings::default()
+        },
+    ] {
+        assert!(matches!(
+            ActiveSetSolver::new(&dims, bad),
+            Err(OcpError::Settings(_))
+        ));
+    }
+    let spec = Spec {
+        n: 4,
+        nx: 2,
+        nu: 1,
+        active: false,
+        general: false,
+        soft: false,
+    };
+    let qp = random_qp(spec, 1);
+    let mut solver = ActiveSetSolver::new(&dims, ActiveSetSettings::default()).unwrap();
+    let mut sol = OcpQpSol::new(&qp.dims);
+    assert_eq!(
+        solver.solve(&qp, &mut sol).unwrap_err(),
+        OcpError::DimsMismatch
+    );
+    assert_eq!(solver.prepare(&qp).unwrap_err(), OcpError::DimsMismatch);
+    // A negative input Hessian: the condensed Hessian is not positive definite. Reported as a
+    // numerical error, never as solved; a convex QP afterwards solves again.
+    let mut solver = ActiveSetSolver::new(&qp.dims, ActiveSetSettings::default()).unwrap();
+    let mut concave = qp.clone();
+    for st in concave.stages.iter_mut().take(4) {
+        st.r_mat[(0, 0)] = -50.0;
+        st.s_mat.fill(0.0);
+    }
+    let info = solver.solve(&concave, &mut sol).unwrap();
+    assert_eq!(info.status, SolveStatus::NumericalError);
+    let info = solver.solve(&qp, &mut sol).unwrap();
+    assert_eq!(info.status, SolveStatus::Solved);
+    // NaN data: not solved.
+    let mut nan = qp.clone();
+    nan.x0[0] = f64::NAN;
+    let info = solver.solve(&nan, &mut sol).unwrap();
+    assert_ne!(info.status, SolveStatus::Solved);
+}
