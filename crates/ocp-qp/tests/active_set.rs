@@ -3,21 +3,13 @@
 
 mod common;
 
-use common::{random_qp, Spec};
-use nalgebra::DVector;
+use common::{max_diff, random_qp, Spec};
 use ocp_qp::clarabel_backend::ClarabelBackend;
 use ocp_qp::{
     ActiveSetSettings, ActiveSetSolver, IpmSettings, OcpQp, OcpQpSol, RiccatiIpm, SolveInfo,
     SolveStatus,
 };
 use proptest::prelude::*;
-
-fn max_diff(a: &[DVector<f64>], b: &[DVector<f64>]) -> f64 {
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).amax())
-        .fold(0.0, f64::max)
-}
 
 /// Clarabel at tight tolerances: an independent solver, but an interior point's solution is
 /// only as close to the optimum as its last complementarity allows (1e-8 on degenerate QPs).

@@ -2,7 +2,7 @@
 
 mod common;
 
-use common::{random_qp, Spec};
+use common::{max_diff, random_qp, Spec};
 use nalgebra::{DMatrix, DVector};
 use ocp_qp::clarabel_backend::ClarabelBackend;
 use ocp_qp::{
@@ -10,13 +10,6 @@ use ocp_qp::{
     SolverKind,
 };
 use proptest::prelude::*;
-
-fn max_diff(a: &[DVector<f64>], b: &[DVector<f64>]) -> f64 {
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).amax())
-        .fold(0.0, f64::max)
-}
 
 fn compare(spec: Spec, seed: u64) -> Result<(), TestCaseError> {
     let qp = random_qp(spec, seed);

@@ -55,11 +55,8 @@ pub(crate) struct Condensed {
     pub row_off: Vec<usize>,
     /// First general row of stage k in `cg`/`dg` (length N + 2).
     goff: Vec<usize>,
-    a: Vec<f64>,
-    b: Vec<f64>,
-    qm: Vec<f64>,
-    sm: Vec<f64>,
-    rm: Vec<f64>,
+    /// Stage matrices `A, B, Q, S, R` (row-major).
+    st: StageMatrices,
     cg: Vec<f64>,
     dg: Vec<f64>,
     /// Every matrix entry of the prepared QP in nalgebra's order (for `matches`).
@@ -127,11 +124,13 @@ impl Condensed {
             rows,
             row_off,
             goff,
-            a: vec![0.0; n * nx * nx],
-            b: vec![0.0; n * nx * nu],
-            qm: vec![0.0; (n + 1) * nx * nx],
-            sm: vec![0.0; n * nu * nx],
-            rm: vec![0.0; n * nu * nu],
+            st: StageMatrices {
+                a: vec![0.0; n * nx * nx],
+                b: vec![0.0; n * nx * nu],
+                q: vec![0.0; (n + 1) * nx * nx],
+                s: vec![0.0; n * nu * nx],
+                r: vec![0.0; n * nu * nu],
+            },
             cg: vec![0.0; gtot * nx],
             dg: vec![0.0; gtot * nu],
             fingerprint: Vec::with_capacity(fingerprint_len),
@@ -193,12 +192,12 @@ impl Condensed {
             }
         }
         for (k, st) in qp.stages.iter().enumerate() {
-            copy(&mut self.qm[k * nx * nx..(k + 1) * nx * nx], &st.q_mat);
+            copy(&mut self.st.q[k * nx * nx..(k + 1) * nx * nx], &st.q_mat);
             if k < n {
-                copy(&mut self.a[k * nx * nx..(k + 1) * nx * nx], &st.a);
-                copy(&mut self.b[k * nx * nu..(k + 1) * nx * nu], &st.b);
-                copy(&mut self.sm[k * nu * nx..(k + 1) * nu * nx], &st.s_mat);
-                copy(&mut self.rm[k * nu * nu..(k + 1) * nu * nu], &st.r_mat);
+                copy(&mut self.st.a[k * nx * nx..(k + 1) * nx * nx], &st.a);
+                copy(&mut self.st.b[k * nx * nu..(k + 1) * nx * nu], &st.b);
+                copy(&mut self.st.s[k * nu * nx..(k + 1) * nu * nx], &st.s_mat);
+                copy(&mut self.st.r[k * nu * nu..(k + 1) * nu * nu], &st.r_mat);
                 copy(
                     &mut self.dg[self.goff[k] * nu..self.goff[k + 1] * nu],
                     &st.dg,
@@ -218,14 +217,7 @@ impl Condensed {
     /// Condenses `qp`'s matrices; returns whether `H` is positive definite.
     pub fn prepare(&mut self, qp: &OcpQp) -> bool {
         self.copy_matrices(qp);
-        let mats = StageMatrices {
-            a: &self.a,
-            b: &self.b,
-            q: &self.qm,
-            s: &self.sm,
-            r: &self.rm,
-        };
-        let convex = self.riccati.factor(&mats, &mut self.riccati_scratch);
+        let convex = self.riccati.factor(&self.st, &mut self.riccati_scratch);
         self.w_valid.fill(false);
         self.prepared = Some(convex);
         convex
@@ -234,14 +226,7 @@ impl Condensed {
     /// The unconstrained minimiser `U* = -H^-1 g` (inputs `u`, states `x`) and its row values,
     /// by the cached Riccati recursion.
     pub fn unconstrained(&mut self, v: &Vectors, u: &mut [f64], x: &mut [f64], vals: &mut [f64]) {
-        let mats = StageMatrices {
-            a: &self.a,
-            b: &self.b,
-            q: &self.qm,
-            s: &self.sm,
-            r: &self.rm,
-        };
-        self.riccati.solve(&mats, v, u, x);
+        self.riccati.solve(&self.st, v, u, x);
         self.row_values(u, x, vals);
     }
 
@@ -283,15 +268,8 @@ impl Condensed {
                     }
                 }
             }
-            let mats = StageMatrices {
-                a: &self.a,
-                b: &self.b,
-                q: &self.qm,
-                s: &self.sm,
-                r: &self.rm,
-            };
             self.riccati.solve(
-                &mats,
+                &self.st,
                 &self.unit,
                 &mut self.w[r * nv..(r + 1) * nv],
                 &mut self.xtmp,
@@ -332,8 +310,8 @@ impl Condensed {
         for k in 0..n {
             let (cur, next) = x[k * nx..(k + 2) * nx].split_at_mut(nx);
             let uk = &u[k * nu..(k + 1) * nu];
-            let a = &self.a[k * nx * nx..(k + 1) * nx * nx];
-            let b = &self.b[k * nx * nu..(k + 1) * nx * nu];
+            let a = &self.st.a[k * nx * nx..(k + 1) * nx * nx];
+            let b = &self.st.b[k * nx * nu..(k + 1) * nx * nu];
             for i in 0..nx {
                 next[i] = dot(&a[i * nx..(i + 1) * nx], cur) + dot(&b[i * nu..(i + 1) * nu], uk);
             }
@@ -426,12 +404,12 @@ impl Condensed {
         // dJ/dx_k + row terms, without the propagated costate (added by the caller).
         let local_x = |k: usize, out: &mut [f64]| {
             let xk = &x[k * nx..(k + 1) * nx];
-            let q = &self.qm[k * nx * nx..(k + 1) * nx * nx];
+            let q = &self.st.q[k * nx * nx..(k + 1) * nx * nx];
             for i in 0..nx {
                 out[i] = dot(&q[i * nx..(i + 1) * nx], xk);
             }
             if k < n {
-                let s = &self.sm[k * nu * nx..(k + 1) * nu * nx];
+                let s = &self.st.s[k * nu * nx..(k + 1) * nu * nx];
                 for (j, uj) in u[k * nu..(k + 1) * nu].iter().enumerate() {
                     for i in 0..nx {
                         out[i] += s[j * nx + i] * uj;
@@ -469,9 +447,9 @@ impl Condensed {
             }
             let (xk, uk) = (&x[k * nx..(k + 1) * nx], &u[k * nu..(k + 1) * nu]);
             let (r, s, b) = (
-                &self.rm[k * nu * nu..(k + 1) * nu * nu],
-                &self.sm[k * nu * nx..(k + 1) * nu * nx],
-                &self.b[k * nx * nu..(k + 1) * nx * nu],
+                &self.st.r[k * nu * nu..(k + 1) * nu * nu],
+                &self.st.s[k * nu * nx..(k + 1) * nu * nx],
+                &self.st.b[k * nx * nu..(k + 1) * nx * nu],
             );
             let gk = &mut grad[k * nu..(k + 1) * nu];
             for i in 0..nu {
@@ -502,7 +480,7 @@ impl Condensed {
             }
             if k > 0 {
                 local_x(k, &mut nxt[..nx]);
-                let a = &self.a[k * nx * nx..(k + 1) * nx * nx];
+                let a = &self.st.a[k * nx * nx..(k + 1) * nx * nx];
                 for l in 0..nx {
                     let ll = lam[l];
                     for i in 0..nx {

@@ -37,13 +37,15 @@ pub(crate) struct Riccati {
     tmp: Vec<f64>,
 }
 
-/// The stage matrices the recursion reads (row-major, as stored by the condensing).
-pub(crate) struct StageMatrices<'a> {
-    pub a: &'a [f64],
-    pub b: &'a [f64],
-    pub q: &'a [f64],
-    pub s: &'a [f64],
-    pub r: &'a [f64],
+/// The stage matrices the recursion reads (row-major copies of the QP's, kept by the
+/// condensing): `A_k`, `B_k` (N stages), `Q_k` (N + 1), `S_k`, `R_k` (N).
+#[derive(Debug, Clone)]
+pub(crate) struct StageMatrices {
+    pub a: Vec<f64>,
+    pub b: Vec<f64>,
+    pub q: Vec<f64>,
+    pub s: Vec<f64>,
+    pub r: Vec<f64>,
 }
 
 impl Riccati {
@@ -64,7 +66,7 @@ impl Riccati {
 
     /// Factors the matrix recursion; `false` if some `R_bar_k` is not positive definite (then
     /// `H` is not either). `scratch` holds `2 nx^2 + 2 nx nu + 2 nu^2`.
-    pub fn factor(&mut self, m: &StageMatrices<'_>, scratch: &mut [f64]) -> bool {
+    pub fn factor(&mut self, m: &StageMatrices, scratch: &mut [f64]) -> bool {
         let (n, nx, nu) = (self.n, self.nx, self.nu);
         let (p, rest) = scratch.split_at_mut(nx * nx);
         let (bp, rest) = rest.split_at_mut(nu * nx);
@@ -143,7 +145,7 @@ impl Riccati {
 
     /// The unconstrained minimiser: inputs `u` (N nu) and states `x` ((N+1) nx) for the
     /// vectors `v`.
-    pub fn solve(&mut self, m: &StageMatrices<'_>, v: &Vectors, u: &mut [f64], x: &mut [f64]) {
+    pub fn solve(&mut self, m: &StageMatrices, v: &Vectors, u: &mut [f64], x: &mut [f64]) {
         match (self.nx, self.nu) {
             (4, 2) => self.solve_sized::<4, 2>(m, v, u, x),
             _ => self.solve_sized::<0, 0>(m, v, u, x),
@@ -153,7 +155,7 @@ impl Riccati {
     /// `solve` with compile-time loop lengths when `NX, NU > 0` (0: read at run time).
     fn solve_sized<const NX: usize, const NU: usize>(
         &mut self,
-        m: &StageMatrices<'_>,
+        m: &StageMatrices,
         v: &Vectors,
         u: &mut [f64],
         x: &mut [f64],

@@ -28,6 +28,14 @@ fn vecr(rng: &mut ChaCha8Rng, n: usize, scale: f64) -> DVector<f64> {
     DVector::from_fn(n, |_, _| rng.gen_range(-scale..scale))
 }
 
+/// The largest entry-wise difference of two trajectories.
+pub fn max_diff(a: &[DVector<f64>], b: &[DVector<f64>]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).amax())
+        .fold(0.0, f64::max)
+}
+
 /// A strictly convex QP, feasible by construction (a random trajectory satisfies every hard
 /// constraint).
 pub fn random_qp(spec: Spec, seed: u64) -> OcpQp {
