@@ -51,7 +51,7 @@ use crate::problem::{OcpDims, OcpQp};
 use crate::solution::{OcpQpSol, SolveInfo, SolveStatus};
 use alloc::vec;
 use alloc::vec::Vec;
-use condense::{Condensed, Scratch, Vectors};
+use condense::{Condensed, RowKind, Scratch, Vectors};
 use working_set::{Mode, WorkingSet, PUSH_PIVOT};
 
 /// Settings of [`ActiveSetSolver`]: a plain struct with documented defaults and `validate()`.
@@ -196,8 +196,10 @@ pub struct ActiveSetSolver {
     /// Row multipliers (signed) and costates, for the solution.
     mult: Vec<f64>,
     pi: Vec<f64>,
-    /// The working set to start the next solve from: (row, side, mode or capped).
+    /// The working set to start the next solve from: (row, side, mode or capped), and the
+    /// last-stage entries `shift` repeats.
     warm: Vec<(usize, f64, Option<Mode>)>,
+    repeat: Vec<(usize, f64, Option<Mode>)>,
     /// Whether `u`, `x`, `v` come from a direct solve (no ratio-test step taken since).
     exact: bool,
     /// Rows prepared ahead (scratch of `condense`).
@@ -239,7 +241,8 @@ impl ActiveSetSolver {
             cviol: vec![0.0; m],
             mult: vec![0.0; m],
             pi: vec![0.0; n * nx],
-            warm: Vec::with_capacity(m),
+            warm: Vec::with_capacity(2 * m),
+            repeat: Vec::with_capacity(m),
             exact: false,
             likely: Vec::with_capacity(2 * m),
             cond,
@@ -331,6 +334,20 @@ impl ActiveSetSolver {
     /// receding horizon.
     pub fn shift(&mut self) {
         let rows = &self.cond.rows;
+        let n = self.dims.n;
+        // The last stage of each kind keeps its rows too: the new last stage is likely to need
+        // the same ones (the usual shift-and-repeat warm start of an MPC).
+        self.repeat.clear();
+        for &(r, s, mode) in &self.warm {
+            let last = if rows[r].kind == RowKind::Input {
+                n - 1
+            } else {
+                n
+            };
+            if rows[r].k == last && rows[r].prev.is_some() {
+                self.repeat.push((r, s, mode));
+            }
+        }
         self.warm.retain_mut(|(r, _, _)| match rows[*r].prev {
             Some(p) => {
                 *r = p;
@@ -338,6 +355,7 @@ impl ActiveSetSolver {
             }
             None => false,
         });
+        self.warm.extend_from_slice(&self.repeat);
     }
 
     /// Number of rows in the working set of the last solve (capped soft rows included).
