@@ -364,42 +364,22 @@ impl Condensed {
         }
     }
 
-    /// The adjoint (costate) recursion at the trajectory `(x, u)`: writes `grad = dJ/dU`
-    /// (nv), plus `sum_i mult_i da_i/dU` when row multipliers `mult` are given (then `grad` is
-    /// the stationarity residual), and the costates `pi_k = dJ/dx_{k+1}` ((N) nx) when asked.
-    /// Without `qp` only the quadratic terms count (a column of `H`). `scratch` holds 2 nx.
+    /// The adjoint (costate) recursion at the trajectory `(x, u)` with row multipliers `mult`:
+    /// writes the stationarity residual `grad = dJ/dU + sum_i mult_i a_i` (nv) and the costates
+    /// `pi_k = dJ/dx_{k+1}` (N nx). `scratch` holds 2 nx. (For the full solution only, off the
+    /// fast path.)
     #[allow(clippy::too_many_arguments)]
     pub fn adjoint(
         &self,
-        qp: Option<&Vectors>,
-        mult: Option<&[f64]>,
+        v: &Vectors,
+        mult: &[f64],
         x: &[f64],
         u: &[f64],
         grad: &mut [f64],
-        pi: Option<&mut [f64]>,
+        pi: &mut [f64],
         scratch: &mut [f64],
     ) {
-        match (self.nx, self.nu) {
-            (4, 2) => self.adjoint_sized::<4, 2>(qp, mult, x, u, grad, pi, scratch),
-            _ => self.adjoint_sized::<0, 0>(qp, mult, x, u, grad, pi, scratch),
-        }
-    }
-
-    /// `adjoint` with compile-time loop lengths (see `eval_sized`).
-    #[allow(clippy::too_many_arguments)]
-    fn adjoint_sized<const NX: usize, const NU: usize>(
-        &self,
-        qp: Option<&Vectors>,
-        mult: Option<&[f64]>,
-        x: &[f64],
-        u: &[f64],
-        grad: &mut [f64],
-        mut pi: Option<&mut [f64]>,
-        scratch: &mut [f64],
-    ) {
-        let n = self.n;
-        let nx = if NX > 0 { NX } else { self.nx };
-        let nu = if NU > 0 { NU } else { self.nu };
+        let (n, nx, nu) = (self.n, self.nx, self.nu);
         let (lam, nxt) = scratch.split_at_mut(nx);
         // dJ/dx_k + row terms, without the propagated costate (added by the caller).
         let local_x = |k: usize, out: &mut [f64]| {
@@ -416,35 +396,29 @@ impl Condensed {
                     }
                 }
             }
-            if let Some(qp) = qp {
-                for (o, q) in out.iter_mut().zip(&qp.q[k * nx..(k + 1) * nx]) {
-                    *o += q;
-                }
+            for (o, q) in out.iter_mut().zip(&v.q[k * nx..(k + 1) * nx]) {
+                *o += q;
             }
-            if let Some(mult) = mult {
-                let mut r = self.row_off[k] + if k < n { nu } else { 0 };
-                if k > 0 {
-                    for i in 0..nx {
-                        out[i] += mult[r + i];
-                    }
-                    r += nx;
+            let mut r = self.row_off[k] + if k < n { nu } else { 0 };
+            if k > 0 {
+                for i in 0..nx {
+                    out[i] += mult[r + i];
                 }
-                for g in self.goff[k]..self.goff[k + 1] {
-                    let mg = mult[r];
-                    if mg != 0.0 {
-                        for (o, c) in out.iter_mut().zip(&self.cg[g * nx..(g + 1) * nx]) {
-                            *o += mg * c;
-                        }
+                r += nx;
+            }
+            for g in self.goff[k]..self.goff[k + 1] {
+                let mg = mult[r];
+                if mg != 0.0 {
+                    for (o, c) in out.iter_mut().zip(&self.cg[g * nx..(g + 1) * nx]) {
+                        *o += mg * c;
                     }
-                    r += 1;
                 }
+                r += 1;
             }
         };
         local_x(n, lam);
         for k in (0..n).rev() {
-            if let Some(pi) = pi.as_deref_mut() {
-                pi[k * nx..(k + 1) * nx].copy_from_slice(&lam[..nx]);
-            }
+            pi[k * nx..(k + 1) * nx].copy_from_slice(&lam[..nx]);
             let (xk, uk) = (&x[k * nx..(k + 1) * nx], &u[k * nu..(k + 1) * nu]);
             let (r, s, b) = (
                 &self.st.r[k * nu * nu..(k + 1) * nu * nu],
@@ -459,22 +433,18 @@ impl Condensed {
                 }
                 gk[i] = v;
             }
-            if let Some(qp) = qp {
-                for (gi, ri) in gk.iter_mut().zip(&qp.r[k * nu..(k + 1) * nu]) {
-                    *gi += ri;
-                }
+            for (gi, ri) in gk.iter_mut().zip(&v.r[k * nu..(k + 1) * nu]) {
+                *gi += ri;
             }
-            if let Some(mult) = mult {
-                let r0 = self.row_off[k];
-                for i in 0..nu {
-                    gk[i] += mult[r0 + i];
-                }
-                let r = r0 + nu + if k > 0 { nx } else { 0 };
-                for (&mg, g) in mult[r..].iter().zip(self.goff[k]..self.goff[k + 1]) {
-                    if mg != 0.0 {
-                        for (gi, d) in gk.iter_mut().zip(&self.dg[g * nu..(g + 1) * nu]) {
-                            *gi += mg * d;
-                        }
+            let r0 = self.row_off[k];
+            for i in 0..nu {
+                gk[i] += mult[r0 + i];
+            }
+            let r = r0 + nu + if k > 0 { nx } else { 0 };
+            for (&mg, g) in mult[r..].iter().zip(self.goff[k]..self.goff[k + 1]) {
+                if mg != 0.0 {
+                    for (gi, d) in gk.iter_mut().zip(&self.dg[g * nu..(g + 1) * nu]) {
+                        *gi += mg * d;
                     }
                 }
             }

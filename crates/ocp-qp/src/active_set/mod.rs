@@ -932,12 +932,12 @@ impl ActiveSetSolver {
             self.mult[r] = s * self.rb(r).l1;
         }
         self.cond.adjoint(
-            Some(&self.vecs),
-            Some(&self.mult),
+            &self.vecs,
+            &self.mult,
             &self.x,
             &self.u,
             &mut self.du,
-            Some(&mut self.pi),
+            &mut self.pi,
             &mut self.buf.lam,
         );
         info.res_stationarity = self.du.iter().fold(0.0, |m, g| m.max(g.abs()));
