@@ -374,11 +374,7 @@ impl<P: Plant> Mpc<P> {
         let limits = self.settings.limits;
         if self.have_plan && self.plan_age == 0 {
             // Receding-horizon warm start: the previous plan and multipliers, one stage on.
-            self.solver.shift();
-            if self.settings.qp_solver == SolverKind::Riccati {
-                // Only the interior point starts from the primal iterate in `sol`.
-                self.sol.shift();
-            }
+            self.solver.shift(&mut self.sol);
         }
         let info = self
             .solver

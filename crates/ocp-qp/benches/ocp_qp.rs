@@ -45,8 +45,7 @@ fn run(solver: &mut dyn OcpSolver, qps: &[OcpQp], shift: bool) -> (Vec<f64>, Vec
     for qp in qps {
         hot.copy_from(qp).unwrap();
         if shift {
-            solver.shift();
-            sol.shift();
+            solver.shift(&mut sol);
         }
         solver.prepare(&hot).unwrap();
         let info = solver.solve_prepared(&hot, &mut sol).unwrap();
@@ -146,7 +145,7 @@ fn hot_loop(solver: &mut dyn OcpSolver, qps: &[OcpQp], iters: u64) -> Duration {
     let mut total = Duration::ZERO;
     for i in 0..iters as usize {
         hot.copy_from(&qps[i % qps.len()]).unwrap();
-        solver.shift();
+        solver.shift(&mut sol);
         let start = Instant::now();
         solver.solve(&hot, &mut sol).unwrap();
         total += start.elapsed();

@@ -29,8 +29,11 @@ pub trait OcpSolver {
         self.solve(qp, sol)
     }
 
-    /// Shifts the solver's warm-start data one stage for a receding horizon. Default: nothing.
-    fn shift(&mut self) {}
+    /// Shifts the warm-start data one stage for a receding horizon: the solver's own, and `sol`
+    /// where the next solve starts from it. Default: nothing (no warm start).
+    fn shift(&mut self, sol: &mut OcpQpSol) {
+        let _ = sol;
+    }
 }
 
 impl OcpSolver for RiccatiIpm {
@@ -40,8 +43,10 @@ impl OcpSolver for RiccatiIpm {
     fn solve(&mut self, qp: &OcpQp, sol: &mut OcpQpSol) -> Result<SolveInfo, OcpError> {
         RiccatiIpm::solve(self, qp, sol)
     }
-    fn shift(&mut self) {
-        RiccatiIpm::shift(self)
+    /// The multipliers and the primal iterate (the interior point starts from `sol`).
+    fn shift(&mut self, sol: &mut OcpQpSol) {
+        RiccatiIpm::shift(self);
+        sol.shift();
     }
 }
 
@@ -58,7 +63,8 @@ impl OcpSolver for ActiveSetSolver {
     fn solve_prepared(&mut self, qp: &OcpQp, sol: &mut OcpQpSol) -> Result<SolveInfo, OcpError> {
         ActiveSetSolver::solve_prepared(self, qp, sol)
     }
-    fn shift(&mut self) {
+    /// The working set only (the solve never reads `sol`).
+    fn shift(&mut self, _sol: &mut OcpQpSol) {
         ActiveSetSolver::shift(self)
     }
 }
@@ -186,8 +192,8 @@ impl OcpSolver for Backend {
     fn solve_prepared(&mut self, qp: &OcpQp, sol: &mut OcpQpSol) -> Result<SolveInfo, OcpError> {
         self.inner().solve_prepared(qp, sol)
     }
-    fn shift(&mut self) {
-        self.inner().shift()
+    fn shift(&mut self, sol: &mut OcpQpSol) {
+        self.inner().shift(sol)
     }
 }
 

@@ -41,8 +41,7 @@ fn replay(solver: &mut dyn OcpSolver, qps: &[OcpQp], shift: bool) -> (Percentile
     for qp in qps {
         hot.copy_from(qp).unwrap();
         if shift {
-            solver.shift();
-            sol.shift();
+            solver.shift(&mut sol);
         }
         solver.prepare(&hot).unwrap();
         let info = solver.solve_prepared(&hot, &mut sol).unwrap();
