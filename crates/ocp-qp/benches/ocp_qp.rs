@@ -15,8 +15,8 @@ mod sequence;
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use ocp_qp::clarabel_backend::ClarabelBackend;
 use ocp_qp::{
-    ActiveSetSettings, ActiveSetSolver, IpmSettings, OcpQp, OcpQpSol, OcpSolver, RiccatiIpm,
-    SolveStatus,
+    replay, ActiveSetSettings, ActiveSetSolver, IpmSettings, OcpQp, OcpQpSol, OcpSolver,
+    RiccatiIpm, SolveStatus,
 };
 use sequence::{closed_loop, Kind};
 use std::time::{Duration, Instant};
@@ -35,30 +35,22 @@ fn realtime_active_set() -> ActiveSetSettings {
     }
 }
 
-/// Per-solve times (each solver's own timer) and iterations of `solver` over the sequence.
-/// Every QP is first copied into one working QP (untimed), as an MPC rewrites its QP in place:
-/// the data are in cache, as they are on the device.
+/// Per-solve times (each solver's own timer) and iterations of `solver` over the sequence,
+/// replayed as an MPC runs it (`ocp_qp::replay`); every solve must succeed.
 fn run(solver: &mut dyn OcpSolver, qps: &[OcpQp], shift: bool) -> (Vec<f64>, Vec<f64>) {
-    let mut hot = qps[0].clone();
-    let mut sol = OcpQpSol::new(&qps[0].dims);
-    let (mut t, mut it) = (Vec::new(), Vec::new());
-    for qp in qps {
-        hot.copy_from(qp).unwrap();
-        if shift {
-            solver.shift(&mut sol);
-        }
-        solver.prepare(&hot).unwrap();
-        let info = solver.solve_prepared(&hot, &mut sol).unwrap();
+    let infos = replay(solver, qps, shift).unwrap();
+    for info in &infos {
         assert_eq!(
             info.status,
             SolveStatus::Solved,
             "{}: {info:?}",
             solver.name()
         );
-        t.push(info.solve_time_us);
-        it.push(info.iterations as f64);
     }
-    (t, it)
+    (
+        infos.iter().map(|i| i.solve_time_us).collect(),
+        infos.iter().map(|i| i.iterations as f64).collect(),
+    )
 }
 
 /// Solves every QP with each solver and prints the per-solve statistics side by side.

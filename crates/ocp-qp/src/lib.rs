@@ -32,4 +32,4 @@ pub use ipm::RiccatiIpm;
 pub use problem::{OcpDims, OcpQp, SoftPenalty, Stage};
 pub use settings::IpmSettings;
 pub use solution::{OcpQpSol, SolveInfo, SolveStatus};
-pub use solver::{Backend, OcpSolver, SolverKind};
+pub use solver::{replay, Backend, OcpSolver, SolverKind};

@@ -82,6 +82,33 @@ impl OcpSolver for crate::clarabel_backend::ClarabelBackend {
     }
 }
 
+/// Solves a sequence of QPs of equal dimensions in order, as a receding-horizon controller
+/// does: each QP is copied into one working QP first (so its data are in cache, as on the
+/// device), the solver's `prepare` runs, and with `shift` the warm start moves one stage
+/// between solves. Returns every solve's statistics (times from the solver's own timer). For
+/// benchmarks and offline comparisons: it allocates the working QP and solution.
+pub fn replay(
+    solver: &mut dyn OcpSolver,
+    qps: &[OcpQp],
+    shift: bool,
+) -> Result<alloc::vec::Vec<SolveInfo>, OcpError> {
+    let Some(first) = qps.first() else {
+        return Ok(alloc::vec::Vec::new());
+    };
+    let mut hot = first.clone();
+    let mut sol = OcpQpSol::new(&first.dims);
+    let mut infos = alloc::vec::Vec::with_capacity(qps.len());
+    for qp in qps {
+        hot.copy_from(qp)?;
+        if shift {
+            solver.shift(&mut sol);
+        }
+        solver.prepare(&hot)?;
+        infos.push(solver.solve_prepared(&hot, &mut sol)?);
+    }
+    Ok(infos)
+}
+
 /// The solvers by name.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum SolverKind {

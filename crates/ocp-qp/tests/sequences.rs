@@ -114,3 +114,39 @@ fn active_set_follows_both_sequences_exactly_and_its_capped_mode_never_lies() {
         }
     }
 }
+
+#[test]
+fn replay_solves_a_sequence_in_order_with_the_warm_start_shifted() {
+    use ocp_qp::{replay, ActiveSetSettings, ActiveSetSolver};
+    let qps = closed_loop(Kind::Saturating, 20, 60, 3);
+    let mut cold = ActiveSetSolver::new(
+        &qps[0].dims,
+        ActiveSetSettings {
+            warm_start: false,
+            ..ActiveSetSettings::default()
+        },
+    )
+    .unwrap();
+    let mut warm = ActiveSetSolver::new(&qps[0].dims, ActiveSetSettings::default()).unwrap();
+    let (c, w) = (
+        replay(&mut cold, &qps, false).unwrap(),
+        replay(&mut warm, &qps, true).unwrap(),
+    );
+    assert_eq!((c.len(), w.len()), (60, 60));
+    for (a, b) in c.iter().zip(&w) {
+        assert_eq!(
+            (a.status, b.status),
+            (SolveStatus::Solved, SolveStatus::Solved)
+        );
+        assert!((a.objective - b.objective).abs() < 1e-9 * a.objective.abs().max(1.0));
+    }
+    let (ci, wi): (usize, usize) = (
+        c.iter().map(|i| i.iterations).sum(),
+        w.iter().map(|i| i.iterations).sum(),
+    );
+    assert!(
+        wi < ci,
+        "the shifted warm start must save iterations ({wi} vs {ci})"
+    );
+    assert!(replay(&mut warm, &[], true).unwrap().is_empty());
+}

@@ -12,7 +12,7 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use ocp_qp::clarabel_backend::ClarabelBackend;
 use ocp_qp::{
-    ActiveSetSettings, ActiveSetSolver, IpmSettings, OcpQp, OcpQpSol, OcpSolver, RiccatiIpm,
+    replay, ActiveSetSettings, ActiveSetSolver, IpmSettings, OcpQp, OcpQpSol, OcpSolver, RiccatiIpm,
 };
 use sim::scenario::ControllerKind;
 use sim::{run_scenario, Percentiles, Scenario};
@@ -33,21 +33,11 @@ fn record(name: &str) -> (Vec<OcpQp>, Percentiles, Percentiles) {
     )
 }
 
-/// Per-solve times and iterations, each QP copied into one working QP first (untimed).
-fn replay(solver: &mut dyn OcpSolver, qps: &[OcpQp], shift: bool) -> (Percentiles, Percentiles) {
-    let mut hot = qps[0].clone();
-    let mut sol = OcpQpSol::new(&qps[0].dims);
-    let (mut t, mut it) = (Vec::new(), Vec::new());
-    for qp in qps {
-        hot.copy_from(qp).unwrap();
-        if shift {
-            solver.shift(&mut sol);
-        }
-        solver.prepare(&hot).unwrap();
-        let info = solver.solve_prepared(&hot, &mut sol).unwrap();
-        t.push(info.solve_time_us);
-        it.push(info.iterations as f64);
-    }
+/// Per-solve times and iterations of the sequence replayed as the MPC runs it.
+fn stats(solver: &mut dyn OcpSolver, qps: &[OcpQp], shift: bool) -> (Percentiles, Percentiles) {
+    let infos = replay(solver, qps, shift).unwrap();
+    let t: Vec<f64> = infos.iter().map(|i| i.solve_time_us).collect();
+    let it: Vec<f64> = infos.iter().map(|i| i.iterations as f64).collect();
     (Percentiles::of(&t).unwrap(), Percentiles::of(&it).unwrap())
 }
 
@@ -80,7 +70,7 @@ fn scenarios(c: &mut Criterion) {
         ];
         let mut medians = Vec::new();
         for (label, solver, shift) in solvers {
-            let (t, it) = replay(solver, &qps, shift);
+            let (t, it) = stats(solver, &qps, shift);
             eprintln!(
                 "{name} ({} QPs): {label:<12} median {:>8.2} p99 {:>8.2} max {:>8.2} us | iterations median {} max {}",
                 qps.len(), t.median, t.p99, t.max, it.median, it.max
