@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{max_diff, random_qp, Spec};
+use common::{max_diff, random_qp, specs, Spec};
 use ocp_qp::clarabel_backend::ClarabelBackend;
 use ocp_qp::{
     ActiveSetSettings, ActiveSetSolver, IpmSettings, OcpQp, OcpQpSol, RiccatiIpm, SolveInfo,
@@ -116,11 +116,7 @@ proptest! {
     #![proptest_config(ProptestConfig { cases: 256, rng_seed: proptest::test_runner::RngSeed::Fixed(42), failure_persistence: None, ..ProptestConfig::default() })]
 
     #[test]
-    fn random_qps_match_clarabel(
-        n in 1usize..40, nx in 1usize..8, nu in 1usize..4,
-        active in any::<bool>(), general in any::<bool>(), soft in any::<bool>(),
-        seed in any::<u64>(),
-    ) {
-        compare(Spec { n, nx, nu, active, general, soft }, seed)?;
+    fn random_qps_match_clarabel((spec, seed) in specs()) {
+        compare(spec, seed)?;
     }
 }

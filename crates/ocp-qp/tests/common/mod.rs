@@ -28,6 +28,34 @@ fn vecr(rng: &mut ChaCha8Rng, n: usize, scale: f64) -> DVector<f64> {
     DVector::from_fn(n, |_, _| rng.gen_range(-scale..scale))
 }
 
+/// The property tests' QPs: N 1..40, nx 1..8, nu 1..4, bounds active or not, general rows or
+/// not, soft bounds or not, and the seed.
+pub fn specs() -> impl proptest::strategy::Strategy<Value = (Spec, u64)> {
+    use proptest::prelude::*;
+    (
+        1usize..40,
+        1usize..8,
+        1usize..4,
+        any::<bool>(),
+        any::<bool>(),
+        any::<bool>(),
+        any::<u64>(),
+    )
+        .prop_map(|(n, nx, nu, active, general, soft, seed)| {
+            (
+                Spec {
+                    n,
+                    nx,
+                    nu,
+                    active,
+                    general,
+                    soft,
+                },
+                seed,
+            )
+        })
+}
+
 /// The largest entry-wise difference of two trajectories.
 pub fn max_diff(a: &[DVector<f64>], b: &[DVector<f64>]) -> f64 {
     a.iter()
