@@ -16,7 +16,6 @@ extern crate alloc;
 mod active_set;
 #[cfg(feature = "clarabel")]
 pub mod clarabel_backend;
-mod dense;
 mod error;
 mod ipm;
 #[cfg(feature = "json")]

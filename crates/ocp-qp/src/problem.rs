@@ -304,6 +304,28 @@ impl OcpQp {
         Ok(())
     }
 
+    /// Whether every matrix and vector has the shape of `dims` (no data checked): the cheap
+    /// test a solver runs before reading the stages by index.
+    pub(crate) fn shapes_match(&self) -> bool {
+        let d = &self.dims;
+        self.stages.len() == d.n + 1
+            && self.x0.len() == d.nx
+            && self.stages.iter().enumerate().all(|(k, st)| {
+                let (nx, nu, ng) = (d.nx, d.nu_at(k), d.ng[k]);
+                let dynamics = k == d.n
+                    || (st.a.shape() == (nx, nx) && st.b.shape() == (nx, nu) && st.c.len() == nx);
+                dynamics
+                    && st.q_mat.shape() == (nx, nx)
+                    && st.s_mat.shape() == (nu, nx)
+                    && st.r_mat.shape() == (nu, nu)
+                    && st.cg.shape() == (ng, nx)
+                    && st.dg.shape() == (ng, nu)
+                    && [st.q.len(), st.lbx.len(), st.ubx.len(), st.soft.len()] == [nx; 4]
+                    && [st.r.len(), st.lbu.len(), st.ubu.len()] == [nu; 3]
+                    && [st.lg.len(), st.ug.len()] == [ng; 2]
+            })
+    }
+
     /// Overwrites this QP's data with `other`'s in place, without allocating (dimensions must
     /// be equal): how a caller that owns one QP updates it from another.
     pub fn copy_from(&mut self, other: &OcpQp) -> Result<(), OcpError> {

@@ -157,10 +157,10 @@ impl SolverKind {
 /// One solver chosen at run time.
 #[derive(Debug, Clone)]
 pub enum Backend {
-    /// The dual active-set solver (boxed: its workspace headers are large).
+    /// The dual active-set solver (boxed, as the next: their workspace headers are large).
     ActiveSet(alloc::boxed::Box<ActiveSetSolver>),
     /// The Riccati interior-point solver.
-    Riccati(RiccatiIpm),
+    Riccati(alloc::boxed::Box<RiccatiIpm>),
     /// Clarabel.
     #[cfg(feature = "clarabel")]
     Clarabel(crate::clarabel_backend::ClarabelBackend),
@@ -179,7 +179,9 @@ impl Backend {
             SolverKind::ActiveSet => Backend::ActiveSet(alloc::boxed::Box::new(
                 ActiveSetSolver::new(dims, active_set)?,
             )),
-            SolverKind::Riccati => Backend::Riccati(RiccatiIpm::new(dims, ipm)?),
+            SolverKind::Riccati => {
+                Backend::Riccati(alloc::boxed::Box::new(RiccatiIpm::new(dims, ipm)?))
+            }
             #[cfg(feature = "clarabel")]
             SolverKind::Clarabel => {
                 ipm.validate()?;
@@ -194,7 +196,7 @@ impl Backend {
     fn inner(&mut self) -> &mut dyn OcpSolver {
         match self {
             Backend::ActiveSet(s) => s.as_mut(),
-            Backend::Riccati(s) => s,
+            Backend::Riccati(s) => s.as_mut(),
             #[cfg(feature = "clarabel")]
             Backend::Clarabel(s) => s,
         }

@@ -1,0 +1,424 @@
+//! `RiccatiIpm`: a primal-dual interior-point method with Mehrotra's predictor-corrector whose
+//! Newton systems are solved by a Riccati recursion over the stages (the approach of HPIPM).
+//!
+//! Written by hand because no crate solves OCP-structured QPs: general sparse solvers (Clarabel,
+//! OSQP, qpSWIFT) factor the whole KKT matrix, while the recursion costs
+//! O(N (nx + nu)^3) per iteration and runs on preallocated memory.
+//!
+//! Each inequality row `a'y <= b` (y = [u; x] of one stage) has a slack `t >= 0` and a
+//! multiplier `lam >= 0`; a soft row is `a'y - s <= b` with `s >= 0` (multiplier `lam_s`) and
+//! the cost `l1 s + 1/2 l2 s^2`. Eliminating `t`, `lam`, `s`, `lam_s` from the Newton system
+//! leaves an equality-constrained LQ problem in `(du, dx)` with per-row weights
+//! `W = lam / t` (soft rows: `W (l2 + W_s) / (l2 + W + W_s)`), solved by the Riccati recursion
+//! of [`riccati`]. The factorisation (matrix pass) is done once per iteration; the predictor
+//! and the corrector only repeat the vector pass. Primal infeasibility is detected by a Farkas
+//! certificate test on the normalised multipliers; unboundedness by diverging iterates.
+//!
+//! Layout: the iterate is one flat vector `y = [u_0; x_0; u_1; x_1; ...; u_N; x_N]` of equal
+//! stage blocks (the terminal `u_N` is padding), the rows one flat array ([`rows`]); the
+//! stage matrices are read in place from the QP. The whole iteration is compiled twice: with
+//! the loop lengths of `nx = 4, nu = 2` (the wrist models) as constants, and for any other
+//! size with run-time lengths — one source, no size-specific copies.
+
+mod riccati;
+mod rows;
+
+use crate::error::OcpError;
+use crate::problem::{OcpDims, OcpQp};
+use crate::settings::IpmSettings;
+use crate::solution::{OcpQpSol, SolveInfo, SolveStatus};
+use alloc::vec;
+use alloc::vec::Vec;
+use riccati::{dynamics_residual, hessian_times, Riccati, Sz};
+use rows::Rows;
+
+/// The Riccati interior-point solver for one set of dimensions.
+#[derive(Debug, Clone)]
+pub struct RiccatiIpm {
+    dims: OcpDims,
+    settings: IpmSettings,
+    rows: Rows,
+    kkt: Riccati,
+    /// The primal iterate `y` (stage blocks `[u_k; x_k]`) and its Newton step.
+    y: Vec<f64>,
+    dy: Vec<f64>,
+    /// `H y + g`, `G' lam`, the stationarity residual, the Newton right-hand side and the box
+    /// rows' Hessian diagonal, all laid out as `y`.
+    hyg: Vec<f64>,
+    glam: Vec<f64>,
+    res: Vec<f64>,
+    grad: Vec<f64>,
+    hdiag: Vec<f64>,
+    /// Dynamics multipliers `pi_k` (N nx), their Newton value and the dynamics defects.
+    pi: Vec<f64>,
+    pi_new: Vec<f64>,
+    e: Vec<f64>,
+    /// Whether the workspace holds the multipliers of a previous solve.
+    solved_once: bool,
+}
+
+/// Distance from zero a warm start keeps slacks and multipliers at.
+const WARM_FLOOR: f64 = 1e-3;
+
+/// Residuals of an iterate.
+#[derive(Debug, Clone, Copy)]
+struct Residuals {
+    stationarity: f64,
+    dynamics: f64,
+    inequality: f64,
+    mu: f64,
+    /// `1 +` the largest term the stationarity residual is summed from (`H y + g`, `G' lam`,
+    /// the dynamics multipliers): round-off in the residual is relative to it.
+    scale: f64,
+    /// Number of complementarity pairs.
+    pairs: usize,
+}
+
+impl RiccatiIpm {
+    /// Sizes all memory for `dims`; `solve` allocates nothing afterwards.
+    pub fn new(dims: &OcpDims, settings: IpmSettings) -> Result<Self, OcpError> {
+        dims.validate()?;
+        settings.validate()?;
+        let (n, nx, nu) = (dims.n, dims.nx, dims.nu);
+        let ylen = (n + 1) * (nx + nu);
+        Ok(Self {
+            dims: dims.clone(),
+            settings,
+            rows: Rows::new(n, nx, nu, &dims.ng),
+            kkt: Riccati::new(n, nx, nu),
+            y: vec![0.0; ylen],
+            dy: vec![0.0; ylen],
+            hyg: vec![0.0; ylen],
+            glam: vec![0.0; ylen],
+            res: vec![0.0; ylen],
+            grad: vec![0.0; ylen],
+            hdiag: vec![0.0; ylen],
+            pi: vec![0.0; n * nx],
+            pi_new: vec![0.0; n * nx],
+            e: vec![0.0; n * nx],
+            solved_once: false,
+        })
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &IpmSettings {
+        &self.settings
+    }
+
+    /// Replaces the settings (validated).
+    pub fn set_settings(&mut self, settings: IpmSettings) -> Result<(), OcpError> {
+        settings.validate()?;
+        self.settings = settings;
+        Ok(())
+    }
+
+    /// Shifts the kept multipliers and slacks one stage forward (stage k takes stage k+1's,
+    /// the last input stage keeps its own) for a receding-horizon warm start; pair it with
+    /// [`OcpQpSol::shift`]. Rows must have the same structure at every input stage (as in an
+    /// MPC); where a stage's row count differs, that stage is left as it is.
+    pub fn shift(&mut self) {
+        self.rows.shift();
+        let nx = self.dims.nx;
+        let len = self.pi.len();
+        self.pi.copy_within(nx..len, 0);
+    }
+
+    /// Solves `qp`, writing the solution into `sol` (whose primal part is the start point when
+    /// `warm_start` is set). Errors only on mismatched dimensions; everything else is a status.
+    pub fn solve(&mut self, qp: &OcpQp, sol: &mut OcpQpSol) -> Result<SolveInfo, OcpError> {
+        #[cfg(feature = "std")]
+        let start = std::time::Instant::now();
+        let d = &self.dims;
+        if qp.dims != *d
+            || !qp.shapes_match()
+            || sol.x.len() != d.n + 1
+            || sol.u.len() != d.n
+            || sol.pi.len() != d.n
+            || sol.x.iter().chain(&sol.pi).any(|v| v.len() != d.nx)
+            || sol.u.iter().any(|v| v.len() != d.nu)
+        {
+            return Err(OcpError::DimsMismatch);
+        }
+        let mut info = match (d.nx, d.nu) {
+            (4, 2) => self.solve_sized(Sz::<4, 2>::new(4, 2), qp, sol),
+            (nx, nu) => self.solve_sized(Sz::<0, 0>::new(nx, nu), qp, sol),
+        };
+        self.write_solution(sol);
+        info.objective = qp.objective(&sol.x, &sol.u);
+        #[cfg(feature = "std")]
+        {
+            info.solve_time_us = start.elapsed().as_secs_f64() * 1e6;
+        }
+        Ok(info)
+    }
+
+    fn solve_sized<const NX: usize, const NU: usize>(
+        &mut self,
+        sz: Sz<NX, NU>,
+        qp: &OcpQp,
+        sol: &OcpQpSol,
+    ) -> SolveInfo {
+        let warm = self.settings.warm_start;
+        self.setup(qp, sol, warm);
+        let mut info = self.iterate(sz, qp);
+        if warm
+            && matches!(
+                info.status,
+                SolveStatus::MaxIterations | SolveStatus::NumericalError
+            )
+        {
+            // A warm start can leave the iterate badly centred; fall back to a cold start
+            // (documented on `IpmSettings::warm_start`). Iterations add up.
+            let first = info.iterations;
+            self.setup(qp, sol, false);
+            info = self.iterate(sz, qp);
+            info.iterations += first;
+        }
+        info
+    }
+
+    /// Builds the rows, the start point and the multipliers.
+    fn setup(&mut self, qp: &OcpQp, sol: &OcpQpSol, warm: bool) {
+        let (n, nx, nu) = (self.dims.n, self.dims.nx, self.dims.nu);
+        let ny = nx + nu;
+        self.rows.build(qp, ny);
+        self.y[nu..ny].copy_from_slice(qp.x0.as_slice());
+        // Primal start: the warm start, or zero inputs rolled out through the dynamics.
+        for k in 0..n {
+            let (cur, next) = self.y[k * ny..(k + 2) * ny].split_at_mut(ny);
+            let pi = &mut self.pi[k * nx..(k + 1) * nx];
+            if warm {
+                cur[..nu].copy_from_slice(sol.u[k].as_slice());
+                next[nu..].copy_from_slice(sol.x[k + 1].as_slice());
+                pi.copy_from_slice(sol.pi[k].as_slice());
+            } else {
+                cur[..nu].fill(0.0);
+                let st = &qp.stages[k];
+                let xn = &mut next[nu..];
+                xn.copy_from_slice(st.c.as_slice());
+                for (j, &xj) in cur[nu..].iter().enumerate() {
+                    for (i, v) in xn.iter_mut().enumerate() {
+                        *v += st.a[(i, j)] * xj;
+                    }
+                }
+                pi.fill(0.0);
+            }
+        }
+        // A warm start keeps the previous solve's multipliers (when the rows are the same) and
+        // moves slacks and multipliers a little away from zero.
+        let floor = if warm { WARM_FLOOR } else { 1.0 };
+        self.rows
+            .start_point(&self.y, floor, warm && self.solved_once);
+        self.solved_once = true;
+    }
+
+    /// Entries of stage `k`'s block that are variables (stage 0: `u` only, as `x_0` is fixed;
+    /// terminal: `x` only).
+    fn free_range(&self, k: usize) -> core::ops::Range<usize> {
+        let (nx, nu) = (self.dims.nx, self.dims.nu);
+        let ny = nx + nu;
+        let (a, b) = match k {
+            0 => (0, nu),
+            k if k == self.dims.n => (nu, ny),
+            _ => (0, ny),
+        };
+        k * ny + a..k * ny + b
+    }
+
+    /// Residuals at the current iterate (fills `hyg`, `glam`, `res`, `e` and the rows'
+    /// residuals).
+    fn residuals<const NX: usize, const NU: usize>(
+        &mut self,
+        sz: Sz<NX, NU>,
+        qp: &OcpQp,
+    ) -> Residuals {
+        let (n, nx, ny) = (self.dims.n, sz.nx(), sz.ny());
+        for (k, st) in qp.stages.iter().enumerate() {
+            let blk = k * ny..(k + 1) * ny;
+            hessian_times(sz, st, k == n, &self.y[blk.clone()], &mut self.hyg[blk]);
+        }
+        self.glam.fill(0.0);
+        let (inequality, soft, comp, pairs) = self.rows.residuals(&self.y, &mut self.glam);
+        for ((r, h), g) in self.res.iter_mut().zip(&self.hyg).zip(&self.glam) {
+            *r = h + g;
+        }
+        let mut dynamics: f64 = 0.0;
+        for k in 0..n {
+            let re = dynamics_residual(
+                sz,
+                &qp.stages[k],
+                &self.pi[k * nx..(k + 1) * nx],
+                &self.y[k * ny..(k + 2) * ny],
+                &mut self.res[k * ny..(k + 2) * ny],
+                &mut self.e[k * nx..(k + 1) * nx],
+            );
+            dynamics = dynamics.max(re);
+        }
+        let (mut stationarity, mut scale) = (soft, 1.0f64);
+        for k in 0..=n {
+            for j in self.free_range(k) {
+                let (r, h, g) = (self.res[j], self.hyg[j], self.glam[j]);
+                stationarity = stationarity.max(r.abs());
+                scale = scale.max(1.0 + h.abs().max(g.abs()).max((r - h - g).abs()));
+            }
+        }
+        Residuals {
+            stationarity,
+            dynamics,
+            inequality,
+            mu: if pairs > 0 { comp / pairs as f64 } else { 0.0 },
+            scale,
+            pairs,
+        }
+    }
+
+    /// The Farkas test: normalised multipliers with `G'lam + E'pi ~ 0` and `h'lam + f'pi < 0`.
+    fn infeasibility_certificate(&self, qp: &OcpQp) -> bool {
+        let scale = self
+            .pi
+            .iter()
+            .fold(self.rows.max_hard_multiplier(), |m, v| m.max(v.abs()));
+        if scale.is_nan() || scale <= 1.0 {
+            return false;
+        }
+        let tol = self.settings.tol_infeasibility * scale;
+        for k in 0..=self.dims.n {
+            for j in self.free_range(k) {
+                // res - (H y + g) = G'lam + E'pi.
+                if (self.res[j] - self.hyg[j]).abs() > tol || self.hyg[j].abs() > tol {
+                    return false;
+                }
+            }
+        }
+        let nx = self.dims.nx;
+        let mut value = self.rows.bound_dot_multipliers(&self.y, self.dims.nu);
+        for (k, st) in qp.stages[..self.dims.n].iter().enumerate() {
+            let pi = &self.pi[k * nx..(k + 1) * nx];
+            value -= pi.iter().zip(st.c.iter()).map(|(p, c)| p * c).sum::<f64>();
+            if k == 0 {
+                for (i, p) in pi.iter().enumerate() {
+                    let ax: f64 = (0..nx).map(|j| st.a[(i, j)] * qp.x0[j]).sum();
+                    value -= p * ax;
+                }
+            }
+        }
+        value < -tol
+    }
+
+    /// Newton direction for the complementarity targets already set in the rows.
+    fn direction<const NX: usize, const NU: usize>(&mut self, sz: Sz<NX, NU>, qp: &OcpQp) {
+        for ((g, h), l) in self.grad.iter_mut().zip(&self.hyg).zip(&self.glam) {
+            *g = h + l;
+        }
+        self.rows.add_gradient(&mut self.grad);
+        self.kkt
+            .solve(sz, qp, &self.grad, &self.e, &mut self.dy, &mut self.pi_new);
+        self.rows.recover(&self.dy);
+    }
+
+    fn iterate<const NX: usize, const NU: usize>(
+        &mut self,
+        sz: Sz<NX, NU>,
+        qp: &OcpQp,
+    ) -> SolveInfo {
+        let s = self.settings;
+        let mut info = SolveInfo {
+            status: SolveStatus::MaxIterations,
+            iterations: 0,
+            res_stationarity: f64::INFINITY,
+            res_dynamics: f64::INFINITY,
+            res_inequality: f64::INFINITY,
+            mu: f64::INFINITY,
+            objective: f64::NAN,
+            solve_time_us: 0.0,
+        };
+        for it in 0..=s.max_iterations {
+            let r = self.residuals(sz, qp);
+            info.res_stationarity = r.stationarity;
+            info.res_dynamics = r.dynamics;
+            info.res_inequality = r.inequality;
+            info.mu = r.mu;
+            info.iterations = it;
+            if ![r.stationarity, r.dynamics, r.inequality, r.mu]
+                .iter()
+                .all(|v| v.is_finite())
+            {
+                info.status = SolveStatus::NumericalError;
+                return info;
+            }
+            if r.stationarity <= s.tol_stationarity * r.scale
+                && r.dynamics <= s.tol_feasibility
+                && r.inequality <= s.tol_feasibility
+                && r.mu <= s.tol_complementarity
+            {
+                info.status = SolveStatus::Solved;
+                return info;
+            }
+            if self.infeasibility_certificate(qp) {
+                info.status = SolveStatus::PrimalInfeasible;
+                return info;
+            }
+            if self.y.iter().any(|v| v.abs() > 1e12) {
+                info.status = SolveStatus::DualInfeasible;
+                return info;
+            }
+            if it == s.max_iterations {
+                break;
+            }
+            self.rows.weights(&mut self.hdiag);
+            if !self
+                .kkt
+                .factorize(sz, qp, &self.hdiag, &self.rows, s.regularization)
+            {
+                info.status = SolveStatus::NumericalError;
+                return info;
+            }
+            // Predictor (affine scaling).
+            self.rows.set_affine_targets();
+            self.direction(sz, qp);
+            let alpha_aff = self.rows.step_length().min(1.0);
+            let comp_aff = self.rows.affine_complementarity(alpha_aff);
+            let sigma = if r.pairs > 0 && r.mu > 0.0 {
+                let ratio = (comp_aff / r.pairs as f64) / r.mu;
+                (ratio * ratio * ratio).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            // Corrector. The centring target never drops below a tenth of the complementarity
+            // tolerance: pushing mu further only ill-conditions the Newton systems.
+            let target = (sigma * r.mu).max(0.1 * s.tol_complementarity);
+            self.rows.set_corrector_targets(target);
+            self.direction(sz, qp);
+            let alpha = (s.step_fraction * self.rows.step_length()).min(1.0);
+            if alpha.is_nan() || alpha <= 0.0 {
+                info.status = SolveStatus::NumericalError;
+                return info;
+            }
+            for (y, dy) in self.y.iter_mut().zip(&self.dy) {
+                *y += alpha * dy;
+            }
+            for (p, pn) in self.pi.iter_mut().zip(&self.pi_new) {
+                *p += alpha * (pn - *p);
+            }
+            self.rows.update(alpha);
+        }
+        info
+    }
+
+    fn write_solution(&self, sol: &mut OcpQpSol) {
+        let (n, nx, nu) = (self.dims.n, self.dims.nx, self.dims.nu);
+        let ny = nx + nu;
+        for (k, x) in sol.x.iter_mut().enumerate() {
+            x.as_mut_slice()
+                .copy_from_slice(&self.y[k * ny + nu..(k + 1) * ny]);
+        }
+        for k in 0..n {
+            sol.u[k]
+                .as_mut_slice()
+                .copy_from_slice(&self.y[k * ny..k * ny + nu]);
+            sol.pi[k]
+                .as_mut_slice()
+                .copy_from_slice(&self.pi[k * nx..(k + 1) * nx]);
+        }
+    }
+}

@@ -1,0 +1,440 @@
+//! The stage-structured linear algebra of the interior point: `H y + g` and the dynamics
+//! residuals, the Riccati factorisation of the Newton system and its vector passes,
+//!
+//! ```text
+//! backward:  [R_bar S_bar'; S_bar Q_bar] = H_k + W_k + [B A]' P+ [B A] = L L',
+//!            K = -R_bar^-1 S_bar = -L11^-T L21',   P = Q_bar - S_bar' R_bar^-1 S_bar = L22 L22'
+//!            pe = p+ + P+ e,  r_bar = g_u + B' pe,  p = g_x + A' pe + K' r_bar,
+//!            k = -R_bar^-1 r_bar
+//! forward:   du = K dx + k,  dx+ = A dx + B du + e,  pi = P+ dx+ + p+
+//! ```
+//!
+//! (`W_k`: the rows' weights.) The stacked vectors have one block `[u_k; x_k]` of `nu + nx`
+//! entries per stage, the terminal one too (its `u` part is padding). Factoring the whole stage block keeps `P` positive
+//! semi-definite even when the weights are huge. All data is flat, column-major, sized once;
+//! the stage matrices are read in place from the [`OcpQp`]. Every kernel takes its loop
+//! lengths from [`Sz`], so the common sizes run with compile-time lengths (unrolled, no bounds
+//! checks) and all others on the same code with run-time lengths.
+
+use super::rows::Rows;
+use crate::problem::{OcpQp, Stage};
+use alloc::vec;
+use alloc::vec::Vec;
+
+/// Stage sizes: compile-time constants when `NX, NU > 0`, otherwise read at run time.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Sz<const NX: usize, const NU: usize> {
+    nx: usize,
+    nu: usize,
+}
+
+impl<const NX: usize, const NU: usize> Sz<NX, NU> {
+    /// Sizes `nx`, `nu` (which must equal `NX`, `NU` where those are non-zero).
+    pub fn new(nx: usize, nu: usize) -> Self {
+        debug_assert!((NX == 0 || NX == nx) && (NU == 0 || NU == nu));
+        Self { nx, nu }
+    }
+    /// States per stage.
+    #[inline(always)]
+    pub fn nx(self) -> usize {
+        if NX > 0 {
+            NX
+        } else {
+            self.nx
+        }
+    }
+    /// Inputs per (non-terminal) stage.
+    #[inline(always)]
+    pub fn nu(self) -> usize {
+        if NU > 0 {
+            NU
+        } else {
+            self.nu
+        }
+    }
+    /// Length `nu + nx` of a stage's block of `y`.
+    #[inline(always)]
+    pub fn ny(self) -> usize {
+        self.nx() + self.nu()
+    }
+}
+
+#[inline(always)]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// `out = H y + g` of one stage block `[u; x]` (`H = [R S; S' Q]`, `g = [r; q]`; the terminal
+/// stage has only its `x` part, its `u` part is padding).
+#[inline(always)]
+pub(super) fn hessian_times<const NX: usize, const NU: usize>(
+    sz: Sz<NX, NU>,
+    st: &Stage,
+    terminal: bool,
+    y: &[f64],
+    out: &mut [f64],
+) {
+    let (nx, nu) = (sz.nx(), sz.nu());
+    let qm = &st.q_mat.as_slice()[..nx * nx];
+    if terminal {
+        let (x, hx) = (&y[nu..nu + nx], &mut out[nu..nu + nx]);
+        for i in 0..nx {
+            hx[i] = st.q[i] + dot(&qm[i * nx..(i + 1) * nx], x);
+        }
+        return;
+    }
+    let (u, x) = (&y[..nu], &y[nu..nu + nx]);
+    let (hu, hx) = out[..nu + nx].split_at_mut(nu);
+    let rm = &st.r_mat.as_slice()[..nu * nu];
+    let sm = &st.s_mat.as_slice()[..nu * nx];
+    for i in 0..nu {
+        let mut v = st.r[i] + dot(&rm[i * nu..(i + 1) * nu], u);
+        for j in 0..nx {
+            v += sm[i + j * nu] * x[j];
+        }
+        hu[i] = v;
+    }
+    for i in 0..nx {
+        // Q symmetric: row i = column i; S' row i = column i of S.
+        hx[i] = st.q[i] + dot(&qm[i * nx..(i + 1) * nx], x) + dot(&sm[i * nu..(i + 1) * nu], u);
+    }
+}
+
+/// Adds the dynamics terms of stage `k` to the stationarity residual (`B' pi` and `A' pi` to
+/// stage `k`, `-pi` to the next state) and writes the defect `e = A x + B u + c - x+`;
+/// returns `max |e|`. `y_k`, `res_k` start at stage `k` and run into stage `k + 1`.
+#[inline(always)]
+pub(super) fn dynamics_residual<const NX: usize, const NU: usize>(
+    sz: Sz<NX, NU>,
+    st: &Stage,
+    pi: &[f64],
+    y_k: &[f64],
+    res_k: &mut [f64],
+    e: &mut [f64],
+) -> f64 {
+    let (nx, nu, ny) = (sz.nx(), sz.nu(), sz.ny());
+    let a = &st.a.as_slice()[..nx * nx];
+    let b = &st.b.as_slice()[..nx * nu];
+    let pi = &pi[..nx];
+    for i in 0..nu {
+        res_k[i] += dot(&b[i * nx..(i + 1) * nx], pi);
+    }
+    for i in 0..nx {
+        res_k[nu + i] += dot(&a[i * nx..(i + 1) * nx], pi);
+        res_k[ny + nu + i] -= pi[i];
+    }
+    let (u, x, xn) = (&y_k[..nu], &y_k[nu..ny], &y_k[ny + nu..ny + nu + nx]);
+    let e = &mut e[..nx];
+    e.copy_from_slice(&st.c.as_slice()[..nx]);
+    for j in 0..nx {
+        for i in 0..nx {
+            e[i] += a[i + j * nx] * x[j];
+        }
+    }
+    for j in 0..nu {
+        for i in 0..nx {
+            e[i] += b[i + j * nx] * u[j];
+        }
+    }
+    let mut re: f64 = 0.0;
+    for i in 0..nx {
+        e[i] -= xn[i];
+        re = re.max(e[i].abs());
+    }
+    re
+}
+
+/// In-place Cholesky `A = L L'` of the `n x n` matrix in `a` (column-major, leading dimension
+/// `ld`, lower triangle read and written), `reg` added to the diagonal. A pivot that cancels to
+/// (almost) zero — below `1e-15` of its diagonal entry, as happens to an interior-point system
+/// near the solution — is replaced by that threshold (static pivot regularisation); a clearly
+/// negative or non-finite pivot returns `false`.
+#[inline(always)]
+fn cholesky(a: &mut [f64], n: usize, ld: usize, reg: f64) -> bool {
+    for j in 0..n {
+        let diag = a[j + j * ld] + reg;
+        let mut d = diag;
+        for k in 0..j {
+            d -= a[j + k * ld] * a[j + k * ld];
+        }
+        let floor = 1e-15 * diag.abs().max(1e-300);
+        if !d.is_finite() || d < -1e-8 * diag.abs().max(1.0) {
+            return false;
+        }
+        let l = libm::sqrt(d.max(floor));
+        a[j + j * ld] = l;
+        let inv = 1.0 / l;
+        for i in j + 1..n {
+            let mut s = a[i + j * ld];
+            for k in 0..j {
+                s -= a[i + k * ld] * a[j + k * ld];
+            }
+            a[i + j * ld] = s * inv;
+        }
+    }
+    true
+}
+
+/// The Riccati factorisation and the vector work of the Newton systems.
+#[derive(Debug, Clone)]
+pub(super) struct Riccati {
+    /// Cholesky factor `L11` of `R_bar` per stage (nu x nu, column-major).
+    l11: Vec<f64>,
+    /// Feedback gains `K` per stage (nu x nx).
+    kmat: Vec<f64>,
+    /// Cost-to-go Hessians `P_0..P_N` (nx x nx, full).
+    pmat: Vec<f64>,
+    /// Cost-to-go gradients `p_0..p_N`.
+    pvec: Vec<f64>,
+    /// Feed-forward steps `k` per stage.
+    kff: Vec<f64>,
+    /// Scratch: the stage block, `P+ B`, `P+ A`, `pe`, `r_bar`.
+    blk: Vec<f64>,
+    pb: Vec<f64>,
+    pa: Vec<f64>,
+    pe: Vec<f64>,
+    rbar: Vec<f64>,
+}
+
+impl Riccati {
+    /// Memory for `n` stages of `nx` states and `nu` inputs.
+    pub fn new(n: usize, nx: usize, nu: usize) -> Self {
+        let ny = nx + nu;
+        Self {
+            l11: vec![0.0; n * nu * nu],
+            kmat: vec![0.0; n * nu * nx],
+            pmat: vec![0.0; (n + 1) * nx * nx],
+            pvec: vec![0.0; (n + 1) * nx],
+            kff: vec![0.0; n * nu],
+            blk: vec![0.0; ny * ny],
+            pb: vec![0.0; nx * nu],
+            pa: vec![0.0; nx * nx],
+            pe: vec![0.0; nx],
+            rbar: vec![0.0; nu],
+        }
+    }
+
+    /// Factors the Newton system of the current weights: `hdiag` is the diagonal the box rows
+    /// add to the Hessian of `y`, the general rows add theirs from `rows`. `false` if a stage
+    /// block is not positive definite or the recursion breaks down numerically.
+    pub fn factorize<const NX: usize, const NU: usize>(
+        &mut self,
+        sz: Sz<NX, NU>,
+        qp: &OcpQp,
+        hdiag: &[f64],
+        rows: &Rows,
+        reg: f64,
+    ) -> bool {
+        let (nx, nu, ny) = (sz.nx(), sz.nu(), sz.ny());
+        let n = qp.dims.n;
+        // Terminal cost-to-go: P_N = Q_N + W_N.
+        {
+            let st = &qp.stages[n];
+            let blk = &mut self.blk[..nx * nx];
+            blk.copy_from_slice(&st.q_mat.as_slice()[..nx * nx]);
+            for i in 0..nx {
+                blk[i + i * nx] += hdiag[n * ny + nu + i];
+            }
+            rows.add_general_hessian(n, blk, nx);
+            let p = &mut self.pmat[n * nx * nx..(n + 1) * nx * nx];
+            for j in 0..nx {
+                for i in j..nx {
+                    p[i + j * nx] = blk[i + j * nx];
+                    p[j + i * nx] = blk[i + j * nx];
+                }
+            }
+        }
+        for k in (0..n).rev() {
+            let st = &qp.stages[k];
+            let a = &st.a.as_slice()[..nx * nx];
+            let b = &st.b.as_slice()[..nx * nu];
+            let (pcur, pnext) = self.pmat[k * nx * nx..(k + 2) * nx * nx].split_at_mut(nx * nx);
+            let blk = &mut self.blk[..ny * ny];
+            let hd = &hdiag[k * ny..(k + 1) * ny];
+            // Lower triangle of H_k + W_k.
+            let rm = &st.r_mat.as_slice()[..nu * nu];
+            let sm = &st.s_mat.as_slice()[..nu * nx];
+            let qm = &st.q_mat.as_slice()[..nx * nx];
+            for j in 0..nu {
+                for i in j..nu {
+                    blk[i + j * ny] = rm[i + j * nu];
+                }
+                blk[j + j * ny] += hd[j];
+                for i in 0..nx {
+                    blk[nu + i + j * ny] = sm[j + i * nu];
+                }
+            }
+            for j in 0..nx {
+                for i in j..nx {
+                    blk[nu + i + (nu + j) * ny] = qm[i + j * nx];
+                }
+                blk[nu + j + (nu + j) * ny] += hd[nu + j];
+            }
+            rows.add_general_hessian(k, blk, ny);
+            // + [B A]' P+ [B A].
+            let pb = &mut self.pb[..nx * nu];
+            for j in 0..nu {
+                for i in 0..nx {
+                    pb[i + j * nx] = (0..nx).map(|l| pnext[i + l * nx] * b[l + j * nx]).sum();
+                }
+            }
+            for j in 0..nu {
+                let pbj = &pb[j * nx..(j + 1) * nx];
+                for i in j..nu {
+                    blk[i + j * ny] += dot(&b[i * nx..(i + 1) * nx], pbj);
+                }
+                for i in 0..nx {
+                    blk[nu + i + j * ny] += dot(&a[i * nx..(i + 1) * nx], pbj);
+                }
+            }
+            let pa = &mut self.pa[..nx * nx];
+            for j in 0..nx {
+                for i in 0..nx {
+                    pa[i + j * nx] = (0..nx).map(|l| pnext[i + l * nx] * a[l + j * nx]).sum();
+                }
+            }
+            for j in 0..nx {
+                let paj = &pa[j * nx..(j + 1) * nx];
+                for i in j..nx {
+                    blk[nu + i + (nu + j) * ny] += dot(&a[i * nx..(i + 1) * nx], paj);
+                }
+            }
+            if !cholesky(blk, ny, ny, reg) {
+                return false;
+            }
+            let l11 = &mut self.l11[k * nu * nu..(k + 1) * nu * nu];
+            for j in 0..nu {
+                for i in 0..nu {
+                    l11[i + j * nu] = if i >= j { blk[i + j * ny] } else { 0.0 };
+                }
+            }
+            // K = -L11^-T L21': column c solves L11' z = (row c of L21)'.
+            let kg = &mut self.kmat[k * nu * nx..(k + 1) * nu * nx];
+            for c in 0..nx {
+                for i in (0..nu).rev() {
+                    let mut s = blk[nu + c + i * ny];
+                    for m in i + 1..nu {
+                        s -= l11[m + i * nu] * kg[m + c * nu];
+                    }
+                    kg[i + c * nu] = s / l11[i + i * nu];
+                }
+            }
+            for v in kg.iter_mut() {
+                *v = -*v;
+            }
+            // P = L22 L22'.
+            let mut finite = true;
+            for bcol in 0..nx {
+                for arow in bcol..nx {
+                    let mut v = 0.0;
+                    for c in 0..=bcol {
+                        v += blk[nu + arow + (nu + c) * ny] * blk[nu + bcol + (nu + c) * ny];
+                    }
+                    pcur[arow + bcol * nx] = v;
+                    pcur[bcol + arow * nx] = v;
+                    finite &= v.is_finite();
+                }
+            }
+            if !finite {
+                return false;
+            }
+        }
+        true
+    }
+
+    /// Solves the factored Newton system for the right-hand side `grad` (stage blocks of `y`)
+    /// and the dynamics defects `e`: the primal step into `dy` (its `x_0` part zero) and the
+    /// new dynamics multipliers into `pi_new`.
+    pub fn solve<const NX: usize, const NU: usize>(
+        &mut self,
+        sz: Sz<NX, NU>,
+        qp: &OcpQp,
+        grad: &[f64],
+        e: &[f64],
+        dy: &mut [f64],
+        pi_new: &mut [f64],
+    ) {
+        let (nx, nu, ny) = (sz.nx(), sz.nu(), sz.ny());
+        let n = qp.dims.n;
+        self.pvec[n * nx..(n + 1) * nx].copy_from_slice(&grad[n * ny + nu..(n + 1) * ny]);
+        for k in (0..n).rev() {
+            let st = &qp.stages[k];
+            let a = &st.a.as_slice()[..nx * nx];
+            let b = &st.b.as_slice()[..nx * nu];
+            let pnext = &self.pmat[(k + 1) * nx * nx..(k + 2) * nx * nx];
+            let (pv, pvnext) = self.pvec[k * nx..(k + 2) * nx].split_at_mut(nx);
+            let ek = &e[k * nx..(k + 1) * nx];
+            let pe = &mut self.pe[..nx];
+            for i in 0..nx {
+                // P+ symmetric: row i = column i.
+                pe[i] = pvnext[i] + dot(&pnext[i * nx..(i + 1) * nx], ek);
+            }
+            let (gu, gx) = grad[k * ny..(k + 1) * ny].split_at(nu);
+            let rbar = &mut self.rbar[..nu];
+            for i in 0..nu {
+                rbar[i] = gu[i] + dot(&b[i * nx..(i + 1) * nx], pe);
+            }
+            let kg = &self.kmat[k * nu * nx..(k + 1) * nu * nx];
+            for i in 0..nx {
+                pv[i] = gx[i]
+                    + dot(&a[i * nx..(i + 1) * nx], pe)
+                    + dot(&kg[i * nu..(i + 1) * nu], rbar);
+            }
+            // k = -(L11 L11')^-1 r_bar.
+            let l11 = &self.l11[k * nu * nu..(k + 1) * nu * nu];
+            let kff = &mut self.kff[k * nu..(k + 1) * nu];
+            for i in 0..nu {
+                let mut s = rbar[i];
+                for m in 0..i {
+                    s -= l11[i + m * nu] * kff[m];
+                }
+                kff[i] = s / l11[i + i * nu];
+            }
+            for i in (0..nu).rev() {
+                let mut s = kff[i];
+                for m in i + 1..nu {
+                    s -= l11[m + i * nu] * kff[m];
+                }
+                kff[i] = s / l11[i + i * nu];
+            }
+            for v in kff.iter_mut() {
+                *v = -*v;
+            }
+        }
+        dy[nu..ny].fill(0.0);
+        for k in 0..n {
+            let st = &qp.stages[k];
+            let a = &st.a.as_slice()[..nx * nx];
+            let b = &st.b.as_slice()[..nx * nu];
+            let (cur, next) = dy[k * ny..(k + 2) * ny].split_at_mut(ny);
+            let (du, dx) = cur.split_at_mut(nu);
+            let kg = &self.kmat[k * nu * nx..(k + 1) * nu * nx];
+            let kff = &self.kff[k * nu..(k + 1) * nu];
+            for i in 0..nu {
+                let mut v = kff[i];
+                for j in 0..nx {
+                    v += kg[i + j * nu] * dx[j];
+                }
+                du[i] = v;
+            }
+            let dxn = &mut next[nu..nu + nx];
+            dxn.copy_from_slice(&e[k * nx..(k + 1) * nx]);
+            for j in 0..nx {
+                for i in 0..nx {
+                    dxn[i] += a[i + j * nx] * dx[j];
+                }
+            }
+            for j in 0..nu {
+                for i in 0..nx {
+                    dxn[i] += b[i + j * nx] * du[j];
+                }
+            }
+            let pnext = &self.pmat[(k + 1) * nx * nx..(k + 2) * nx * nx];
+            let pvnext = &self.pvec[(k + 1) * nx..(k + 2) * nx];
+            let pn = &mut pi_new[k * nx..(k + 1) * nx];
+            for i in 0..nx {
+                pn[i] = pvnext[i] + dot(&pnext[i * nx..(i + 1) * nx], dxn);
+            }
+        }
+    }
+}
