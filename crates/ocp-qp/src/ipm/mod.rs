@@ -70,8 +70,6 @@ struct Residuals {
     /// `1 +` the largest term the stationarity residual is summed from (`H y + g`, `G' lam`,
     /// the dynamics multipliers): round-off in the residual is relative to it.
     scale: f64,
-    /// Number of complementarity pairs.
-    pairs: usize,
 }
 
 impl RiccatiIpm {
@@ -238,7 +236,9 @@ impl RiccatiIpm {
             hessian_times(sz, st, k == n, &self.y[blk.clone()], &mut self.hyg[blk]);
         }
         self.glam.fill(0.0);
-        let (inequality, soft, comp, pairs) = self.rows.residuals(&self.y, &mut self.glam);
+        let rr = self
+            .rows
+            .residuals(&self.y, &mut self.glam, &mut self.hdiag);
         for ((r, h), g) in self.res.iter_mut().zip(&self.hyg).zip(&self.glam) {
             *r = h + g;
         }
@@ -254,7 +254,7 @@ impl RiccatiIpm {
             );
             dynamics = dynamics.max(re);
         }
-        let (mut stationarity, mut scale) = (soft, 1.0f64);
+        let (mut stationarity, mut scale) = (rr.soft_stationarity, 1.0f64);
         for k in 0..=n {
             for j in self.free_range(k) {
                 let (r, h, g) = (self.res[j], self.hyg[j], self.glam[j]);
@@ -265,10 +265,13 @@ impl RiccatiIpm {
         Residuals {
             stationarity,
             dynamics,
-            inequality,
-            mu: if pairs > 0 { comp / pairs as f64 } else { 0.0 },
+            inequality: rr.inequality,
+            mu: if rr.pairs > 0 {
+                rr.comp / rr.pairs as f64
+            } else {
+                0.0
+            },
             scale,
-            pairs,
         }
     }
 
@@ -305,15 +308,23 @@ impl RiccatiIpm {
         value < -tol
     }
 
-    /// Newton direction for the complementarity targets already set in the rows.
-    fn direction<const NX: usize, const NU: usize>(&mut self, sz: Sz<NX, NU>, qp: &OcpQp) {
+    /// The primal Newton step into `dy` and `pi_new`: the predictor's (`centring` `None`) or
+    /// the corrector's with the centring target.
+    fn newton_step<const NX: usize, const NU: usize>(
+        &mut self,
+        sz: Sz<NX, NU>,
+        qp: &OcpQp,
+        centring: Option<f64>,
+    ) {
         for ((g, h), l) in self.grad.iter_mut().zip(&self.hyg).zip(&self.glam) {
             *g = h + l;
         }
-        self.rows.add_gradient(&mut self.grad);
+        match centring {
+            None => self.rows.predictor_rhs(&mut self.grad),
+            Some(target) => self.rows.corrector_rhs(target, &mut self.grad),
+        }
         self.kkt
             .solve(sz, qp, &self.grad, &self.e, &mut self.dy, &mut self.pi_new);
-        self.rows.recover(&self.dy);
     }
 
     fn iterate<const NX: usize, const NU: usize>(
@@ -365,7 +376,6 @@ impl RiccatiIpm {
             if it == s.max_iterations {
                 break;
             }
-            self.rows.weights(&mut self.hdiag);
             if !self
                 .kkt
                 .factorize(sz, qp, &self.hdiag, &self.rows, s.regularization)
@@ -374,12 +384,10 @@ impl RiccatiIpm {
                 return info;
             }
             // Predictor (affine scaling).
-            self.rows.set_affine_targets();
-            self.direction(sz, qp);
-            let alpha_aff = self.rows.step_length().min(1.0);
-            let comp_aff = self.rows.affine_complementarity(alpha_aff);
-            let sigma = if r.pairs > 0 && r.mu > 0.0 {
-                let ratio = (comp_aff / r.pairs as f64) / r.mu;
+            self.newton_step(sz, qp, None);
+            let (_, mu_aff) = self.rows.predictor_step(&self.dy);
+            let sigma = if r.mu > 0.0 {
+                let ratio = mu_aff / r.mu;
                 (ratio * ratio * ratio).clamp(0.0, 1.0)
             } else {
                 0.0
@@ -387,9 +395,8 @@ impl RiccatiIpm {
             // Corrector. The centring target never drops below a tenth of the complementarity
             // tolerance: pushing mu further only ill-conditions the Newton systems.
             let target = (sigma * r.mu).max(0.1 * s.tol_complementarity);
-            self.rows.set_corrector_targets(target);
-            self.direction(sz, qp);
-            let alpha = (s.step_fraction * self.rows.step_length()).min(1.0);
+            self.newton_step(sz, qp, Some(target));
+            let alpha = (s.step_fraction * self.rows.corrector_step(&self.dy)).min(1.0);
             if alpha.is_nan() || alpha <= 0.0 {
                 info.status = SolveStatus::NumericalError;
                 return info;

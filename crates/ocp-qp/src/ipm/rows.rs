@@ -1,90 +1,482 @@
 //! The inequality rows of the interior point: every finite side of a bound, as one-sided rows
-//! `a'y <= b` of the stacked stage vector `y = [u_0; x_0; u_1; x_1; ...; x_N]`, with their
-//! slacks, multipliers, Newton steps and elimination data (every stage block of `y` is
-//! `nu + nx` long, the terminal one too: its `u` part is padding).
+//! `a'y <= b` of the stacked stage vector `y = [u_0; x_0; u_1; x_1; ...; u_N; x_N]` (every
+//! stage block is `nu + nx` long, the terminal one too: its `u` part is padding), with their
+//! slacks, multipliers, Newton steps and elimination data.
 //!
-//! A row is either a box row (`a = +-e_j`: one entry of `y`, read by index) or a general row
-//! (`+-[D C]` of its stage, stored row-major). A soft row `a'y - s <= b` has a violation
-//! `s >= 0` with multiplier `lam_s` and the cost `l1 s + 1/2 l2 s^2`. All rows live in one
-//! array in stage order (box rows first within a stage), so every pass is one linear sweep.
+//! Rows come in three groups, each a structure of arrays in stage order: hard box rows
+//! (`a = +-e_j`: one entry of `y`), soft box rows (`a'y - s <= b` with a violation `s >= 0`,
+//! its multiplier `lam_s` and the cost `l1 s + 1/2 l2 s^2`; only state bounds are soft) and
+//! general rows (`+-[D C]` of a stage, always hard). Each Mehrotra iteration sweeps every
+//! group five times, each sweep fusing all the row work between two Riccati passes:
+//!
+//! 1. [`Rows::residuals`]: residuals, complementarity, `G' lam` and the Hessian weights
+//!    (`W = lam / t`; soft rows eliminate `s`: `W (l2 + W_s) / (l2 + W + W_s)`);
+//! 2. [`Rows::predictor_rhs`]: the affine-scaling right-hand side;
+//! 3. [`Rows::predictor_step`]: the affine steps, their step length and the complementarity
+//!    they reach (as a quadratic in the step length, so no further sweep);
+//! 4. [`Rows::corrector_rhs`]: Mehrotra's corrector right-hand side;
+//! 5. [`Rows::corrector_step`]: the final steps and their step length;
+//!
+//! and [`Rows::update`] takes the step.
 
-use crate::problem::{OcpQp, SoftPenalty};
+use crate::problem::OcpQp;
 use alloc::vec;
 use alloc::vec::Vec;
 
-/// The fixed description of one row.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Row {
-    /// Box row: the index of its entry in `y`. General row: the offset of its `[D C]` in `g`.
-    col: usize,
-    /// General rows: the offset of the stage in `y` and the stage's length `nu + nx`.
-    stage_off: usize,
-    len: usize,
-    general: bool,
-    /// `+1` for an upper side, `-1` for a lower side (`-a'y <= -lo`).
-    sign: f64,
-    bound: f64,
-    soft: Option<SoftPenalty>,
+/// Where the rows of a group read `y`: the row's `col` and `sign` locate its `a`.
+trait Shape {
+    /// `a' v`.
+    fn dot(&self, col: usize, sign: f64, v: &[f64]) -> f64;
+    /// `out += scale a`.
+    fn add(&self, col: usize, sign: f64, scale: f64, out: &mut [f64]);
 }
 
-/// The iterate and Newton data of one row.
+/// Box rows: `a = sign e_col`.
+#[derive(Debug, Clone)]
+struct BoxRows;
+
+impl Shape for BoxRows {
+    #[inline(always)]
+    fn dot(&self, col: usize, sign: f64, v: &[f64]) -> f64 {
+        sign * v[col]
+    }
+    #[inline(always)]
+    fn add(&self, col: usize, sign: f64, scale: f64, out: &mut [f64]) {
+        out[col] += scale * sign;
+    }
+}
+
+/// General rows: row `col` is `sign [D C]_col`, stored row-major at `off[col]` in `g`, over the
+/// `len[col]` entries of `y` from `stage_off[col]`.
+#[derive(Debug, Clone)]
+struct GeneralRows {
+    off: Vec<usize>,
+    stage_off: Vec<usize>,
+    len: Vec<usize>,
+    g: Vec<f64>,
+}
+
+impl GeneralRows {
+    fn row(&self, col: usize) -> &[f64] {
+        &self.g[self.off[col]..self.off[col] + self.len[col]]
+    }
+}
+
+impl Shape for GeneralRows {
+    fn dot(&self, col: usize, sign: f64, v: &[f64]) -> f64 {
+        let vs = &v[self.stage_off[col]..self.stage_off[col] + self.len[col]];
+        sign * self
+            .row(col)
+            .iter()
+            .zip(vs)
+            .map(|(a, b)| a * b)
+            .sum::<f64>()
+    }
+    fn add(&self, col: usize, sign: f64, scale: f64, out: &mut [f64]) {
+        let s = scale * sign;
+        let os = &mut out[self.stage_off[col]..self.stage_off[col] + self.len[col]];
+        for (o, a) in os.iter_mut().zip(self.row(col)) {
+            *o += s * a;
+        }
+    }
+}
+
+/// `max` without NaN handling, for the step-length chains (a NaN step may be skipped here; it
+/// reaches the iterate, whose next residuals end the solve with `NumericalError`).
+#[inline(always)]
+fn max(a: f64, b: f64) -> f64 {
+    if a > b {
+        a
+    } else {
+        b
+    }
+}
+
+/// The step length from the largest rate `max -dv / v` at which a component `v > 0` falls to
+/// zero along `dv`: the largest `a` with every `v + a dv >= 0` (infinite if none falls).
+/// Rates need only multiplications by the reciprocals kept from sweep 1, so the sweeps that
+/// find the step length do not divide.
+#[inline(always)]
+fn step_from_rate(rate: f64) -> f64 {
+    if rate > 0.0 {
+        1.0 / rate
+    } else if rate.is_nan() {
+        f64::NAN
+    } else {
+        f64::INFINITY
+    }
+}
+
+/// Per-stage bookkeeping of a group: rows of stage `k` are `start[k]..start[k + 1]`; `prev`
+/// is `start` of the previous solve (a stage reuses its multipliers only where its rows kept
+/// their places).
+#[derive(Debug, Clone)]
+struct Stages {
+    start: Vec<usize>,
+    prev: Vec<usize>,
+}
+
+impl Stages {
+    fn new(n: usize) -> Self {
+        Self {
+            start: vec![0; n + 2],
+            prev: vec![0; n + 2],
+        }
+    }
+    /// Number of stages.
+    fn len(&self) -> usize {
+        self.start.len() - 1
+    }
+    /// Remembers the layout of the rows being replaced.
+    fn begin_build(&mut self) {
+        self.prev.copy_from_slice(&self.start);
+    }
+    /// Whether stage `k`'s rows are where they were at the previous solve.
+    fn kept(&self, k: usize) -> bool {
+        self.prev[k] == self.start[k] && self.prev[k + 1] == self.start[k + 1]
+    }
+    /// Pairs (stage `k`'s first row, stage `k + 1`'s first row, count) of the stages a shift
+    /// moves: those with as many rows as their successor.
+    fn shifts(&self) -> impl Iterator<Item = (usize, usize, usize)> + '_ {
+        (0..self.len().saturating_sub(2)).filter_map(|k| {
+            let (a, b, c) = (self.start[k], self.start[k + 1], self.start[k + 2]);
+            (b - a == c - b).then_some((a, b, b - a))
+        })
+    }
+}
+
+/// One hard row and its iterate (an array of structs: every sweep reads most fields of a row).
 #[derive(Debug, Clone, Copy, Default)]
-pub(super) struct RowVars {
+struct HardRow {
+    /// Where the row's `a` is (see [`Shape`]), its sign and bound.
+    col: usize,
+    sign: f64,
+    bound: f64,
     /// Slack `t >= 0` and multiplier `lam >= 0`.
     t: f64,
     lam: f64,
-    /// Soft rows: the violation `s >= 0` and its multiplier `lam_s >= 0` (0 for hard rows).
+    /// Steps, and those of the predictor.
+    dt: f64,
+    dlam: f64,
+    dt_a: f64,
+    dlam_a: f64,
+    /// Residual `a'y + t - b`, `1/t`, `1/lam`, the weight `lam / t`, and the step's
+    /// right-hand side `(lam rp - rc) / t`.
+    rp: f64,
+    inv_t: f64,
+    inv_lam: f64,
+    w: f64,
+    vh: f64,
+}
+
+/// A group of hard rows (box or general).
+#[derive(Debug, Clone)]
+struct Hard<S> {
+    shape: S,
+    stages: Stages,
+    rows: Vec<HardRow>,
+}
+
+impl<S: Shape> Hard<S> {
+    fn new(shape: S, n: usize, cap: usize) -> Self {
+        Self {
+            shape,
+            stages: Stages::new(n),
+            rows: Vec::with_capacity(cap),
+        }
+    }
+
+    /// Describes row `i` (`i <= len`), keeping its iterate when it exists; the capacity
+    /// sized in `new` holds every row, so nothing allocates.
+    fn set(&mut self, i: usize, col: usize, sign: f64, bound: f64) {
+        if i == self.rows.len() {
+            self.rows.push(HardRow::default());
+        }
+        let r = &mut self.rows[i];
+        (r.col, r.sign, r.bound) = (col, sign, bound);
+    }
+
+    fn start_point(&mut self, y: &[f64], floor: f64, reuse: bool) {
+        for k in 0..self.stages.len() {
+            let keep = reuse && self.stages.kept(k);
+            let range = self.stages.start[k]..self.stages.start[k + 1];
+            for r in &mut self.rows[range] {
+                r.t = (r.bound - self.shape.dot(r.col, r.sign, y)).max(floor);
+                r.lam = if keep { r.lam.max(floor) } else { 1.0 };
+            }
+        }
+    }
+
+    fn shift(&mut self) {
+        for (a, b, m) in self.stages.shifts() {
+            for i in 0..m {
+                self.rows[a + i].lam = self.rows[b + i].lam;
+            }
+        }
+    }
+
+    /// Sweep 1; returns (largest violation, complementarity sum).
+    fn residuals(&mut self, y: &[f64], glam: &mut [f64]) -> (f64, f64) {
+        let (mut ri, mut comp) = (0.0f64, 0.0);
+        for r in &mut self.rows {
+            let ay = self.shape.dot(r.col, r.sign, y);
+            self.shape.add(r.col, r.sign, r.lam, glam);
+            r.rp = ay + r.t - r.bound;
+            ri = ri.max(ay - r.bound);
+            comp += r.lam * r.t;
+            r.inv_t = 1.0 / r.t;
+            r.inv_lam = 1.0 / r.lam;
+            r.w = r.lam * r.inv_t;
+        }
+        (ri, comp)
+    }
+
+    /// Sweeps 2 and 4: `rc` is `lam t` (predictor) or `lam t + dlam_a dt_a - target`.
+    fn rhs(&mut self, corrector: Option<f64>, grad: &mut [f64]) {
+        for r in &mut self.rows {
+            let mut rc = r.lam * r.t;
+            if let Some(target) = corrector {
+                rc += r.dlam_a * r.dt_a - target;
+            }
+            r.vh = (r.lam * r.rp - rc) * r.inv_t;
+            self.shape.add(r.col, r.sign, r.vh, grad);
+        }
+    }
+
+    /// Sweeps 3 and 5: the steps (into the predictor's fields for the predictor); returns the
+    /// largest rate (see [`step_from_rate`]) and the complementarity sums `[sum lam t,
+    /// sum (lam dt + t dlam), sum dlam dt]`.
+    fn steps(&mut self, dy: &[f64], predictor: bool, mut rate: f64) -> (f64, [f64; 3]) {
+        let mut sums = [0.0; 3];
+        for r in &mut self.rows {
+            let ady = self.shape.dot(r.col, r.sign, dy);
+            let dlam = r.w * ady + r.vh;
+            let dt = -(ady + r.rp);
+            rate = max(rate, max(-dt * r.inv_t, -dlam * r.inv_lam));
+            if predictor {
+                r.dt_a = dt;
+                r.dlam_a = dlam;
+                sums[0] += r.lam * r.t;
+                sums[1] += r.lam * dt + r.t * dlam;
+                sums[2] += dlam * dt;
+            } else {
+                r.dt = dt;
+                r.dlam = dlam;
+            }
+        }
+        (rate, sums)
+    }
+
+    fn update(&mut self, alpha: f64) {
+        for r in &mut self.rows {
+            r.t += alpha * r.dt;
+            r.lam += alpha * r.dlam;
+        }
+    }
+
+    fn max_multiplier(&self) -> f64 {
+        self.rows.iter().fold(0.0, |m, r| m.max(r.lam))
+    }
+}
+
+impl Hard<BoxRows> {
+    fn add_weights(&self, hdiag: &mut [f64]) {
+        for r in &self.rows {
+            hdiag[r.col] += r.w;
+        }
+    }
+}
+
+/// One soft box row `sign x_j - s <= bound`, `s >= 0`, cost `l1 s + 1/2 l2 s^2`, and its
+/// iterate.
+#[derive(Debug, Clone, Copy, Default)]
+struct SoftRow {
+    col: usize,
+    sign: f64,
+    bound: f64,
+    l1: f64,
+    l2: f64,
+    /// Slack, multiplier, violation and its multiplier.
+    t: f64,
+    lam: f64,
     s: f64,
     lam_s: f64,
-    /// Newton steps.
+    /// Steps, and those of the predictor.
     dt: f64,
     dlam: f64,
     ds: f64,
     dlam_s: f64,
-    /// Steps of the predictor.
-    dt_aff: f64,
-    dlam_aff: f64,
-    ds_aff: f64,
-    dlam_s_aff: f64,
-    /// Primal residual `a'y - s + t - b` and soft stationarity residual `l1 + l2 s - lam -
-    /// lam_s`.
+    dt_a: f64,
+    dlam_a: f64,
+    ds_a: f64,
+    dlam_s_a: f64,
+    /// Residuals `a'y - s + t - b` and `l1 + l2 s - lam - lam_s`; `1/t`, `1/s`, `1/lam`,
+    /// `1/lam_s`, `W = lam/t`, `1 / (l2 + W + lam_s/s)`; the step's right-hand sides `vh`,
+    /// `nu` and `rc_s`.
     rp: f64,
     rs: f64,
-    /// Complementarity targets of the Newton step (`lam t`, `lam_s s` minus the centring).
-    rc: f64,
-    rc_s: f64,
-    /// Elimination data: `1/t`, `1/s`, `lam/t`, the soft-row `D = l2 + lam/t + lam_s/s`, its
-    /// inverse, the soft right-hand side `nu`, and the row's weight in the Hessian.
     inv_t: f64,
     inv_s: f64,
-    w_raw: f64,
+    inv_lam: f64,
+    inv_lam_s: f64,
+    w: f64,
     inv_d: f64,
-    nu_soft: f64,
-    eff: f64,
+    vh: f64,
+    nu: f64,
+    rc_s: f64,
+}
+
+/// The soft rows.
+#[derive(Debug, Clone)]
+struct Soft {
+    stages: Stages,
+    rows: Vec<SoftRow>,
+}
+
+impl Soft {
+    fn new(n: usize, cap: usize) -> Self {
+        Self {
+            stages: Stages::new(n),
+            rows: Vec::with_capacity(cap),
+        }
+    }
+
+    /// As [`Hard::set`].
+    fn set(&mut self, i: usize, col: usize, sign: f64, bound: f64, l1: f64, l2: f64) {
+        if i == self.rows.len() {
+            self.rows.push(SoftRow::default());
+        }
+        let r = &mut self.rows[i];
+        (r.col, r.sign, r.bound, r.l1, r.l2) = (col, sign, bound, l1, l2);
+    }
+
+    fn start_point(&mut self, y: &[f64], floor: f64, reuse: bool) {
+        for k in 0..self.stages.len() {
+            let keep = reuse && self.stages.kept(k);
+            let range = self.stages.start[k]..self.stages.start[k + 1];
+            for r in &mut self.rows[range] {
+                let ay = r.sign * y[r.col];
+                r.s = (ay - r.bound).max(0.0) + floor;
+                r.t = (r.bound - ay + r.s).max(floor);
+                r.lam = if keep { r.lam.max(floor) } else { 1.0 };
+                r.lam_s = if keep { r.lam_s.max(floor) } else { 1.0 };
+            }
+        }
+    }
+
+    fn shift(&mut self) {
+        for (a, b, m) in self.stages.shifts() {
+            for i in 0..m {
+                self.rows[a + i].lam = self.rows[b + i].lam;
+                self.rows[a + i].lam_s = self.rows[b + i].lam_s;
+            }
+        }
+    }
+
+    /// Sweep 1; returns (largest violation, largest `|rs|`, complementarity sum) and adds the
+    /// rows' Hessian weights to `hdiag`.
+    fn residuals(&mut self, y: &[f64], glam: &mut [f64], hdiag: &mut [f64]) -> (f64, f64, f64) {
+        let (mut ri, mut rsmax, mut comp) = (0.0f64, 0.0f64, 0.0);
+        for r in &mut self.rows {
+            let ay = r.sign * y[r.col];
+            glam[r.col] += r.lam * r.sign;
+            r.rp = ay - r.s + r.t - r.bound;
+            ri = ri.max(ay - r.s - r.bound);
+            r.rs = r.l1 + r.l2 * r.s - r.lam - r.lam_s;
+            rsmax = rsmax.max(r.rs.abs());
+            comp += r.lam * r.t + r.lam_s * r.s;
+            r.inv_t = 1.0 / r.t;
+            r.inv_s = 1.0 / r.s;
+            r.inv_lam = 1.0 / r.lam;
+            r.inv_lam_s = 1.0 / r.lam_s;
+            r.w = r.lam * r.inv_t;
+            let ws = r.lam_s * r.inv_s;
+            r.inv_d = 1.0 / (r.l2 + r.w + ws);
+            hdiag[r.col] += r.w * (r.l2 + ws) * r.inv_d;
+        }
+        (ri, rsmax, comp)
+    }
+
+    /// Sweeps 2 and 4 (`corrector`: the centring target).
+    fn rhs(&mut self, corrector: Option<f64>, grad: &mut [f64]) {
+        for r in &mut self.rows {
+            let (mut rc, mut rc_s) = (r.lam * r.t, r.lam_s * r.s);
+            if let Some(target) = corrector {
+                rc += r.dlam_a * r.dt_a - target;
+                rc_s += r.dlam_s_a * r.ds_a - target;
+            }
+            r.vh = (r.lam * r.rp - rc) * r.inv_t;
+            r.nu = r.vh - rc_s * r.inv_s - r.rs;
+            r.rc_s = rc_s;
+            grad[r.col] += (r.vh - r.w * r.nu * r.inv_d) * r.sign;
+        }
+    }
+
+    /// Sweeps 3 and 5, as [`Hard::steps`] (the sums over both complementarity pairs).
+    fn steps(&mut self, dy: &[f64], predictor: bool, mut rate: f64) -> (f64, [f64; 3]) {
+        let mut sums = [0.0; 3];
+        for r in &mut self.rows {
+            let ady = r.sign * dy[r.col];
+            let ds = (r.w * ady + r.nu) * r.inv_d;
+            let dlam = r.w * (ady - ds) + r.vh;
+            let dt = -(ady - ds + r.rp);
+            let dlam_s = -(r.lam_s * ds + r.rc_s) * r.inv_s;
+            let hard = max(-dt * r.inv_t, -dlam * r.inv_lam);
+            let soft = max(-ds * r.inv_s, -dlam_s * r.inv_lam_s);
+            rate = max(rate, max(hard, soft));
+            if predictor {
+                r.dt_a = dt;
+                r.dlam_a = dlam;
+                r.ds_a = ds;
+                r.dlam_s_a = dlam_s;
+                sums[0] += r.lam * r.t + r.lam_s * r.s;
+                sums[1] += r.lam * dt + r.t * dlam + r.lam_s * ds + r.s * dlam_s;
+                sums[2] += dlam * dt + dlam_s * ds;
+            } else {
+                r.dt = dt;
+                r.dlam = dlam;
+                r.ds = ds;
+                r.dlam_s = dlam_s;
+            }
+        }
+        (rate, sums)
+    }
+
+    fn update(&mut self, alpha: f64) {
+        for r in &mut self.rows {
+            r.t += alpha * r.dt;
+            r.lam += alpha * r.dlam;
+            r.s += alpha * r.ds;
+            r.lam_s += alpha * r.dlam_s;
+        }
+    }
+}
+
+/// What sweep 1 found.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct RowResiduals {
+    /// Largest violation `a'y - s - b` (at least 0).
+    pub inequality: f64,
+    /// Largest soft stationarity residual `|l1 + l2 s - lam - lam_s|`.
+    pub soft_stationarity: f64,
+    /// Summed complementarity and the number of complementarity pairs.
+    pub comp: f64,
+    pub pairs: usize,
 }
 
 /// All rows of a QP, with their iterate.
 #[derive(Debug, Clone)]
 pub(super) struct Rows {
-    rows: Vec<Row>,
-    vars: Vec<RowVars>,
-    /// Rows of stage `k`: `start[k]..start[k + 1]`.
-    start: Vec<usize>,
-    /// Row counts per stage at the previous solve (its multipliers are reused only if equal).
-    prev_len: Vec<usize>,
-    /// The general rows' `[D C]`, row-major, stage after stage.
-    g: Vec<f64>,
+    hard: Hard<BoxRows>,
+    soft: Soft,
+    general: Hard<GeneralRows>,
 }
 
-/// Pushes the finite sides of `lo <= a'y <= hi`.
-fn push_sides(rows: &mut Vec<Row>, proto: Row, lo: f64, hi: f64) {
+/// Pushes the finite sides `-a'y <= -lo`, `a'y <= hi` of `lo <= a'y <= hi` through `push`.
+fn sides(lo: f64, hi: f64, mut push: impl FnMut(f64, f64)) {
     for (sign, bound) in [(-1.0, -lo), (1.0, hi)] {
         if bound.is_finite() {
-            rows.push(Row {
-                sign,
-                bound,
-                ..proto
-            });
+            push(sign, bound);
         }
     }
 }
@@ -93,328 +485,206 @@ impl Rows {
     /// Capacity for every side of every bound and general row (`ng[k]` rows at stage `k`).
     pub fn new(n: usize, nx: usize, nu: usize, ng: &[usize]) -> Self {
         let ny = nx + nu;
-        let cap: usize = (0..=n).map(|k| 2 * (ny + ng[k])).sum();
+        let gcap: usize = 2 * ng.iter().sum::<usize>();
         let glen: usize = (0..=n).map(|k| ng[k] * if k < n { ny } else { nx }).sum();
-        Self {
-            rows: Vec::with_capacity(cap),
-            vars: vec![RowVars::default(); cap],
-            start: vec![0; n + 2],
-            prev_len: vec![0; n + 1],
+        let general = GeneralRows {
+            off: vec![0; gcap],
+            stage_off: vec![0; gcap],
+            len: vec![0; gcap],
             g: vec![0.0; glen],
+        };
+        Self {
+            hard: Hard::new(BoxRows, n, 2 * (n * nu + n * nx)),
+            soft: Soft::new(n, 2 * n * nx),
+            general: Hard::new(general, n, gcap),
         }
     }
 
+    fn pairs(&self) -> usize {
+        self.hard.rows.len() + 2 * self.soft.rows.len() + self.general.rows.len()
+    }
+
     /// Rebuilds the rows from the bounds of `qp` (`ny` = `nu + nx`; stage `k`'s block `[u; x]`
-    /// starts at `k ny` in `y`). The iterate stays where it is, row by row.
+    /// starts at `k ny` in `y`). The multipliers stay where they are, row by row.
     pub fn build(&mut self, qp: &OcpQp, ny: usize) {
         let (n, nx, nu) = (qp.dims.n, qp.dims.nx, qp.dims.nu);
-        for k in 0..=n {
-            self.prev_len[k] = self.start[k + 1] - self.start[k];
-        }
-        self.rows.clear();
+        let (hard, soft, general) = (&mut self.hard, &mut self.soft, &mut self.general);
+        hard.stages.begin_build();
+        soft.stages.begin_build();
+        general.stages.begin_build();
+        // Truncate without dropping the iterate: `push` overwrites the descriptions only.
+        let (mut nh, mut ns, mut ng) = (0, 0, 0);
         let mut goff = 0;
         for (k, st) in qp.stages.iter().enumerate() {
-            self.start[k] = self.rows.len();
+            hard.stages.start[k] = nh;
+            soft.stages.start[k] = ns;
+            general.stages.start[k] = ng;
             let off = k * ny;
             let nu_k = if k < n { nu } else { 0 };
-            // General rows of the terminal stage see its x only.
-            let gen_off = if k < n { off } else { off + nu };
-            let proto = |col, general, len| Row {
-                col,
-                stage_off: gen_off,
-                len,
-                general,
-                sign: 0.0,
-                bound: 0.0,
-                soft: None,
-            };
             for j in 0..nu_k {
-                push_sides(
-                    &mut self.rows,
-                    proto(off + j, false, 1),
-                    st.lbu[j],
-                    st.ubu[j],
-                );
+                sides(st.lbu[j], st.ubu[j], |sign, b| {
+                    hard.set(nh, off + j, sign, b);
+                    nh += 1;
+                });
             }
             if k > 0 {
                 for j in 0..nx {
-                    let row = Row {
-                        soft: st.soft[j],
-                        ..proto(off + nu + j, false, 1)
-                    };
-                    push_sides(&mut self.rows, row, st.lbx[j], st.ubx[j]);
+                    let col = off + nu + j;
+                    match st.soft[j] {
+                        None => sides(st.lbx[j], st.ubx[j], |sign, b| {
+                            hard.set(nh, col, sign, b);
+                            nh += 1;
+                        }),
+                        Some(p) => sides(st.lbx[j], st.ubx[j], |sign, b| {
+                            soft.set(ns, col, sign, b, p.l1, p.l2);
+                            ns += 1;
+                        }),
+                    }
                 }
             }
+            // General rows of the terminal stage see its x only.
+            let stage_off = if k < n { off } else { off + nu };
             let len = nu_k + nx;
             for i in 0..st.lg.len() {
-                let g = &mut self.g[goff..goff + len];
+                let g = &mut general.shape.g[goff..goff + len];
                 for j in 0..nu_k {
                     g[j] = st.dg[(i, j)];
                 }
                 for j in 0..nx {
                     g[nu_k + j] = st.cg[(i, j)];
                 }
-                push_sides(&mut self.rows, proto(goff, true, len), st.lg[i], st.ug[i]);
+                sides(st.lg[i], st.ug[i], |sign, b| {
+                    general.shape.off[ng] = goff;
+                    general.shape.stage_off[ng] = stage_off;
+                    general.shape.len[ng] = len;
+                    general.set(ng, ng, sign, b);
+                    ng += 1;
+                });
                 goff += len;
             }
         }
-        self.start[n + 1] = self.rows.len();
-    }
-
-    /// `a'v` of row `r` for the stacked vector `v`.
-    #[inline]
-    fn dot(&self, r: &Row, v: &[f64]) -> f64 {
-        if r.general {
-            let g = &self.g[r.col..r.col + r.len];
-            let vs = &v[r.stage_off..r.stage_off + r.len];
-            r.sign * g.iter().zip(vs).map(|(a, b)| a * b).sum::<f64>()
-        } else {
-            r.sign * v[r.col]
-        }
-    }
-
-    /// `out += scale a` of row `r`.
-    #[inline]
-    fn add(&self, r: &Row, scale: f64, out: &mut [f64]) {
-        if r.general {
-            let g = &self.g[r.col..r.col + r.len];
-            let os = &mut out[r.stage_off..r.stage_off + r.len];
-            for (o, a) in os.iter_mut().zip(g) {
-                *o += scale * r.sign * a;
-            }
-        } else {
-            out[r.col] += scale * r.sign;
-        }
+        hard.stages.start[n + 1] = nh;
+        soft.stages.start[n + 1] = ns;
+        general.stages.start[n + 1] = ng;
+        hard.rows.truncate(nh);
+        soft.rows.truncate(ns);
+        general.rows.truncate(ng);
     }
 
     /// Slacks and multipliers at the start point `y`: slacks at least `floor` from zero,
     /// multipliers 1, or (with `reuse`) the previous solve's, where a stage kept its rows.
     pub fn start_point(&mut self, y: &[f64], floor: f64, reuse: bool) {
-        for k in 0..self.prev_len.len() {
-            let (a, b) = (self.start[k], self.start[k + 1]);
-            let keep = reuse && self.prev_len[k] == b - a;
-            for i in a..b {
-                let row = self.rows[i];
-                let ay = self.dot(&row, y);
-                let rv = &mut self.vars[i];
-                match row.soft {
-                    None => {
-                        rv.t = (row.bound - ay).max(floor);
-                        rv.s = 0.0;
-                        rv.lam_s = 0.0;
-                    }
-                    Some(_) => {
-                        rv.s = (ay - row.bound).max(0.0) + floor;
-                        rv.t = (row.bound - ay + rv.s).max(floor);
-                        rv.lam_s = if keep { rv.lam_s.max(floor) } else { 1.0 };
-                    }
-                }
-                rv.lam = if keep { rv.lam.max(floor) } else { 1.0 };
-            }
-        }
+        self.hard.start_point(y, floor, reuse);
+        self.soft.start_point(y, floor, reuse);
+        self.general.start_point(y, floor, reuse);
     }
 
-    /// Shifts the iterate one stage forward (stage `k` takes stage `k + 1`'s, where both have
-    /// the same number of rows) for a receding-horizon warm start.
+    /// Shifts the multipliers one stage forward (stage `k` takes stage `k + 1`'s, where both
+    /// have the same rows) for a receding-horizon warm start.
     pub fn shift(&mut self) {
-        let n = self.prev_len.len() - 1;
-        for k in 0..n.saturating_sub(1) {
-            let (a, b, c) = (self.start[k], self.start[k + 1], self.start[k + 2]);
-            if b - a == c - b {
-                self.vars.copy_within(b..c, a);
-            }
-        }
+        self.hard.shift();
+        self.soft.shift();
+        self.general.shift();
     }
 
-    /// Row residuals at `y`; adds `G' lam` to `glam`. Returns (the largest violation
-    /// `a'y - s - b`, the largest soft stationarity residual, the summed complementarity, the
-    /// number of complementarity pairs).
-    pub fn residuals(&mut self, y: &[f64], glam: &mut [f64]) -> (f64, f64, f64, usize) {
-        let (mut ri, mut rs, mut comp, mut m) = (0.0f64, 0.0f64, 0.0, 0);
-        for i in 0..self.rows.len() {
-            let row = self.rows[i];
-            let ay = self.dot(&row, y);
-            let lam = self.vars[i].lam;
-            self.add(&row, lam, glam);
-            let rv = &mut self.vars[i];
-            rv.rp = ay - rv.s + rv.t - row.bound;
-            ri = ri.max(ay - rv.s - row.bound);
-            comp += rv.lam * rv.t;
-            m += 1;
-            if let Some(p) = row.soft {
-                rv.rs = p.l1 + p.l2 * rv.s - rv.lam - rv.lam_s;
-                rs = rs.max(rv.rs.abs());
-                comp += rv.lam_s * rv.s;
-                m += 1;
-            }
-        }
-        (ri.max(0.0), rs, comp, m)
-    }
-
-    /// The rows' Hessian weights of this iterate (`lam / t`; soft rows eliminate `s`). Box
-    /// rows add theirs to `hdiag` (the diagonal of the Hessian of `y`), general rows keep
-    /// theirs for [`Rows::add_general_hessian`].
-    pub fn weights(&mut self, hdiag: &mut [f64]) {
+    /// Sweep 1 at `y`: the rows' residuals; adds `G' lam` to `glam` and writes the box rows'
+    /// Hessian weights into `hdiag` (the general rows keep theirs for
+    /// [`Rows::add_general_hessian`]).
+    pub fn residuals(&mut self, y: &[f64], glam: &mut [f64], hdiag: &mut [f64]) -> RowResiduals {
         hdiag.fill(0.0);
-        for (row, rv) in self.rows.iter().zip(self.vars.iter_mut()) {
-            rv.inv_t = 1.0 / rv.t;
-            let wt = rv.lam * rv.inv_t;
-            rv.w_raw = wt;
-            rv.eff = match row.soft {
-                None => wt,
-                Some(p) => {
-                    rv.inv_s = 1.0 / rv.s;
-                    let ws = rv.lam_s * rv.inv_s;
-                    rv.inv_d = 1.0 / (p.l2 + wt + ws);
-                    wt * (p.l2 + ws) * rv.inv_d
-                }
-            };
-            if !row.general {
-                hdiag[row.col] += rv.eff;
-            }
+        let (ri_h, comp_h) = self.hard.residuals(y, glam);
+        self.hard.add_weights(hdiag);
+        let (ri_s, soft_stationarity, comp_s) = self.soft.residuals(y, glam, hdiag);
+        let (ri_g, comp_g) = self.general.residuals(y, glam);
+        RowResiduals {
+            inequality: ri_h.max(ri_s).max(ri_g).max(0.0),
+            soft_stationarity,
+            comp: comp_h + comp_s + comp_g,
+            pairs: self.pairs(),
         }
     }
 
-    /// Adds `sum eff a a'` of the general rows of stage `k` to the stage block `blk`
+    /// Adds `sum W a a'` of the general rows of stage `k` to the stage block `blk`
     /// (column-major, leading dimension `ld`, lower triangle).
     pub fn add_general_hessian(&self, k: usize, blk: &mut [f64], ld: usize) {
-        for i in self.start[k]..self.start[k + 1] {
-            let row = &self.rows[i];
-            if !row.general {
-                continue;
-            }
-            let g = &self.g[row.col..row.col + row.len];
-            let eff = self.vars[i].eff;
+        let gr = &self.general;
+        for r in &gr.rows[gr.stages.start[k]..gr.stages.start[k + 1]] {
+            let (g, len) = (gr.shape.row(r.col), gr.shape.len[r.col]);
             for (b, &gb) in g.iter().enumerate() {
-                let gbe = gb * eff;
-                if gbe != 0.0 {
-                    for a in b..row.len {
-                        blk[a + b * ld] += g[a] * gbe;
+                let gbw = gb * r.w;
+                if gbw != 0.0 {
+                    for a in b..len {
+                        blk[a + b * ld] += g[a] * gbw;
                     }
                 }
             }
         }
     }
 
-    /// Adds the rows' part of the Newton right-hand side to `grad`.
-    pub fn add_gradient(&mut self, grad: &mut [f64]) {
-        for i in 0..self.rows.len() {
-            let row = self.rows[i];
-            let rv = &mut self.vars[i];
-            let mut v = (rv.lam * rv.rp - rv.rc) * rv.inv_t;
-            if row.soft.is_some() {
-                rv.nu_soft = v - rv.rc_s * rv.inv_s - rv.rs;
-                v -= rv.w_raw * rv.nu_soft * rv.inv_d;
-            }
-            self.add(&row, v, grad);
-        }
+    /// Sweep 2: adds the predictor's (affine-scaling) part of the Newton right-hand side to
+    /// `grad`.
+    pub fn predictor_rhs(&mut self, grad: &mut [f64]) {
+        self.hard.rhs(None, grad);
+        self.soft.rhs(None, grad);
+        self.general.rhs(None, grad);
     }
 
-    /// Recovers the slack and multiplier steps from the primal step `dy`.
-    pub fn recover(&mut self, dy: &[f64]) {
-        for i in 0..self.rows.len() {
-            let row = self.rows[i];
-            let ady = self.dot(&row, dy);
-            let rv = &mut self.vars[i];
-            let wt = rv.w_raw;
-            let vh = (rv.lam * rv.rp - rv.rc) * rv.inv_t;
-            let ds = if row.soft.is_some() {
-                (wt * ady + rv.nu_soft) * rv.inv_d
-            } else {
-                0.0
-            };
-            rv.ds = ds;
-            rv.dlam = wt * (ady - ds) + vh;
-            rv.dt = -(ady - ds + rv.rp);
-            rv.dlam_s = if row.soft.is_some() {
-                -(rv.lam_s * ds + rv.rc_s) * rv.inv_s
-            } else {
-                0.0
-            };
-        }
+    /// Sweep 3: the predictor's steps from the primal step `dy`; returns their step length
+    /// (capped at 1) and the mean complementarity after it.
+    pub fn predictor_step(&mut self, dy: &[f64]) -> (f64, f64) {
+        let (rate, s1) = self.hard.steps(dy, true, 0.0);
+        let (rate, s2) = self.soft.steps(dy, true, rate);
+        let (rate, s3) = self.general.steps(dy, true, rate);
+        let alpha = step_from_rate(rate).min(1.0);
+        let sum = |j: usize| s1[j] + s2[j] + s3[j];
+        let comp = sum(0) + alpha * sum(1) + alpha * alpha * sum(2);
+        let pairs = self.pairs();
+        (alpha, if pairs > 0 { comp / pairs as f64 } else { 0.0 })
     }
 
-    /// The largest step keeping slacks and multipliers non-negative (may exceed 1). Divides
-    /// only where a component limits the step found so far.
-    pub fn step_length(&self) -> f64 {
-        let mut a = f64::INFINITY;
-        let limit = |a: f64, v: f64, dv: f64| if dv * a < -v { -v / dv } else { a };
-        for (row, rv) in self.rows.iter().zip(&self.vars) {
-            a = limit(limit(a, rv.t, rv.dt), rv.lam, rv.dlam);
-            if row.soft.is_some() {
-                a = limit(limit(a, rv.s, rv.ds), rv.lam_s, rv.dlam_s);
-            }
-        }
-        a
+    /// Sweep 4: Mehrotra's corrector right-hand side with the centring `target`.
+    pub fn corrector_rhs(&mut self, target: f64, grad: &mut [f64]) {
+        self.hard.rhs(Some(target), grad);
+        self.soft.rhs(Some(target), grad);
+        self.general.rhs(Some(target), grad);
     }
 
-    /// Predictor targets: the complementarity products themselves.
-    pub fn set_affine_targets(&mut self) {
-        for rv in self.vars.iter_mut().take(self.rows.len()) {
-            rv.rc = rv.lam * rv.t;
-            rv.rc_s = rv.lam_s * rv.s;
-        }
-    }
-
-    /// Keeps the predictor's steps and returns the complementarity sum after a step `alpha`
-    /// along them (hard rows have `s = lam_s = 0`, so their soft terms vanish).
-    pub fn affine_complementarity(&mut self, alpha: f64) -> f64 {
-        let mut comp = 0.0;
-        for rv in self.vars.iter_mut().take(self.rows.len()) {
-            comp += (rv.lam + alpha * rv.dlam) * (rv.t + alpha * rv.dt);
-            comp += (rv.lam_s + alpha * rv.dlam_s) * (rv.s + alpha * rv.ds);
-            rv.dt_aff = rv.dt;
-            rv.dlam_aff = rv.dlam;
-            rv.ds_aff = rv.ds;
-            rv.dlam_s_aff = rv.dlam_s;
-        }
-        comp
-    }
-
-    /// Mehrotra's corrector targets with the centring `target`.
-    pub fn set_corrector_targets(&mut self, target: f64) {
-        for rv in self.vars.iter_mut().take(self.rows.len()) {
-            rv.rc = rv.lam * rv.t + rv.dlam_aff * rv.dt_aff - target;
-            rv.rc_s = rv.lam_s * rv.s + rv.dlam_s_aff * rv.ds_aff - target;
-        }
+    /// Sweep 5: the final steps from `dy`; returns the largest step keeping slacks and
+    /// multipliers non-negative (may exceed 1).
+    pub fn corrector_step(&mut self, dy: &[f64]) -> f64 {
+        let (rate, _) = self.hard.steps(dy, false, 0.0);
+        let (rate, _) = self.soft.steps(dy, false, rate);
+        step_from_rate(self.general.steps(dy, false, rate).0)
     }
 
     /// Takes the step `alpha`.
     pub fn update(&mut self, alpha: f64) {
-        for (row, rv) in self.rows.iter().zip(self.vars.iter_mut()) {
-            rv.t += alpha * rv.dt;
-            rv.lam += alpha * rv.dlam;
-            if row.soft.is_some() {
-                rv.s += alpha * rv.ds;
-                rv.lam_s += alpha * rv.dlam_s;
-            }
-        }
+        self.hard.update(alpha);
+        self.soft.update(alpha);
+        self.general.update(alpha);
     }
 
     /// The largest multiplier of a hard row.
     pub fn max_hard_multiplier(&self) -> f64 {
-        self.rows
-            .iter()
-            .zip(&self.vars)
-            .filter(|(row, _)| row.soft.is_none())
-            .fold(0.0, |m, (_, rv)| m.max(rv.lam))
+        self.hard
+            .max_multiplier()
+            .max(self.general.max_multiplier())
     }
 
     /// `sum b lam` over the hard rows, with the fixed `x_0` part of the stage-0 rows moved to
-    /// their bounds (`y` holds `x_0` after stage 0's `nu` inputs).
+    /// their bounds (`y` holds `x_0` after stage 0's `nu` inputs; stage-0 box rows bound
+    /// inputs only).
     pub fn bound_dot_multipliers(&self, y: &[f64], nu: usize) -> f64 {
-        let mut value = 0.0;
-        for (i, (row, rv)) in self.rows.iter().zip(&self.vars).enumerate() {
-            if row.soft.is_some() {
-                continue;
-            }
-            let mut b = row.bound;
-            if i < self.start[1] && row.general {
-                let g = &self.g[row.col + nu..row.col + row.len];
-                let x0 = &y[nu..row.len];
-                b -= row.sign * g.iter().zip(x0).map(|(a, x)| a * x).sum::<f64>();
-            }
-            value += b * rv.lam;
+        let (h, g) = (&self.hard, &self.general);
+        let mut value: f64 = h.rows.iter().chain(&g.rows).map(|r| r.bound * r.lam).sum();
+        for r in &g.rows[g.stages.start[0]..g.stages.start[1]] {
+            let row = g.shape.row(r.col);
+            let fixed: f64 = row[nu..]
+                .iter()
+                .zip(&y[nu..row.len()])
+                .map(|(a, x)| a * x)
+                .sum();
+            value -= r.sign * fixed * r.lam;
         }
         value
     }
