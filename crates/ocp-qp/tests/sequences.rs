@@ -50,6 +50,45 @@ fn both_sequences_solve_and_agree_with_clarabel() {
     }
 }
 
+/// The shifted warm start as an MPC runs it (`ocp_qp::replay`): the same solutions as cold
+/// solves, and on the tracking sequence (no limit active) one iteration per QP.
+#[test]
+fn warm_started_ipm_agrees_with_cold_and_tracks_in_one_iteration() {
+    use ocp_qp::replay;
+    for kind in [Kind::Tracking, Kind::Saturating] {
+        let qps = closed_loop(kind, 20, 300, 2026);
+        let warm_settings = IpmSettings {
+            warm_start: true,
+            ..IpmSettings::realtime()
+        };
+        let mut warm = RiccatiIpm::new(&qps[0].dims, warm_settings).unwrap();
+        let mut cold = RiccatiIpm::new(&qps[0].dims, IpmSettings::realtime()).unwrap();
+        let warm_infos = replay(&mut warm, &qps, true).unwrap();
+        let cold_infos = replay(&mut cold, &qps, false).unwrap();
+        for (k, (w, c)) in warm_infos.iter().zip(&cold_infos).enumerate() {
+            assert_eq!(w.status, SolveStatus::Solved, "{kind:?} QP {k}: {w:?}");
+            assert_eq!(c.status, SolveStatus::Solved, "{kind:?} QP {k}: {c:?}");
+            let gap = (w.objective - c.objective).abs() / c.objective.abs().max(1.0);
+            assert!(
+                gap < 1e-5,
+                "{kind:?} QP {k}: objectives {} vs {}",
+                w.objective,
+                c.objective
+            );
+        }
+        let mut its: Vec<usize> = warm_infos.iter().map(|i| i.iterations).collect();
+        its.sort_unstable();
+        let cold_total: usize = cold_infos.iter().map(|i| i.iterations).sum();
+        assert!(
+            its.iter().sum::<usize>() < cold_total,
+            "{kind:?}: the warm start must save iterations"
+        );
+        if kind == Kind::Tracking {
+            assert_eq!(its[its.len() / 2], 1, "tracking: median iterations {its:?}");
+        }
+    }
+}
+
 #[test]
 fn active_set_follows_both_sequences_exactly_and_its_capped_mode_never_lies() {
     use ocp_qp::{ActiveSetSettings, ActiveSetSolver};

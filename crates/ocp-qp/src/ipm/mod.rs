@@ -30,7 +30,7 @@ use crate::solution::{OcpQpSol, SolveInfo, SolveStatus};
 use alloc::vec;
 use alloc::vec::Vec;
 use riccati::{dynamics_residual, hessian_times, Riccati, Sz};
-use rows::Rows;
+use rows::{Floors, Rows};
 
 /// The Riccati interior-point solver for one set of dimensions.
 #[derive(Debug, Clone)]
@@ -56,9 +56,6 @@ pub struct RiccatiIpm {
     /// Whether the workspace holds the multipliers of a previous solve.
     solved_once: bool,
 }
-
-/// Distance from zero a warm start keeps slacks and multipliers at.
-const WARM_FLOOR: f64 = 1e-3;
 
 /// Residuals of an iterate.
 #[derive(Debug, Clone, Copy)]
@@ -204,9 +201,9 @@ impl RiccatiIpm {
         }
         // A warm start keeps the previous solve's multipliers (when the rows are the same) and
         // moves slacks and multipliers a little away from zero.
-        let floor = if warm { WARM_FLOOR } else { 1.0 };
+        let floors = if warm { Floors::WARM } else { Floors::COLD };
         self.rows
-            .start_point(&self.y, floor, warm && self.solved_once);
+            .start_point(&self.y, floors, warm && self.solved_once);
         self.solved_once = true;
     }
 

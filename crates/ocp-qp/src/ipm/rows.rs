@@ -196,13 +196,13 @@ impl<S: Shape> Hard<S> {
         (r.col, r.sign, r.bound) = (col, sign, bound);
     }
 
-    fn start_point(&mut self, y: &[f64], floor: f64, reuse: bool) {
+    fn start_point(&mut self, y: &[f64], f: Floors, reuse: bool) {
         for k in 0..self.stages.len() {
             let keep = reuse && self.stages.kept(k);
             let range = self.stages.start[k]..self.stages.start[k + 1];
             for r in &mut self.rows[range] {
-                r.t = (r.bound - self.shape.dot(r.col, r.sign, y)).max(floor);
-                r.lam = if keep { r.lam.max(floor) } else { 1.0 };
+                r.t = (r.bound - self.shape.dot(r.col, r.sign, y)).max(f.slack);
+                r.lam = if keep { f.multiplier(r.lam, r.t) } else { 1.0 };
             }
         }
     }
@@ -350,16 +350,20 @@ impl Soft {
         (r.col, r.sign, r.bound, r.l1, r.l2) = (col, sign, bound, l1, l2);
     }
 
-    fn start_point(&mut self, y: &[f64], floor: f64, reuse: bool) {
+    fn start_point(&mut self, y: &[f64], f: Floors, reuse: bool) {
         for k in 0..self.stages.len() {
             let keep = reuse && self.stages.kept(k);
             let range = self.stages.start[k]..self.stages.start[k + 1];
             for r in &mut self.rows[range] {
                 let ay = r.sign * y[r.col];
-                r.s = (ay - r.bound).max(0.0) + floor;
-                r.t = (r.bound - ay + r.s).max(floor);
-                r.lam = if keep { r.lam.max(floor) } else { 1.0 };
-                r.lam_s = if keep { r.lam_s.max(floor) } else { 1.0 };
+                r.s = (ay - r.bound).max(0.0) + f.violation;
+                r.t = (r.bound - ay + r.s).max(f.slack);
+                r.lam = if keep { f.multiplier(r.lam, r.t) } else { 1.0 };
+                r.lam_s = if keep {
+                    f.multiplier(r.lam_s, r.s)
+                } else {
+                    1.0
+                };
             }
         }
     }
@@ -449,6 +453,46 @@ impl Soft {
             r.s += alpha * r.ds;
             r.lam_s += alpha * r.dlam_s;
         }
+    }
+}
+
+/// How far from zero a start point keeps slacks and multipliers.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Floors {
+    /// Least slack `t` of a row.
+    pub slack: f64,
+    /// Added to a soft row's violation to give its `s`.
+    pub violation: f64,
+    /// Least reused multiplier, and least product `lam t` (`lam_s s`) a reused multiplier
+    /// makes with its slack.
+    pub multiplier: f64,
+    pub product: f64,
+}
+
+impl Floors {
+    /// A cold start: slacks at least 1, multipliers 1.
+    pub const COLD: Floors = Floors {
+        slack: 1.0,
+        violation: 1.0,
+        multiplier: 1.0,
+        product: 0.0,
+    };
+    /// A warm start from the previous (shifted) solution: slacks off the boundary, but
+    /// violations and multipliers near the zeros they had, so that an unchanged active set
+    /// starts next to the optimum (tracking: one iteration). Chosen on the paper's QP
+    /// sequences: `multiplier` 1e-3 (the floor of all four, formerly) took three iterations
+    /// where this takes one; a saturating sequence takes one more (median 7).
+    pub const WARM: Floors = Floors {
+        slack: 1e-3,
+        violation: 1e-8,
+        multiplier: 1e-6,
+        product: 1e-6,
+    };
+
+    /// A reused multiplier `lam` of a pair with slack `t`, off zero.
+    #[inline(always)]
+    fn multiplier(&self, lam: f64, t: f64) -> f64 {
+        lam.max(self.multiplier).max(self.product / t)
     }
 }
 
@@ -571,9 +615,9 @@ impl Rows {
         general.rows.truncate(ng);
     }
 
-    /// Slacks and multipliers at the start point `y`: slacks at least `floor` from zero,
-    /// multipliers 1, or (with `reuse`) the previous solve's, where a stage kept its rows.
-    pub fn start_point(&mut self, y: &[f64], floor: f64, reuse: bool) {
+    /// Slacks and multipliers at the start point `y`, kept off zero by `floors`; multipliers
+    /// 1, or (with `reuse`) the previous solve's, where a stage kept its rows.
+    pub fn start_point(&mut self, y: &[f64], floor: Floors, reuse: bool) {
         self.hard.start_point(y, floor, reuse);
         self.soft.start_point(y, floor, reuse);
         self.general.start_point(y, floor, reuse);
