@@ -51,7 +51,8 @@ fn both_sequences_solve_and_agree_with_clarabel() {
 }
 
 /// The shifted warm start as an MPC runs it (`ocp_qp::replay`): the same solutions as cold
-/// solves, and on the tracking sequence (no limit active) one iteration per QP.
+/// solves, and on the tracking sequence (no limit active) one iteration per QP; the cold
+/// start takes four there.
 #[test]
 fn warm_started_ipm_agrees_with_cold_and_tracks_in_one_iteration() {
     use ocp_qp::replay;
@@ -85,6 +86,11 @@ fn warm_started_ipm_agrees_with_cold_and_tracks_in_one_iteration() {
         );
         if kind == Kind::Tracking {
             assert_eq!(its[its.len() / 2], 1, "tracking: median iterations {its:?}");
+            assert!(
+                cold_infos.iter().all(|i| i.iterations <= 4),
+                "tracking, cold: {:?}",
+                cold_infos.iter().map(|i| i.iterations).collect::<Vec<_>>()
+            );
         }
     }
 }

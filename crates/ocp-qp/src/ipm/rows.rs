@@ -358,12 +358,15 @@ impl Soft {
                 let ay = r.sign * y[r.col];
                 r.s = (ay - r.bound).max(0.0) + f.violation;
                 r.t = (r.bound - ay + r.s).max(f.slack);
-                r.lam = if keep { f.multiplier(r.lam, r.t) } else { 1.0 };
-                r.lam_s = if keep {
-                    f.multiplier(r.lam_s, r.s)
+                if keep {
+                    r.lam = f.multiplier(r.lam, r.t);
+                    r.lam_s = f.multiplier(r.lam_s, r.s);
                 } else {
-                    1.0
-                };
+                    // Cold: the soft stationarity `l1 + l2 s - lam - lam_s` starts at zero
+                    // (with lam_s = 1 it starts near l1, and the first steps only shrink it).
+                    r.lam = 1.0;
+                    r.lam_s = (r.l1 + r.l2 * r.s - r.lam).max(1.0);
+                }
             }
         }
     }
@@ -470,10 +473,14 @@ pub(super) struct Floors {
 }
 
 impl Floors {
-    /// A cold start: slacks at least 1, multipliers 1.
+    /// A cold start: slacks at least 1, soft violations 0.1 above the actual; multipliers 1
+    /// (a soft row's `lam_s` such that its stationarity residual is zero). With these the
+    /// paper's QP sequences take 4 (tracking) and 13 (saturating) iterations, with violations
+    /// at +1 and `lam_s = 1` 9 and 13 (and 30 on one QP of another seed); +0.3 fails to
+    /// converge on one saturating QP, so 0.1 keeps a margin.
     pub const COLD: Floors = Floors {
         slack: 1.0,
-        violation: 1.0,
+        violation: 0.1,
         multiplier: 1.0,
         product: 0.0,
     };
