@@ -106,13 +106,19 @@ fn active_set_follows_both_sequences_exactly_and_its_capped_mode_never_lies() {
             ..ActiveSetSettings::default()
         };
         let mut capped = ActiveSetSolver::new(&qps[0].dims, capped_settings).unwrap();
+        let shifting_settings = ActiveSetSettings {
+            shift_working_set: true,
+            ..ActiveSetSettings::default()
+        };
+        let mut shifting = ActiveSetSolver::new(&qps[0].dims, shifting_settings).unwrap();
+        let mut ssol = OcpQpSol::new(&qps[0].dims);
         let mut ipm = RiccatiIpm::new(&qps[0].dims, IpmSettings::accurate()).unwrap();
         let (mut sol, mut csol, mut rsol) = (
             OcpQpSol::new(&qps[0].dims),
             OcpQpSol::new(&qps[0].dims),
             OcpQpSol::new(&qps[0].dims),
         );
-        let (mut worst, mut capped_hits) = (0, 0);
+        let (mut worst, mut capped_hits, mut its) = (0, 0, Vec::new());
         for (k, qp) in qps.iter().enumerate() {
             aset.shift();
             let info = aset.solve(qp, &mut sol).unwrap();
@@ -122,6 +128,19 @@ fn active_set_follows_both_sequences_exactly_and_its_capped_mode_never_lies() {
                 "{kind:?} QP {k}: {info:?}"
             );
             worst = worst.max(info.iterations);
+            its.push(info.iterations);
+            shifting.shift();
+            let si = shifting.solve(qp, &mut ssol).unwrap();
+            assert_eq!(
+                si.status,
+                SolveStatus::Solved,
+                "{kind:?} QP {k}: shifted {si:?}"
+            );
+            let ds = (&ssol.u[0] - &sol.u[0]).amax();
+            assert!(
+                ds < 1e-9,
+                "{kind:?} QP {k}: shifted warm start differs by {ds:e}"
+            );
             capped.shift();
             let ci = capped.solve(qp, &mut csol).unwrap();
             if k % 10 == 0 {
@@ -154,6 +173,9 @@ fn active_set_follows_both_sequences_exactly_and_its_capped_mode_never_lies() {
             }
         }
         eprintln!("{kind:?}: worst-case iterations {worst}, capped at 3: {capped_hits} of 300 hit the cap");
+        // The working set kept in place (the default) is right at once for most QPs.
+        its.sort_unstable();
+        assert_eq!(its[its.len() / 2], 0, "{kind:?}: median iterations {its:?}");
         if kind == Kind::Saturating {
             assert!(capped_hits > 0, "the cap must be exercised");
         }

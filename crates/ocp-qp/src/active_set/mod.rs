@@ -13,9 +13,11 @@
 //!
 //! 1. computes the unconstrained minimiser `U* = -H^-1 g` by the recursion's vector pass
 //!    (`O(N nx (nx + nu))`, with the states);
-//! 2. starts from the working set of the previous solve (shifted one stage for a receding
-//!    horizon), re-solving its equality system and dropping entries whose multipliers have the
-//!    wrong sign — a dual-feasible start, whatever the previous set was;
+//! 2. starts from the working set of the previous solve — kept in place by default, and then
+//!    still factored (`O(len^2)` to restart), or shifted one stage
+//!    ([`ActiveSetSettings::shift_working_set`], refactored, `O(len^3)`) — re-solving its
+//!    equality system and dropping entries whose multipliers have the wrong sign: a
+//!    dual-feasible start, whatever the previous set was;
 //! 3. repeatedly adds the most violated row `p`: the multipliers of the working rows move along
 //!    `dmu = -K^-1 G_Wp` and `U` along `dU = -(w_p + sum_W dmu_t w_t)` (signed), with a ratio
 //!    test for the first event — `p` satisfied (added), a working multiplier reaching zero
@@ -71,6 +73,14 @@ pub struct ActiveSetSettings {
     /// true). Off, those are NaN and a solve saves two passes over the horizon: for a
     /// controller that only applies `u_0`.
     pub full_solution: bool,
+    /// Whether [`shift`](ActiveSetSolver::shift) moves the kept working set one stage on
+    /// (stage `k` takes stage `k + 1`'s rows, the last stage's repeated) or keeps it where it
+    /// is (default false). Kept in place, the working set is still factored when the next
+    /// solve starts, and a constraint pattern that stands still in the horizon — a torque held
+    /// at its limit over the first stages, step after step — is right at once: on the
+    /// saturating sequence of the paper's QP the median is 0 iterations in place and 9
+    /// shifted. Shifting suits patterns fixed in time (a limit approaching one stage a step).
+    pub shift_working_set: bool,
 }
 
 impl Default for ActiveSetSettings {
@@ -80,6 +90,7 @@ impl Default for ActiveSetSettings {
             max_iterations: 10_000,
             warm_start: true,
             full_solution: true,
+            shift_working_set: false,
         }
     }
 }
@@ -98,6 +109,17 @@ impl ActiveSetSettings {
         }
         Ok(())
     }
+}
+
+/// What a repair round of the warm start found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Repair {
+    /// Every entry valid: the start is dual feasible.
+    Valid,
+    /// Entries fixed; the factor is up to date.
+    Changed,
+    /// A factor update failed: the working set must be refactored.
+    Broken,
 }
 
 /// Membership of a row in the working set.
@@ -202,6 +224,9 @@ pub struct ActiveSetSolver {
     repeat: Vec<(usize, f64, Option<Mode>)>,
     /// Whether `u`, `x`, `v` come from a direct solve (no ratio-test step taken since).
     exact: bool,
+    /// Whether `ws` still holds the factored working set that `warm` lists (nothing condensed,
+    /// shifted or rebuilt since the last solve): the next warm start then keeps the factor.
+    ws_is_warm: bool,
     /// Rows prepared ahead (scratch of `condense`).
     likely: Vec<usize>,
 }
@@ -244,6 +269,7 @@ impl ActiveSetSolver {
             warm: Vec::with_capacity(2 * m),
             repeat: Vec::with_capacity(m),
             exact: false,
+            ws_is_warm: false,
             likely: Vec::with_capacity(2 * m),
             cond,
         })
@@ -275,6 +301,7 @@ impl ActiveSetSolver {
 
     fn condense(&mut self, qp: &OcpQp) {
         self.gvalid.fill(false);
+        self.ws_is_warm = false;
         if !self.cond.prepare(qp) {
             return;
         }
@@ -330,9 +357,14 @@ impl ActiveSetSolver {
     }
 
     /// The working set kept for the next warm start, one stage on (stage k takes the rows of
-    /// stage k + 1; rows of the first stage are dropped). Call it between the solves of a
-    /// receding horizon.
+    /// stage k + 1; rows of the first stage are dropped) when
+    /// [`ActiveSetSettings::shift_working_set`] is set; otherwise it stays as it is. Call it
+    /// between the solves of a receding horizon.
     pub fn shift(&mut self) {
+        if !self.settings.shift_working_set {
+            return;
+        }
+        self.ws_is_warm = false;
         let rows = &self.cond.rows;
         let n = self.dims.n;
         // The last stage of each kind keeps its rows too: the new last stage is likely to need
@@ -425,6 +457,7 @@ impl ActiveSetSolver {
         };
         if self.cond.prepared != Some(true) {
             self.warm.clear();
+            self.ws_is_warm = false;
             return Ok(info);
         }
         self.load_bounds(qp);
@@ -442,6 +475,10 @@ impl ActiveSetSolver {
         // Keep the working set for the next start (also a capped solve's: it is dual
         // feasible, and the next solve carries on from it).
         self.warm.clear();
+        self.ws_is_warm = matches!(
+            info.status,
+            SolveStatus::Solved | SolveStatus::MaxIterations
+        );
         if matches!(
             info.status,
             SolveStatus::Solved | SolveStatus::MaxIterations
@@ -576,15 +613,17 @@ impl ActiveSetSolver {
     }
 
     /// Fixes every invalid entry after a direct solve (multiplier of the wrong sign: out; a
-    /// soft row's multiplier on the wrong side of `l1`: other mode); `false` if all were valid.
-    /// All at once: a warm start after a shift often has several, and each round costs a
-    /// direct solve.
-    fn fix_invalid(&mut self) -> bool {
+    /// soft row's multiplier on the wrong side of `l1`: other mode). All at once: a warm
+    /// start after a shift often has several, and each round costs a direct solve.
+    fn fix_invalid(&mut self) -> Repair {
         let mu_max = self.ws.mu[..self.ws.len]
             .iter()
             .fold(0.0, |m: f64, v| m.max(v.abs()));
         let tol = 1e-9 * (1.0 + mu_max);
         let mut fixed = false;
+        // A factor update that fails (a downdate losing definiteness) leaves the factor
+        // unusable: the working set must then be refactored.
+        let mut intact = true;
         // From the back: a removal moves only the entries already visited.
         for t in (0..self.ws.len).rev() {
             let (r, mu, mode) = (self.ws.row[t], self.ws.mu[t], self.ws.mode[t]);
@@ -592,22 +631,27 @@ impl ActiveSetSolver {
             match mode {
                 Mode::Hard if mu < -tol => {
                     self.member[r] = Member::Out;
-                    self.ws.remove(t);
+                    intact &= self.ws.remove(t);
                     fixed = true;
                 }
                 Mode::Hard if b.soft() && mu > b.l1 + tol => {
                     if b.l2 > 0.0 {
-                        self.ws.set_mode(t, Mode::Elastic, b.rho(Mode::Elastic));
+                        intact &= self.ws.set_mode(t, Mode::Elastic, b.rho(Mode::Elastic));
                     } else {
                         let s = self.ws.side[t];
-                        self.ws.remove(t);
+                        intact &= self.ws.remove(t);
                         self.member[r] = Member::Capped;
                         self.capped.push((r, s));
                     }
                     fixed = true;
                 }
                 Mode::Elastic if mu < b.l1 - tol => {
-                    self.ws.set_mode(t, Mode::Hard, 0.0);
+                    // A row that cannot be held hard (dependent without its rho) leaves; the
+                    // iterations bring it back if it is violated.
+                    if !self.ws.set_mode(t, Mode::Hard, 0.0) {
+                        self.member[r] = Member::Out;
+                        intact &= self.ws.remove(t);
+                    }
                     fixed = true;
                 }
                 _ => {}
@@ -623,7 +667,11 @@ impl ActiveSetSolver {
                 fixed = true;
             }
         }
-        fixed
+        match (intact, fixed) {
+            (false, _) => Repair::Broken,
+            (true, true) => Repair::Changed,
+            (true, false) => Repair::Valid,
+        }
     }
 
     /// The violation tolerance of row `i` on `side`.
@@ -631,39 +679,54 @@ impl ActiveSetSolver {
         self.settings.tol_primal * (1.0 + self.rb(i).bound(side).abs())
     }
 
-    /// Starts from the kept working set, made dual feasible; else from `U*`.
+    /// Whether the factored working set left by the last solve is still a valid start under
+    /// the bounds of this one (finite bounds, the same `rho`, capped rows still capped-able).
+    fn factored_start_valid(&self) -> bool {
+        (0..self.ws.len).all(|t| {
+            let b = self.rb(self.ws.row[t]);
+            b.bound(self.ws.side[t]).is_finite() && b.rho(self.ws.mode[t]) == self.ws.rho(t)
+        }) && self.capped.iter().all(|&(r, s)| {
+            let b = self.rb(r);
+            b.bound(s).is_finite() && b.soft() && b.l2 == 0.0
+        })
+    }
+
+    /// Starts from the kept working set (warm starts on), else from `U*`; see
+    /// [`Self::start_from_warm`].
     fn warm_start(&mut self) {
-        self.ws.clear();
-        self.capped.clear();
-        self.member.fill(Member::Out);
-        if self.settings.warm_start {
-            for e in 0..self.warm.len() {
-                let (r, s, mode) = self.warm[e];
-                let b = self.rb(r);
-                if !b.bound(s).is_finite() || self.member[r] != Member::Out {
-                    continue;
-                }
-                match mode {
-                    None if b.soft() && b.l2 == 0.0 => {
-                        self.ensure_col(r);
-                        self.member[r] = Member::Capped;
-                        self.capped.push((r, s));
-                    }
-                    _ => {
-                        let mode = match mode {
-                            Some(Mode::Elastic) if b.soft() && b.l2 > 0.0 => Mode::Elastic,
-                            _ => Mode::Hard,
-                        };
-                        self.push(r, s, mode, 0.0);
-                    }
-                }
+        if !self.settings.warm_start {
+            self.warm.clear();
+            self.ws_is_warm = false;
+        }
+        self.start_from_warm();
+    }
+
+    /// Starts from the working set listed in `warm`, made dual feasible (else from `U*`).
+    /// When it is the working set of the last solve and still factored (the matrices are the
+    /// same and it was not shifted), the factor is kept: the start costs one solve with it,
+    /// not a refactorisation.
+    fn start_from_warm(&mut self) {
+        if self.ws_is_warm && self.factored_start_valid() {
+            self.member.fill(Member::Out);
+            for t in 0..self.ws.len {
+                self.member[self.ws.row[t]] = Member::Working;
             }
+            for &(r, _) in &self.capped {
+                self.member[r] = Member::Capped;
+            }
+        } else {
+            self.refactored_start();
         }
         let rounds = 2 * self.warm.len() + 2;
         for _ in 0..rounds {
             self.direct_solve();
-            if !self.fix_invalid() {
-                return;
+            match self.fix_invalid() {
+                Repair::Valid => return,
+                Repair::Changed => {}
+                Repair::Broken => {
+                    self.remember_working_set();
+                    self.refactored_start();
+                }
             }
         }
         // Could not make the start dual feasible: start cold.
@@ -673,9 +736,45 @@ impl ActiveSetSolver {
         self.direct_solve();
     }
 
+    /// Builds the working set anew from the kept list `warm` (the rows whose bounds are still
+    /// finite; modes the bounds no longer allow fall back to `Hard`).
+    fn refactored_start(&mut self) {
+        self.ws.clear();
+        self.capped.clear();
+        self.member.fill(Member::Out);
+        for e in 0..self.warm.len() {
+            let (r, s, mode) = self.warm[e];
+            let b = self.rb(r);
+            if !b.bound(s).is_finite() || self.member[r] != Member::Out {
+                continue;
+            }
+            match mode {
+                None if b.soft() && b.l2 == 0.0 => {
+                    self.ensure_col(r);
+                    self.member[r] = Member::Capped;
+                    self.capped.push((r, s));
+                }
+                _ => {
+                    let mode = match mode {
+                        Some(Mode::Elastic) if b.soft() && b.l2 > 0.0 => Mode::Elastic,
+                        _ => Mode::Hard,
+                    };
+                    self.push(r, s, mode, 0.0);
+                }
+            }
+        }
+    }
+
     /// Refactors the current working set from scratch (dependent rows dropped) and makes it
     /// dual feasible again.
     fn rebuild(&mut self) {
+        self.remember_working_set();
+        self.start_from_warm();
+    }
+
+    /// Lists the current working set (and capped rows) in `warm`, to be refactored.
+    fn remember_working_set(&mut self) {
+        self.ws_is_warm = false;
         self.warm.clear();
         for t in 0..self.ws.len {
             self.warm
@@ -684,10 +783,6 @@ impl ActiveSetSolver {
         for &(r, s) in &self.capped {
             self.warm.push((r, s, None));
         }
-        let warm = self.settings.warm_start;
-        self.settings.warm_start = true;
-        self.warm_start();
-        self.settings.warm_start = warm;
     }
 
     /// The dual active-set iterations; returns the final status.
@@ -724,9 +819,16 @@ impl ActiveSetSolver {
                 // Clear the drift of the steps and look once more.
                 self.direct_solve();
                 polished = true;
-                if self.fix_invalid() {
-                    polished = false;
-                    self.direct_solve();
+                match self.fix_invalid() {
+                    Repair::Valid => {}
+                    Repair::Changed => {
+                        polished = false;
+                        self.direct_solve();
+                    }
+                    Repair::Broken => {
+                        polished = false;
+                        self.rebuild();
+                    }
                 }
                 continue;
             };

@@ -61,6 +61,11 @@ impl WorkingSet {
         }
     }
 
+    /// The diagonal term `rho` of entry `t`.
+    pub fn rho(&self, t: usize) -> f64 {
+        self.rho[t]
+    }
+
     /// Empties the set.
     pub fn clear(&mut self) {
         self.len = 0;
@@ -140,8 +145,25 @@ impl WorkingSet {
 
     /// Changes the mode (and so `rho`) of entry `p`: `K + (rho' - rho) e_p e_p'`, a rank-one
     /// update (or downdate) of the factor from row `p` on, `O(len^2)`. A downdate that would
-    /// lose positive definiteness (the row is dependent without its `rho`) fails.
+    /// lose positive definiteness (the row is dependent without its `rho`) fails and leaves
+    /// the set as it was (its factor rows from `p` on refactored, `O((len - p) len^2)`).
     pub fn set_mode(&mut self, p: usize, mode: Mode, rho: f64) -> bool {
+        let (old_mode, old_rho) = (self.mode[p], self.rho[p]);
+        if self.update_mode(p, mode, rho) {
+            return true;
+        }
+        let c = self.cap;
+        self.k[p * c + p] += old_rho - self.rho[p];
+        self.rho[p] = old_rho;
+        self.mode[p] = old_mode;
+        let restored = self.factor_from(p, 0.0);
+        debug_assert!(restored);
+        false
+    }
+
+    /// `set_mode`'s rank-one update; on failure the factor rows from `p` on are left partly
+    /// updated.
+    fn update_mode(&mut self, p: usize, mode: Mode, rho: f64) -> bool {
         let c = self.cap;
         let delta = rho - self.rho[p];
         self.k[p * c + p] += delta;
@@ -256,6 +278,11 @@ mod tests {
         };
         check(&ws);
         assert!(ws.set_mode(2, Mode::Elastic, 2.0));
+        check(&ws);
+        // Row 2 cannot be held hard next to rows 0 and 1: the downdate fails and leaves the
+        // set (mode, rho and a consistent factor) as it was.
+        assert!(!ws.set_mode(2, Mode::Hard, 0.0));
+        assert_eq!((ws.mode[2], ws.rho[2]), (Mode::Elastic, 2.0));
         check(&ws);
         assert!(ws.remove(1));
         assert_eq!(&ws.row[..3], &[0, 2, 3]);
