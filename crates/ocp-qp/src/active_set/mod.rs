@@ -566,12 +566,17 @@ impl ActiveSetSolver {
     fn direct_solve(&mut self) {
         let len = self.ws.len;
         if len > 0 {
-            self.u.copy_from_slice(&self.ustar);
-            for &(r, s) in &self.capped {
-                axpy(&mut self.u, -s * self.l1[r], self.cond.w_row(r));
+            if self.capped.is_empty() {
+                // The row values at U* are known.
+                self.v.copy_from_slice(&self.vstar);
+            } else {
+                self.u.copy_from_slice(&self.ustar);
+                for &(r, s) in &self.capped {
+                    axpy(&mut self.u, -s * self.l1[r], self.cond.w_row(r));
+                }
+                self.cond
+                    .eval(Some(&self.vecs), &self.u, &mut self.x, &mut self.v);
             }
-            self.cond
-                .eval(Some(&self.vecs), &self.u, &mut self.x, &mut self.v);
             for t in 0..len {
                 let (r, s) = (self.ws.row[t], self.ws.side[t]);
                 let b = self.rb(r);
