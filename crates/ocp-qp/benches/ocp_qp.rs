@@ -68,7 +68,7 @@ fn report(name: &str, qps: &[OcpQp]) {
     let start = Instant::now();
     aset.prepare(&qps[0]).unwrap();
     let t_prep = start.elapsed().as_secs_f64() * 1e6;
-    let a = line("active-set (shifted)", run(&mut aset, qps, true));
+    let a = line("active-set (warm)", run(&mut aset, qps, true));
     let mut ipm = RiccatiIpm::new(dims, IpmSettings::realtime()).unwrap();
     let r = line("riccati-ipm (cold)", run(&mut ipm, qps, false));
     let mut warm = RiccatiIpm::new(
@@ -130,7 +130,8 @@ fn sequences(c: &mut Criterion) {
     group.finish();
 }
 
-/// `iters` shifted solves of the sequence, each on the QP copied in place first (untimed).
+/// `iters` warm-started solves of the sequence (`shift` between them, as an MPC calls it),
+/// each on the QP copied in place first (untimed).
 fn hot_loop(solver: &mut dyn OcpSolver, qps: &[OcpQp], iters: u64) -> Duration {
     let mut hot = qps[0].clone();
     let mut sol = OcpQpSol::new(&qps[0].dims);

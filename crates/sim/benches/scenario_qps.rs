@@ -3,7 +3,7 @@
 //! side by side, and the MPC's own prepare and feedback times in the closed loop.
 //!
 //! Printed per scenario: median / p99 / max solve time (each solver's own timer) and iterations
-//! for the active set (working set shifted between solves, as in the MPC), the Riccati interior
+//! for the active set (warm-started from the last working set, as in the MPC), the Riccati interior
 //! point (shifted warm start) and Clarabel; then the MPC's feedback step (measurement in,
 //! torque out, QP included) and prepare step (linearisation every 5th step, transcription,
 //! condensing) as measured in the simulation loop.
