@@ -70,6 +70,17 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
+/// `out = P M` for a square `P` (`nx x nx`) and `M` with `nx` rows and `out.len() / nx`
+/// columns, all column-major.
+#[inline(always)]
+fn mul_into(p: &[f64], m: &[f64], nx: usize, out: &mut [f64]) {
+    for (oj, mj) in out.chunks_exact_mut(nx).zip(m.chunks_exact(nx)) {
+        for (i, o) in oj.iter_mut().enumerate() {
+            *o = (0..nx).map(|l| p[i + l * nx] * mj[l]).sum();
+        }
+    }
+}
+
 /// `out = H y + g` of one stage block `[u; x]` (`H = [R S; S' Q]`, `g = [r; q]`; the terminal
 /// stage has only its `x` part, its `u` part is padding).
 #[inline(always)]
@@ -303,11 +314,7 @@ impl Riccati {
             rows.add_general_hessian(k, blk, ny);
             // + [B A]' P+ [B A].
             let pb = &mut self.pb[..nx * nu];
-            for j in 0..nu {
-                for i in 0..nx {
-                    pb[i + j * nx] = (0..nx).map(|l| pnext[i + l * nx] * b[l + j * nx]).sum();
-                }
-            }
+            mul_into(pnext, b, nx, pb);
             for j in 0..nu {
                 let pbj = &pb[j * nx..(j + 1) * nx];
                 for i in j..nu {
@@ -318,11 +325,7 @@ impl Riccati {
                 }
             }
             let pa = &mut self.pa[..nx * nx];
-            for j in 0..nx {
-                for i in 0..nx {
-                    pa[i + j * nx] = (0..nx).map(|l| pnext[i + l * nx] * a[l + j * nx]).sum();
-                }
-            }
+            mul_into(pnext, a, nx, pa);
             for j in 0..nx {
                 let paj = &pa[j * nx..(j + 1) * nx];
                 for i in j..nx {
