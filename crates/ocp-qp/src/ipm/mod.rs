@@ -29,7 +29,7 @@ use crate::settings::IpmSettings;
 use crate::solution::{OcpQpSol, SolveInfo, SolveStatus};
 use alloc::vec;
 use alloc::vec::Vec;
-use riccati::{dynamics_residual, hessian_times, Riccati, Sz};
+use riccati::{add_dynamics, dynamics_residual, hessian_times, Riccati, Sz};
 use rows::{Floors, Rows};
 
 /// The Riccati interior-point solver for one set of dimensions.
@@ -191,11 +191,7 @@ impl RiccatiIpm {
                 let st = &qp.stages[k];
                 let xn = &mut next[nu..];
                 xn.copy_from_slice(st.c.as_slice());
-                for (j, &xj) in cur[nu..].iter().enumerate() {
-                    for (i, v) in xn.iter_mut().enumerate() {
-                        *v += st.a[(i, j)] * xj;
-                    }
-                }
+                add_dynamics(st.a.as_slice(), st.b.as_slice(), &cur[nu..], &cur[..nu], xn);
                 pi.fill(0.0);
             }
         }

@@ -70,6 +70,22 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
+/// `out += A x + B u` (`A`, `B` column-major with `out.len()` rows).
+#[inline(always)]
+pub(super) fn add_dynamics(a: &[f64], b: &[f64], x: &[f64], u: &[f64], out: &mut [f64]) {
+    let nx = out.len();
+    for (j, &xj) in x.iter().enumerate() {
+        for i in 0..nx {
+            out[i] += a[i + j * nx] * xj;
+        }
+    }
+    for (j, &uj) in u.iter().enumerate() {
+        for i in 0..nx {
+            out[i] += b[i + j * nx] * uj;
+        }
+    }
+}
+
 /// `out = P M` for a square `P` (`nx x nx`) and `M` with `nx` rows and `out.len() / nx`
 /// columns, all column-major.
 #[inline(always)]
@@ -143,16 +159,7 @@ pub(super) fn dynamics_residual<const NX: usize, const NU: usize>(
     let (u, x, xn) = (&y_k[..nu], &y_k[nu..ny], &y_k[ny + nu..ny + nu + nx]);
     let e = &mut e[..nx];
     e.copy_from_slice(&st.c.as_slice()[..nx]);
-    for j in 0..nx {
-        for i in 0..nx {
-            e[i] += a[i + j * nx] * x[j];
-        }
-    }
-    for j in 0..nu {
-        for i in 0..nx {
-            e[i] += b[i + j * nx] * u[j];
-        }
-    }
+    add_dynamics(a, b, x, u, e);
     let mut re: f64 = 0.0;
     for i in 0..nx {
         e[i] -= xn[i];
@@ -480,16 +487,7 @@ impl Riccati {
             }
             let dxn = &mut next[nu..nu + nx];
             dxn.copy_from_slice(&e[k * nx..(k + 1) * nx]);
-            for j in 0..nx {
-                for i in 0..nx {
-                    dxn[i] += a[i + j * nx] * dx[j];
-                }
-            }
-            for j in 0..nu {
-                for i in 0..nx {
-                    dxn[i] += b[i + j * nx] * du[j];
-                }
-            }
+            add_dynamics(a, b, dx, du, dxn);
             let pnext = &self.pmat[(k + 1) * nx * nx..(k + 2) * nx * nx];
             let pvnext = &self.pvec[(k + 1) * nx..(k + 2) * nx];
             let pn = &mut pi_new[k * nx..(k + 1) * nx];
