@@ -22,6 +22,7 @@ mod ipm;
 pub mod json;
 mod problem;
 mod settings;
+mod sized;
 mod solution;
 mod solver;
 

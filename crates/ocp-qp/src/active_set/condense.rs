@@ -15,6 +15,7 @@
 
 use super::riccati::{Riccati, StageMatrices};
 use crate::problem::{OcpDims, OcpQp};
+use crate::sized::Sz;
 use alloc::vec;
 use alloc::vec::Vec;
 
@@ -301,8 +302,7 @@ impl Condensed {
         vals: &mut [f64],
     ) {
         let n = self.n;
-        let nx = if NX > 0 { NX } else { self.nx };
-        let nu = if NU > 0 { NU } else { self.nu };
+        let (nx, nu) = Sz::<NX, NU>::new(self.nx, self.nu).dims();
         match qp {
             Some(qp) => x[..nx].copy_from_slice(&qp.x0),
             None => x[..nx].fill(0.0),
@@ -340,8 +340,7 @@ impl Condensed {
         vals: &mut [f64],
     ) {
         let n = self.n;
-        let nx = if NX > 0 { NX } else { self.nx };
-        let nu = if NU > 0 { NU } else { self.nu };
+        let (nx, nu) = Sz::<NX, NU>::new(self.nx, self.nu).dims();
         for k in 0..=n {
             let mut i = self.row_off[k];
             let xk = &x[k * nx..(k + 1) * nx];
@@ -499,8 +498,7 @@ impl Vectors {
     /// `gather` with copy lengths known at compile time when `NX, NU > 0` (moves instead of
     /// `memmove` calls for the wrist MPC's 4- and 2-vectors).
     fn gather_sized<const NX: usize, const NU: usize>(&mut self, qp: &OcpQp) {
-        let nx = if NX > 0 { NX } else { self.x0.len() };
-        let nu = if NU > 0 { NU } else { self.r.len() / qp.dims.n };
+        let (nx, nu) = Sz::<NX, NU>::new(self.x0.len(), self.r.len() / qp.dims.n).dims();
         self.x0[..nx].copy_from_slice(&qp.x0.as_slice()[..nx]);
         for (k, st) in qp.stages.iter().enumerate() {
             self.q[k * nx..(k + 1) * nx].copy_from_slice(&st.q.as_slice()[..nx]);

@@ -50,6 +50,7 @@ mod working_set;
 
 use crate::error::OcpError;
 use crate::problem::{OcpDims, OcpQp};
+use crate::sized::Sz;
 use crate::solution::{OcpQpSol, SolveInfo, SolveStatus};
 use alloc::vec;
 use alloc::vec::Vec;
@@ -506,8 +507,7 @@ impl ActiveSetSolver {
     /// `load_bounds` with copy lengths known at compile time when `NX, NU > 0` (see
     /// `Vectors::gather`).
     fn load_bounds_sized<const NX: usize, const NU: usize>(&mut self, qp: &OcpQp) {
-        let nx = if NX > 0 { NX } else { self.dims.nx };
-        let nu = if NU > 0 { NU } else { self.dims.nu };
+        let (nx, nu) = Sz::<NX, NU>::new(self.dims.nx, self.dims.nu).dims();
         // Rows are stored stage by stage: inputs, states (k >= 1), general rows. Only state
         // rows can be soft.
         let mut i = 0;
@@ -1059,8 +1059,7 @@ impl ActiveSetSolver {
 
 /// Copies the flat trajectory into `sol` (compile-time lengths when `NX, NU > 0`).
 fn copy_out<const NX: usize, const NU: usize>(x: &[f64], u: &[f64], sol: &mut OcpQpSol) {
-    let nx = if NX > 0 { NX } else { sol.x[0].len() };
-    let nu = if NU > 0 { NU } else { sol.u[0].len() };
+    let (nx, nu) = Sz::<NX, NU>::new(sol.x[0].len(), sol.u[0].len()).dims();
     for (k, xk) in sol.x.iter_mut().enumerate() {
         xk.as_mut_slice()[..nx].copy_from_slice(&x[k * nx..(k + 1) * nx]);
     }

@@ -14,6 +14,7 @@
 //! (`p = q + A'h + K'(r_bar + R_bar k) + S_bar'k` and `R_bar k = -r_bar`.)
 
 use super::condense::{dot, Vectors};
+use crate::sized::Sz;
 use alloc::vec;
 use alloc::vec::Vec;
 
@@ -161,8 +162,7 @@ impl Riccati {
         x: &mut [f64],
     ) {
         let n = self.n;
-        let nx = if NX > 0 { NX } else { self.nx };
-        let nu = if NU > 0 { NU } else { self.nu };
+        let (nx, nu) = Sz::<NX, NU>::new(self.nx, self.nu).dims();
         // The costate p lives in x[N] (the last state is written only by the forward sweep)
         // and h in x[0] (written last, from x0).
         let (head, tail) = x.split_at_mut(n * nx);

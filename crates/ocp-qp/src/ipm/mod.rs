@@ -26,10 +26,11 @@ mod rows;
 use crate::error::OcpError;
 use crate::problem::{OcpDims, OcpQp};
 use crate::settings::IpmSettings;
+use crate::sized::Sz;
 use crate::solution::{OcpQpSol, SolveInfo, SolveStatus};
 use alloc::vec;
 use alloc::vec::Vec;
-use riccati::{add_dynamics, dynamics_residual, hessian_times, Riccati, Sz};
+use riccati::{add_dynamics, dynamics_residual, hessian_times, Riccati};
 use rows::{Floors, Rows};
 
 /// The Riccati interior-point solver for one set of dimensions.
@@ -107,15 +108,13 @@ impl RiccatiIpm {
         Ok(())
     }
 
-    /// Shifts the kept multipliers and slacks one stage forward (stage k takes stage k+1's,
-    /// the last input stage keeps its own) for a receding-horizon warm start; pair it with
-    /// [`OcpQpSol::shift`]. Rows must have the same structure at every input stage (as in an
-    /// MPC); where a stage's row count differs, that stage is left as it is.
+    /// Shifts the kept row multipliers one stage forward (stage k takes stage k+1's, the
+    /// last input stage keeps its own) for a receding-horizon warm start; pair it with
+    /// [`OcpQpSol::shift`] (the primal start and the dynamics multipliers come from the
+    /// solution). Rows must have the same structure at every input stage (as in an MPC);
+    /// where a stage's row count differs, that stage is left as it is.
     pub fn shift(&mut self) {
         self.rows.shift();
-        let nx = self.dims.nx;
-        let len = self.pi.len();
-        self.pi.copy_within(nx..len, 0);
     }
 
     /// Solves `qp`, writing the solution into `sol` (whose primal part is the start point when

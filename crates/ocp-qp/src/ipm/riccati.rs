@@ -24,46 +24,9 @@
 
 use super::rows::Rows;
 use crate::problem::{OcpQp, Stage};
+use crate::sized::Sz;
 use alloc::vec;
 use alloc::vec::Vec;
-
-/// Stage sizes: compile-time constants when `NX, NU > 0`, otherwise read at run time.
-#[derive(Debug, Clone, Copy)]
-pub(super) struct Sz<const NX: usize, const NU: usize> {
-    nx: usize,
-    nu: usize,
-}
-
-impl<const NX: usize, const NU: usize> Sz<NX, NU> {
-    /// Sizes `nx`, `nu` (which must equal `NX`, `NU` where those are non-zero).
-    pub fn new(nx: usize, nu: usize) -> Self {
-        debug_assert!((NX == 0 || NX == nx) && (NU == 0 || NU == nu));
-        Self { nx, nu }
-    }
-    /// States per stage.
-    #[inline(always)]
-    pub fn nx(self) -> usize {
-        if NX > 0 {
-            NX
-        } else {
-            self.nx
-        }
-    }
-    /// Inputs per (non-terminal) stage.
-    #[inline(always)]
-    pub fn nu(self) -> usize {
-        if NU > 0 {
-            NU
-        } else {
-            self.nu
-        }
-    }
-    /// Length `nu + nx` of a stage's block of `y`.
-    #[inline(always)]
-    pub fn ny(self) -> usize {
-        self.nx() + self.nu()
-    }
-}
 
 #[inline(always)]
 fn dot(a: &[f64], b: &[f64]) -> f64 {
