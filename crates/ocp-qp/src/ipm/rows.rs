@@ -563,7 +563,8 @@ impl Rows {
         hard.stages.begin_build();
         soft.stages.begin_build();
         general.stages.begin_build();
-        // Truncate without dropping the iterate: `push` overwrites the descriptions only.
+        // Rows are described in place (`set` keeps a row's iterate for the warm start) and
+        // the arrays cut to the new counts at the end.
         let (mut nh, mut ns, mut ng) = (0, 0, 0);
         let mut goff = 0;
         for (k, st) in qp.stages.iter().enumerate() {
