@@ -138,7 +138,7 @@ impl RiccatiIpm {
             (nx, nu) => self.solve_sized(Sz::<0, 0>::new(nx, nu), qp, sol),
         };
         self.write_solution(sol);
-        info.objective = qp.objective(&sol.x, &sol.u);
+        info.objective = self.objective(qp);
         #[cfg(feature = "std")]
         {
             info.solve_time_us = start.elapsed().as_secs_f64() * 1e6;
@@ -402,6 +402,24 @@ impl RiccatiIpm {
             self.rows.update(alpha);
         }
         info
+    }
+
+    /// The objective at the iterate, from `H y + g` of the last residuals (always evaluated at
+    /// the iterate returned): `1/2 y'H y + g'y = 1/2 y'(H y + g) + 1/2 g'y` per stage, plus the
+    /// soft rows' penalties.
+    fn objective(&self, qp: &OcpQp) -> f64 {
+        let (n, nx, nu) = (self.dims.n, self.dims.nx, self.dims.nu);
+        let ny = nx + nu;
+        let mut j = 0.0;
+        for (k, st) in qp.stages.iter().enumerate() {
+            let blk = k * ny;
+            let half = |i: usize, g: f64| 0.5 * self.y[blk + i] * (self.hyg[blk + i] + g);
+            if k < n {
+                j += (0..nu).map(|i| half(i, st.r[i])).sum::<f64>();
+            }
+            j += (0..nx).map(|i| half(nu + i, st.q[i])).sum::<f64>();
+        }
+        j + self.rows.soft_penalty(&self.y)
     }
 
     fn write_solution(&self, sol: &mut OcpQpSol) {

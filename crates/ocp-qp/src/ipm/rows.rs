@@ -716,6 +716,18 @@ impl Rows {
         self.general.update(alpha);
     }
 
+    /// The soft rows' penalties `l1 v + 1/2 l2 v^2` at `y` (`v` the violation).
+    pub fn soft_penalty(&self, y: &[f64]) -> f64 {
+        self.soft
+            .rows
+            .iter()
+            .map(|r| {
+                let v = (r.sign * y[r.col] - r.bound).max(0.0);
+                r.l1 * v + 0.5 * r.l2 * v * v
+            })
+            .sum()
+    }
+
     /// The largest multiplier of a hard row.
     pub fn max_hard_multiplier(&self) -> f64 {
         self.hard
