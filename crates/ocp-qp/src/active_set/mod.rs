@@ -112,6 +112,11 @@ impl ActiveSetSettings {
     }
 }
 
+/// The largest violation of a hard row, relative to `1 + |bound|`, a `Solved` answer may have
+/// (the iterations enforce `tol_primal` on the rows they test; the working rows are exact up to
+/// the conditioning of their system). Beyond it the status is `NumericalError`.
+const SOLVED_VIOLATION: f64 = 1e-6;
+
 /// What a repair round of the warm start found.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Repair {
@@ -225,6 +230,8 @@ pub struct ActiveSetSolver {
     repeat: Vec<(usize, f64, Option<Mode>)>,
     /// Whether `u`, `x`, `v` come from a direct solve (no ratio-test step taken since).
     exact: bool,
+    /// The largest violation of a hard row at the returned point, relative to `1 + |bound|`.
+    worst_violation: f64,
     /// Whether `ws` still holds the factored working set that `warm` lists (nothing condensed,
     /// shifted or rebuilt since the last solve): the next warm start then keeps the factor.
     ws_is_warm: bool,
@@ -270,6 +277,7 @@ impl ActiveSetSolver {
             warm: Vec::with_capacity(2 * m),
             repeat: Vec::with_capacity(m),
             exact: false,
+            worst_violation: 0.0,
             ws_is_warm: false,
             likely: Vec::with_capacity(2 * m),
             cond,
@@ -463,16 +471,15 @@ impl ActiveSetSolver {
         }
         self.load_bounds(qp);
         self.unconstrained();
-        let status = self.iterate(&mut info.iterations);
-        self.write_solution(qp, sol, &mut info);
-        // Any NaN or infinity in u or x makes the probe NaN, without a branch per entry.
-        let probe: f64 = self.u.iter().map(|e| e * 0.0).sum::<f64>()
-            + self.x.iter().map(|e| e * 0.0).sum::<f64>();
-        info.status = if probe == 0.0 {
-            status
-        } else {
-            SolveStatus::NumericalError
-        };
+        let warm = self.settings.warm_start && !self.warm.is_empty();
+        info.status = self.run(qp, sol, &mut info);
+        if warm && info.status == SolveStatus::NumericalError {
+            // A warm start that went wrong (see `run`) is retried once from U*; the
+            // iterations of both count.
+            self.warm.clear();
+            self.ws_is_warm = false;
+            info.status = self.run(qp, sol, &mut info);
+        }
         // Keep the working set for the next start (also a capped solve's: it is dual
         // feasible, and the next solve carries on from it).
         self.warm.clear();
@@ -493,6 +500,26 @@ impl ActiveSetSolver {
             }
         }
         Ok(info)
+    }
+
+    /// The iterations from the kept working set, the solution written, and the status checked:
+    /// `Solved` is verified on every hard row, the working rows included — a (near)
+    /// infeasible QP can drive the working multipliers towards infinity instead of meeting the
+    /// dependent-row test, and its working rows are then off by the round-off of those
+    /// multipliers — and any non-finite entry of `u` or `x` is a `NumericalError`.
+    fn run(&mut self, qp: &OcpQp, sol: &mut OcpQpSol, info: &mut SolveInfo) -> SolveStatus {
+        let status = self.iterate(&mut info.iterations);
+        self.write_solution(qp, sol, info);
+        // Any NaN or infinity in u or x makes the probe NaN, without a branch per entry.
+        let probe: f64 = self.u.iter().map(|e| e * 0.0).sum::<f64>()
+            + self.x.iter().map(|e| e * 0.0).sum::<f64>();
+        let unverified = status == SolveStatus::Solved
+            && (self.worst_violation.is_nan() || self.worst_violation > SOLVED_VIOLATION);
+        if probe != 0.0 || unverified {
+            SolveStatus::NumericalError
+        } else {
+            status
+        }
     }
 
     /// Reads every row's bounds and soft penalty from `qp`.
@@ -1014,13 +1041,18 @@ impl ActiveSetSolver {
             self.cond
                 .eval(Some(&self.vecs), &self.u, &mut self.x, &mut self.v);
         }
-        let mut res_ineq: f64 = 0.0;
+        let (mut res_ineq, mut scaled): (f64, f64) = (0.0, 0.0);
         for (((v, lo), hi), l1) in self.v.iter().zip(&self.lo).zip(&self.hi).zip(&self.l1) {
             if l1.is_infinite() {
-                res_ineq = res_ineq.max(lo - v).max(v - hi);
+                let (below, above) = (lo - v, v - hi);
+                res_ineq = res_ineq.max(below).max(above);
+                scaled = scaled
+                    .max(below / (1.0 + lo.abs()))
+                    .max(above / (1.0 + hi.abs()));
             }
         }
         info.res_inequality = res_ineq;
+        self.worst_violation = scaled;
         match (nx, nu) {
             (4, 2) => copy_out::<4, 2>(&self.x, &self.u, sol),
             _ => copy_out::<0, 0>(&self.x, &self.u, sol),
