@@ -230,8 +230,8 @@ pub struct ActiveSetSolver {
     repeat: Vec<(usize, f64, Option<Mode>)>,
     /// Whether `u`, `x`, `v` come from a direct solve (no ratio-test step taken since).
     exact: bool,
-    /// The largest violation of a hard row at the returned point, relative to `1 + |bound|`.
-    worst_violation: f64,
+    /// Whether every hard row holds to `SOLVED_VIOLATION` at the returned point.
+    hard_rows_hold: bool,
     /// Whether `ws` still holds the factored working set that `warm` lists (nothing condensed,
     /// shifted or rebuilt since the last solve): the next warm start then keeps the factor.
     ws_is_warm: bool,
@@ -277,7 +277,7 @@ impl ActiveSetSolver {
             warm: Vec::with_capacity(2 * m),
             repeat: Vec::with_capacity(m),
             exact: false,
-            worst_violation: 0.0,
+            hard_rows_hold: false,
             ws_is_warm: false,
             likely: Vec::with_capacity(2 * m),
             cond,
@@ -513,8 +513,7 @@ impl ActiveSetSolver {
         // Any NaN or infinity in u or x makes the probe NaN, without a branch per entry.
         let probe: f64 = self.u.iter().map(|e| e * 0.0).sum::<f64>()
             + self.x.iter().map(|e| e * 0.0).sum::<f64>();
-        let unverified = status == SolveStatus::Solved
-            && (self.worst_violation.is_nan() || self.worst_violation > SOLVED_VIOLATION);
+        let unverified = status == SolveStatus::Solved && !self.hard_rows_hold;
         if probe != 0.0 || unverified {
             SolveStatus::NumericalError
         } else {
@@ -1041,18 +1040,18 @@ impl ActiveSetSolver {
             self.cond
                 .eval(Some(&self.vecs), &self.u, &mut self.x, &mut self.v);
         }
-        let (mut res_ineq, mut scaled): (f64, f64) = (0.0, 0.0);
+        let (mut res_ineq, mut within) = (0.0f64, true);
         for (((v, lo), hi), l1) in self.v.iter().zip(&self.lo).zip(&self.hi).zip(&self.l1) {
             if l1.is_infinite() {
                 let (below, above) = (lo - v, v - hi);
                 res_ineq = res_ineq.max(below).max(above);
-                scaled = scaled
-                    .max(below / (1.0 + lo.abs()))
-                    .max(above / (1.0 + hi.abs()));
+                // (False for a NaN.)
+                within &= below <= SOLVED_VIOLATION * (1.0 + lo.abs())
+                    && above <= SOLVED_VIOLATION * (1.0 + hi.abs());
             }
         }
         info.res_inequality = res_ineq;
-        self.worst_violation = scaled;
+        self.hard_rows_hold = within;
         match (nx, nu) {
             (4, 2) => copy_out::<4, 2>(&self.x, &self.u, sol),
             _ => copy_out::<0, 0>(&self.x, &self.u, sol),
