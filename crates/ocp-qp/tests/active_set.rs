@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{max_diff, random_qp, specs, Spec};
+use common::{max_diff, random_qp, specs, warm_resolves_match_cold, Spec};
 use ocp_qp::clarabel_backend::ClarabelBackend;
 use ocp_qp::{
     ActiveSetSettings, ActiveSetSolver, IpmSettings, OcpQp, OcpQpSol, RiccatiIpm, SolveInfo,
@@ -112,49 +112,6 @@ fn compare(spec: Spec, seed: u64) -> Result<(), TestCaseError> {
     Ok(())
 }
 
-/// A receding-horizon-like sequence on one QP: the vectors (`q`, `r`, `x0`) move, the matrices
-/// stay, so every re-solve restarts from the kept, still factored working set. Each must equal
-/// a cold solve of the same QP by a fresh solver.
-fn warm_resolves_match_cold(spec: Spec, seed: u64) -> Result<(), TestCaseError> {
-    use rand::{Rng, SeedableRng};
-    let mut qp = random_qp(spec, seed);
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x5eed);
-    let mut warm = ActiveSetSolver::new(&qp.dims, ActiveSetSettings::default()).unwrap();
-    let mut wsol = OcpQpSol::new(&qp.dims);
-    if warm.solve(&qp, &mut wsol).unwrap().status != SolveStatus::Solved {
-        return Ok(());
-    }
-    for step in 0..4 {
-        for st in qp.stages.iter_mut() {
-            st.q.iter_mut().for_each(|v| *v += rng.gen_range(-0.3..0.3));
-            st.r.iter_mut().for_each(|v| *v += rng.gen_range(-0.3..0.3));
-        }
-        qp.x0
-            .iter_mut()
-            .for_each(|v| *v += rng.gen_range(-0.05..0.05));
-        let wi = warm.solve(&qp, &mut wsol).unwrap();
-        let mut cold = ActiveSetSolver::new(&qp.dims, ActiveSetSettings::default()).unwrap();
-        let mut csol = OcpQpSol::new(&qp.dims);
-        let ci = cold.solve(&qp, &mut csol).unwrap();
-        // Solved exactly when the cold solve is (a perturbed QP may be infeasible: never a
-        // wrong `Solved`; on the hardest infeasible QPs the two may end with different
-        // failure statuses).
-        prop_assert_eq!(
-            wi.status == SolveStatus::Solved,
-            ci.status == SolveStatus::Solved,
-            "step {}: warm {:?}, cold {:?}",
-            step,
-            wi.status,
-            ci.status
-        );
-        if ci.status == SolveStatus::Solved {
-            let d = max_diff(&wsol.u, &csol.u).max(max_diff(&wsol.x, &csol.x));
-            prop_assert!(d < 1e-8, "step {}: warm and cold differ by {:e}", step, d);
-        }
-    }
-    Ok(())
-}
-
 proptest! {
     #![proptest_config(ProptestConfig { cases: 256, rng_seed: proptest::test_runner::RngSeed::Fixed(42), failure_persistence: None, ..ProptestConfig::default() })]
 
@@ -165,6 +122,7 @@ proptest! {
 
     #[test]
     fn warm_restarts_after_vector_changes_match_cold_solves((spec, seed) in specs()) {
-        warm_resolves_match_cold(spec, seed)?;
+        let make = |d: &_| ActiveSetSolver::new(d, ActiveSetSettings::default()).unwrap();
+        warm_resolves_match_cold(spec, seed, make, 1e-8, 0.0)?;
     }
 }

@@ -2,7 +2,7 @@
 
 mod common;
 
-use common::{max_diff, random_qp, specs, Spec};
+use common::{max_diff, random_qp, specs, warm_resolves_match_cold, Spec};
 use nalgebra::{DMatrix, DVector};
 use ocp_qp::clarabel_backend::ClarabelBackend;
 use ocp_qp::{
@@ -71,6 +71,21 @@ proptest! {
     #[test]
     fn random_qps_match_clarabel((spec, seed) in specs()) {
         compare(spec, seed)?;
+    }
+
+    /// The warm start (the previous solve's primal and multipliers, as is) after vector
+    /// changes: the same answers as cold solves, to the interior point's accuracy.
+    #[test]
+    fn warm_starts_after_vector_changes_match_cold_solves((spec, seed) in specs()) {
+        let settings = IpmSettings {
+            tol_stationarity: 1e-10,
+            tol_feasibility: 1e-10,
+            tol_complementarity: 1e-11,
+            warm_start: true,
+            ..IpmSettings::accurate()
+        };
+        let make = |d: &_| RiccatiIpm::new(d, settings).unwrap();
+        warm_resolves_match_cold(spec, seed, make, 1e-6, 1e-9)?;
     }
 }
 

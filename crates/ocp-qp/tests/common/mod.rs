@@ -2,7 +2,7 @@
 #![allow(dead_code)]
 
 use nalgebra::{DMatrix, DVector};
-use ocp_qp::{OcpDims, OcpQp, SoftPenalty};
+use ocp_qp::{OcpDims, OcpQp, OcpQpSol, OcpSolver, SoftPenalty, SolveStatus};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -154,3 +154,60 @@ pub fn random_qp(spec: Spec, seed: u64) -> OcpQp {
 
 pub mod paper;
 pub mod sequence;
+
+/// A receding-horizon-like sequence on the QP of `spec, seed`: the vectors (`q`, `r` by up to
+/// 0.3, `x0` by up to 0.05) move four times, the matrices stay. `warm` (built once by `make`)
+/// re-solves each from its previous solve; each must be `Solved` exactly when a fresh solver
+/// from `make` is (a perturbed QP may be infeasible: never a wrong `Solved`; on the hardest
+/// infeasible QPs the two may end with different failure statuses), and then equal it to
+/// `tol` in `x` and `u` — or, with `objective_tol > 0` (interior points on degenerate QPs,
+/// whose optimum is not unique to the solvers' accuracy), have objectives within
+/// `objective_tol` relative.
+pub fn warm_resolves_match_cold<S: OcpSolver>(
+    spec: Spec,
+    seed: u64,
+    make: impl Fn(&OcpDims) -> S,
+    tol: f64,
+    objective_tol: f64,
+) -> Result<(), proptest::test_runner::TestCaseError> {
+    use proptest::{prop_assert, prop_assert_eq};
+    let mut qp = random_qp(spec, seed);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed);
+    let mut warm = make(&qp.dims);
+    let mut wsol = OcpQpSol::new(&qp.dims);
+    if warm.solve(&qp, &mut wsol).unwrap().status != SolveStatus::Solved {
+        return Ok(());
+    }
+    for step in 0..4 {
+        for st in qp.stages.iter_mut() {
+            st.q.iter_mut().for_each(|v| *v += rng.gen_range(-0.3..0.3));
+            st.r.iter_mut().for_each(|v| *v += rng.gen_range(-0.3..0.3));
+        }
+        qp.x0
+            .iter_mut()
+            .for_each(|v| *v += rng.gen_range(-0.05..0.05));
+        let wi = warm.solve(&qp, &mut wsol).unwrap();
+        let mut csol = OcpQpSol::new(&qp.dims);
+        let ci = make(&qp.dims).solve(&qp, &mut csol).unwrap();
+        prop_assert_eq!(
+            wi.status == SolveStatus::Solved,
+            ci.status == SolveStatus::Solved,
+            "step {}: warm {:?}, cold {:?}",
+            step,
+            wi.status,
+            ci.status
+        );
+        if ci.status == SolveStatus::Solved {
+            let d = max_diff(&wsol.u, &csol.u).max(max_diff(&wsol.x, &csol.x));
+            let gap = (wi.objective - ci.objective).abs() / ci.objective.abs().max(1.0);
+            prop_assert!(
+                d < tol || gap < objective_tol,
+                "step {}: warm and cold differ by {:e} (objective gap {:e})",
+                step,
+                d,
+                gap
+            );
+        }
+    }
+    Ok(())
+}
