@@ -29,8 +29,10 @@ pub trait OcpSolver {
         self.solve(qp, sol)
     }
 
-    /// Shifts the warm-start data one stage for a receding horizon: the solver's own, and `sol`
-    /// where the next solve starts from it. Default: nothing (no warm start).
+    /// Prepares the warm start of the next solve of a receding horizon: shifts the warm-start
+    /// data one stage — the solver's own, and `sol` where the next solve starts from it — or
+    /// keeps it where the solver finds that the better start (the active set's working set,
+    /// see `ActiveSetSettings::shift_working_set`). Default: nothing (no warm start).
     fn shift(&mut self, sol: &mut OcpQpSol) {
         let _ = sol;
     }
@@ -63,7 +65,7 @@ impl OcpSolver for ActiveSetSolver {
     fn solve_prepared(&mut self, qp: &OcpQp, sol: &mut OcpQpSol) -> Result<SolveInfo, OcpError> {
         ActiveSetSolver::solve_prepared(self, qp, sol)
     }
-    /// The working set only (the solve never reads `sol`).
+    /// The working set only, and only with `shift_working_set` (the solve never reads `sol`).
     fn shift(&mut self, _sol: &mut OcpQpSol) {
         ActiveSetSolver::shift(self)
     }
@@ -84,8 +86,8 @@ impl OcpSolver for crate::clarabel_backend::ClarabelBackend {
 
 /// Solves a sequence of QPs of equal dimensions in order, as a receding-horizon controller
 /// does: each QP is copied into one working QP first (so its data are in cache, as on the
-/// device), the solver's `prepare` runs, and with `shift` the warm start moves one stage
-/// between solves. Returns every solve's statistics (times from the solver's own timer). For
+/// device), the solver's `prepare` runs, and with `shift` the solver's [`OcpSolver::shift`]
+/// runs between solves. Returns every solve's statistics (times from the solver's own timer). For
 /// benchmarks and offline comparisons: it allocates the working QP and solution.
 pub fn replay(
     solver: &mut dyn OcpSolver,
