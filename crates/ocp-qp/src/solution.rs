@@ -80,6 +80,15 @@ impl OcpQpSol {
         }
     }
 
+    /// Whether this solution has the shape of `dims` (N + 1 states, N inputs and costates).
+    pub(crate) fn fits(&self, dims: &OcpDims) -> bool {
+        self.x.len() == dims.n + 1
+            && self.u.len() == dims.n
+            && self.pi.len() == dims.n
+            && self.x.iter().chain(&self.pi).all(|v| v.len() == dims.nx)
+            && self.u.iter().all(|v| v.len() == dims.nu)
+    }
+
     /// A zero solution of the given dimensions.
     pub fn new(dims: &OcpDims) -> Self {
         Self {

@@ -221,6 +221,29 @@ fn active_set_misuse_is_an_error_and_a_non_convex_qp_a_status() {
         OcpError::DimsMismatch
     );
     assert_eq!(solver.prepare(&qp).unwrap_err(), OcpError::DimsMismatch);
+    // A QP of the right dimensions with a wrongly shaped matrix or vector (the fields are
+    // public) is an error for both solvers, not an out-of-bounds panic.
+    let good = qp.clone();
+    let mut ipm = RiccatiIpm::new(&good.dims, IpmSettings::default()).unwrap();
+    let mut aset = ActiveSetSolver::new(&good.dims, ActiveSetSettings::default()).unwrap();
+    let mut gsol = OcpQpSol::new(&good.dims);
+    for breakage in 0..2 {
+        let mut bad = good.clone();
+        if breakage == 0 {
+            bad.stages[2].a = nalgebra::DMatrix::zeros(1, 1);
+        } else {
+            bad.stages[3].lbx = nalgebra::DVector::zeros(1);
+        }
+        assert_eq!(
+            ipm.solve(&bad, &mut gsol).unwrap_err(),
+            OcpError::DimsMismatch
+        );
+        assert_eq!(aset.prepare(&bad).unwrap_err(), OcpError::DimsMismatch);
+        assert_eq!(
+            aset.solve(&bad, &mut gsol).unwrap_err(),
+            OcpError::DimsMismatch
+        );
+    }
     // A negative input Hessian: the condensed Hessian is not positive definite. Reported as a
     // numerical error, never as solved; a convex QP afterwards solves again.
     let mut solver = ActiveSetSolver::new(&qp.dims, ActiveSetSettings::default()).unwrap();

@@ -299,7 +299,7 @@ impl ActiveSetSolver {
     /// Condenses `qp`'s matrices unless they equal those already condensed (the costly part,
     /// `O(N^2 nu (nx^2 + m))`; an MPC calls it in its prepare phase).
     pub fn prepare(&mut self, qp: &OcpQp) -> Result<(), OcpError> {
-        if qp.dims != self.dims {
+        if qp.dims != self.dims || !qp.shapes_match() {
             return Err(OcpError::DimsMismatch);
         }
         if !self.cond.matches(qp) {
@@ -411,8 +411,9 @@ impl ActiveSetSolver {
     }
 
     /// Like [`solve`](Self::solve) but trusting that `qp`'s matrices are those of the last
-    /// [`prepare`](Self::prepare) (only vectors changed): skips the comparison. For a caller
-    /// that owns the QP and re-prepares whenever it rewrites a matrix, as the MPC does.
+    /// [`prepare`](Self::prepare) and its shapes those `prepare` checked (only vector values
+    /// changed): skips the comparison and the shape check. For a caller that owns the QP and
+    /// re-prepares whenever it rewrites a matrix, as the MPC does.
     pub fn solve_prepared(
         &mut self,
         qp: &OcpQp,
@@ -429,10 +430,13 @@ impl ActiveSetSolver {
     ) -> Result<SolveInfo, OcpError> {
         #[cfg(feature = "std")]
         let start = std::time::Instant::now();
-        if qp.dims != self.dims {
+        // Shapes are checked unless the caller vouches for them (`solve_prepared` after a
+        // `prepare`, which checked them): the check costs a tenth of a fast solve.
+        let trusted = trust && self.cond.prepared.is_some();
+        if qp.dims != self.dims || !(trusted || qp.shapes_match()) {
             return Err(OcpError::DimsMismatch);
         }
-        if self.cond.prepared.is_none() || !(trust || self.cond.matches(qp)) {
+        if self.cond.prepared.is_none() || !(trusted || self.cond.matches(qp)) {
             self.condense(qp);
         }
         #[allow(unused_mut)]
@@ -445,13 +449,7 @@ impl ActiveSetSolver {
     }
 
     fn solve_condensed(&mut self, qp: &OcpQp, sol: &mut OcpQpSol) -> Result<SolveInfo, OcpError> {
-        let d = &self.dims;
-        if sol.x.len() != d.n + 1
-            || sol.u.len() != d.n
-            || sol.pi.len() != d.n
-            || sol.x.iter().any(|v| v.len() != d.nx)
-            || sol.u.iter().any(|v| v.len() != d.nu)
-        {
+        if !sol.fits(&self.dims) {
             return Err(OcpError::DimsMismatch);
         }
         let mut info = SolveInfo {

@@ -123,14 +123,7 @@ impl RiccatiIpm {
         #[cfg(feature = "std")]
         let start = std::time::Instant::now();
         let d = &self.dims;
-        if qp.dims != *d
-            || !qp.shapes_match()
-            || sol.x.len() != d.n + 1
-            || sol.u.len() != d.n
-            || sol.pi.len() != d.n
-            || sol.x.iter().chain(&sol.pi).any(|v| v.len() != d.nx)
-            || sol.u.iter().any(|v| v.len() != d.nu)
-        {
+        if qp.dims != *d || !qp.shapes_match() || !sol.fits(d) {
             return Err(OcpError::DimsMismatch);
         }
         let mut info = match (d.nx, d.nu) {
