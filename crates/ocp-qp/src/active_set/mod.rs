@@ -54,7 +54,7 @@ use crate::sized::Sz;
 use crate::solution::{OcpQpSol, SolveInfo, SolveStatus};
 use alloc::vec;
 use alloc::vec::Vec;
-use condense::{Condensed, RowKind, Scratch, Vectors};
+use condense::{Condensed, RowInfo, RowKind, Scratch, Vectors};
 use working_set::{Mode, WorkingSet, PUSH_PIVOT};
 
 /// Settings of [`ActiveSetSolver`]: a plain struct with documented defaults and `validate()`.
@@ -154,6 +154,20 @@ enum Event {
     Uncap(usize),
 }
 
+/// One pass over every row's value (see [`ActiveSetSolver::scan`]).
+#[derive(Debug, Clone, Copy, Default)]
+struct Scan {
+    /// The most violated row outside the working set (scaled violation above `tol_primal`)
+    /// and its side.
+    enter: Option<(usize, f64)>,
+    /// The largest violation of a hard row (absolute, >= 0).
+    res_hard: f64,
+    /// Whether every hard row holds to `SOLVED_VIOLATION` relative to `1 + |bound|`.
+    hard_hold: bool,
+    /// Whether every row value is a number.
+    no_nan: bool,
+}
+
 /// Bounds of a row at solve time.
 #[derive(Debug, Clone, Copy)]
 struct RowBounds {
@@ -196,11 +210,6 @@ pub struct ActiveSetSolver {
     member: Vec<Member>,
     /// Capped rows and their sides.
     capped: Vec<(usize, f64)>,
-    /// Row bounds and soft penalties (structure of arrays: filled by slice copies).
-    lo: Vec<f64>,
-    hi: Vec<f64>,
-    l1: Vec<f64>,
-    l2: Vec<f64>,
     /// Unconstrained minimiser, its states and row values; current iterate and step.
     ustar: Vec<f64>,
     xstar: Vec<f64>,
@@ -230,8 +239,10 @@ pub struct ActiveSetSolver {
     repeat: Vec<(usize, f64, Option<Mode>)>,
     /// Whether `u`, `x`, `v` come from a direct solve (no ratio-test step taken since).
     exact: bool,
-    /// Whether every hard row holds to `SOLVED_VIOLATION` at the returned point.
-    hard_rows_hold: bool,
+    /// What the last [`scan`](Self::scan) found at the values `v`, and whether `v` is still
+    /// the point it scanned (the solution's checks then reuse it).
+    scanned: Scan,
+    scan_fresh: bool,
     /// Whether `ws` still holds the factored working set that `warm` lists (nothing condensed,
     /// shifted or rebuilt since the last solve): the next warm start then keeps the factor.
     ws_is_warm: bool,
@@ -254,10 +265,6 @@ impl ActiveSetSolver {
             ws: WorkingSet::new(m),
             member: vec![Member::Out; m],
             capped: Vec::with_capacity(m),
-            lo: vec![0.0; m],
-            hi: vec![0.0; m],
-            l1: vec![f64::INFINITY; m],
-            l2: vec![0.0; m],
             ustar: vec![0.0; nv],
             xstar: vec![0.0; (n + 1) * nx],
             vstar: vec![0.0; m],
@@ -277,7 +284,8 @@ impl ActiveSetSolver {
             warm: Vec::with_capacity(2 * m),
             repeat: Vec::with_capacity(m),
             exact: false,
-            hard_rows_hold: false,
+            scanned: Scan::default(),
+            scan_fresh: false,
             ws_is_warm: false,
             likely: Vec::with_capacity(2 * m),
             cond,
@@ -353,11 +361,11 @@ impl ActiveSetSolver {
     }
 
     /// Appends row `r` to the working set (computing its Gram column first).
-    fn push(&mut self, r: usize, side: f64, mode: Mode, mu: f64) -> bool {
+    fn push(&mut self, qp: &OcpQp, r: usize, side: f64, mode: Mode, mu: f64) -> bool {
         self.ensure_col(r);
         let m = self.cond.m();
         let col = &self.gcol[r * m..(r + 1) * m];
-        let rho = self.rb(r).rho(mode);
+        let rho = self.rb(qp, r).rho(mode);
         let ok = self.ws.push(r, side, mode, mu, rho, |q| col[q]);
         if ok {
             self.member[r] = Member::Working;
@@ -467,7 +475,7 @@ impl ActiveSetSolver {
             self.ws_is_warm = false;
             return Ok(info);
         }
-        self.load_bounds(qp);
+        self.vecs.gather(qp);
         self.unconstrained();
         let warm = self.settings.warm_start && !self.warm.is_empty();
         info.status = self.run(qp, sol, &mut info);
@@ -506,68 +514,33 @@ impl ActiveSetSolver {
     /// dependent-row test, and its working rows are then off by the round-off of those
     /// multipliers — and any non-finite entry of `u` or `x` is a `NumericalError`.
     fn run(&mut self, qp: &OcpQp, sol: &mut OcpQpSol, info: &mut SolveInfo) -> SolveStatus {
-        let status = self.iterate(&mut info.iterations);
+        let status = self.iterate(qp, &mut info.iterations);
         self.write_solution(qp, sol, info);
-        // Any NaN or infinity in u or x makes the probe NaN, without a branch per entry.
-        let probe: f64 = self.u.iter().map(|e| e * 0.0).sum::<f64>()
-            + self.x.iter().map(|e| e * 0.0).sum::<f64>();
-        let unverified = status == SolveStatus::Solved && !self.hard_rows_hold;
-        if probe != 0.0 || unverified {
+        let unverified = status == SolveStatus::Solved && !self.scanned.hard_hold;
+        if !(self.scanned.no_nan && all_finite(&self.u) && all_finite(&self.x)) || unverified {
             SolveStatus::NumericalError
         } else {
             status
         }
     }
 
-    /// Reads every row's bounds and soft penalty from `qp`.
-    fn load_bounds(&mut self, qp: &OcpQp) {
-        self.vecs.gather(qp);
-        match (self.dims.nx, self.dims.nu) {
-            (4, 2) => self.load_bounds_sized::<4, 2>(qp),
-            _ => self.load_bounds_sized::<0, 0>(qp),
-        }
-    }
-
-    /// `load_bounds` with copy lengths known at compile time when `NX, NU > 0` (see
-    /// `Vectors::gather`).
-    fn load_bounds_sized<const NX: usize, const NU: usize>(&mut self, qp: &OcpQp) {
-        let (nx, nu) = Sz::<NX, NU>::new(self.dims.nx, self.dims.nu).dims();
-        // Rows are stored stage by stage: inputs, states (k >= 1), general rows. Only state
-        // rows can be soft.
-        let mut i = 0;
-        let n = self.dims.n;
-        for (k, st) in qp.stages.iter().enumerate() {
-            if k < n {
-                self.lo[i..i + nu].copy_from_slice(&st.lbu.as_slice()[..nu]);
-                self.hi[i..i + nu].copy_from_slice(&st.ubu.as_slice()[..nu]);
-                i += nu;
-            }
-            if k > 0 {
-                self.lo[i..i + nx].copy_from_slice(&st.lbx.as_slice()[..nx]);
-                self.hi[i..i + nx].copy_from_slice(&st.ubx.as_slice()[..nx]);
-                for (j, p) in st.soft[..nx].iter().enumerate() {
-                    (self.l1[i + j], self.l2[i + j]) =
-                        p.map_or((f64::INFINITY, 0.0), |p| (p.l1, p.l2));
-                }
-                i += nx;
-            }
-            for (g, (lo, hi)) in st.lg.iter().zip(st.ug.iter()).enumerate() {
-                self.lo[i + g] = *lo;
-                self.hi[i + g] = *hi;
-            }
-            i += st.lg.len();
-        }
-        debug_assert_eq!(i, self.lo.len());
-    }
-
-    /// The bounds of row `i`.
-    #[inline]
-    fn rb(&self, i: usize) -> RowBounds {
+    /// The bounds and soft penalty of row `i`, read in place from `qp` (whose shapes
+    /// `prepare` or `solve` checked).
+    #[inline(always)]
+    fn rb(&self, qp: &OcpQp, i: usize) -> RowBounds {
+        let RowInfo { kind, k, j, .. } = self.cond.rows[i];
+        let st = &qp.stages[k];
+        let (lo, hi, soft) = match kind {
+            RowKind::Input => (st.lbu.as_slice(), st.ubu.as_slice(), None),
+            RowKind::State => (st.lbx.as_slice(), st.ubx.as_slice(), st.soft[j]),
+            RowKind::General => (st.lg.as_slice(), st.ug.as_slice(), None),
+        };
+        let (l1, l2) = soft.map_or((f64::INFINITY, 0.0), |p| (p.l1, p.l2));
         RowBounds {
-            lo: self.lo[i],
-            hi: self.hi[i],
-            l1: self.l1[i],
-            l2: self.l2[i],
+            lo: lo[j],
+            hi: hi[j],
+            l1,
+            l2,
         }
     }
 
@@ -581,13 +554,13 @@ impl ActiveSetSolver {
     }
 
     /// Signed violation of row `i` on side `side` at the values `v`.
-    fn viol(&self, i: usize, side: f64) -> f64 {
-        side * (self.v[i] - self.rb(i).bound(side))
+    fn viol(&self, qp: &OcpQp, i: usize, side: f64) -> f64 {
+        side * (self.v[i] - self.rb(qp, i).bound(side))
     }
 
     /// Re-solves the equality system of the working set from `U*` (the capped rows at `l1`),
     /// setting the multipliers, `u`, `x` and `v` exactly.
-    fn direct_solve(&mut self) {
+    fn direct_solve(&mut self, qp: &OcpQp) {
         let len = self.ws.len;
         if len > 0 {
             if self.capped.is_empty() {
@@ -596,17 +569,18 @@ impl ActiveSetSolver {
             } else {
                 self.u.copy_from_slice(&self.ustar);
                 for &(r, s) in &self.capped {
-                    axpy(&mut self.u, -s * self.l1[r], self.cond.w_row(r));
+                    let l1 = self.rb(qp, r).l1;
+                    axpy(&mut self.u, -s * l1, self.cond.w_row(r));
                 }
                 self.cond
                     .eval(Some(&self.vecs), &self.u, &mut self.x, &mut self.v);
             }
             for t in 0..len {
                 let (r, s) = (self.ws.row[t], self.ws.side[t]);
-                let b = self.rb(r);
+                let b = self.rb(qp, r);
                 let rho = b.rho(self.ws.mode[t]);
                 let l1 = if rho > 0.0 { b.l1 } else { 0.0 };
-                self.dmu[t] = self.viol(r, s) + rho * l1;
+                self.dmu[t] = self.viol(qp, r, s) + rho * l1;
             }
             self.ws.forward(&mut self.dmu);
             self.ws.backward(&mut self.dmu);
@@ -617,17 +591,18 @@ impl ActiveSetSolver {
             self.x.copy_from_slice(&self.xstar);
             self.v.copy_from_slice(&self.vstar);
         } else {
-            self.primal();
+            self.primal(qp);
             self.eval_primal();
         }
         self.exact = true;
     }
 
     /// `u = U* - sum_W s_t mu_t w_t - sum_C s_c l1_c w_c` (the stationarity condition).
-    fn primal(&mut self) {
+    fn primal(&mut self, qp: &OcpQp) {
         self.u.copy_from_slice(&self.ustar);
         for &(r, s) in &self.capped {
-            axpy(&mut self.u, -s * self.l1[r], self.cond.w_row(r));
+            let l1 = self.rb(qp, r).l1;
+            axpy(&mut self.u, -s * l1, self.cond.w_row(r));
         }
         for t in 0..self.ws.len {
             let (r, s, mu) = (self.ws.row[t], self.ws.side[t], self.ws.mu[t]);
@@ -644,7 +619,7 @@ impl ActiveSetSolver {
     /// Fixes every invalid entry after a direct solve (multiplier of the wrong sign: out; a
     /// soft row's multiplier on the wrong side of `l1`: other mode). All at once: a warm
     /// start after a shift often has several, and each round costs a direct solve.
-    fn fix_invalid(&mut self) -> Repair {
+    fn fix_invalid(&mut self, qp: &OcpQp) -> Repair {
         let mu_max = self.ws.mu[..self.ws.len]
             .iter()
             .fold(0.0, |m: f64, v| m.max(v.abs()));
@@ -656,7 +631,7 @@ impl ActiveSetSolver {
         // From the back: a removal moves only the entries already visited.
         for t in (0..self.ws.len).rev() {
             let (r, mu, mode) = (self.ws.row[t], self.ws.mu[t], self.ws.mode[t]);
-            let b = self.rb(r);
+            let b = self.rb(qp, r);
             match mode {
                 Mode::Hard if mu < -tol => {
                     self.member[r] = Member::Out;
@@ -688,11 +663,11 @@ impl ActiveSetSolver {
         }
         for c in (0..self.capped.len()).rev() {
             let (r, s) = self.capped[c];
-            if self.viol(r, s) < -self.tol(r, s) {
+            if self.viol(qp, r, s) < -self.tol(qp, r, s) {
                 // Satisfied strictly: its multiplier must come down from l1.
                 self.capped.swap_remove(c);
                 self.member[r] = Member::Out;
-                self.push(r, s, Mode::Hard, self.rb(r).l1);
+                self.push(qp, r, s, Mode::Hard, self.rb(qp, r).l1);
                 fixed = true;
             }
         }
@@ -704,38 +679,38 @@ impl ActiveSetSolver {
     }
 
     /// The violation tolerance of row `i` on `side`.
-    fn tol(&self, i: usize, side: f64) -> f64 {
-        self.settings.tol_primal * (1.0 + self.rb(i).bound(side).abs())
+    fn tol(&self, qp: &OcpQp, i: usize, side: f64) -> f64 {
+        self.settings.tol_primal * (1.0 + self.rb(qp, i).bound(side).abs())
     }
 
     /// Whether the factored working set left by the last solve is still a valid start under
     /// the bounds of this one (finite bounds, the same `rho`, capped rows still capped-able).
-    fn factored_start_valid(&self) -> bool {
+    fn factored_start_valid(&self, qp: &OcpQp) -> bool {
         (0..self.ws.len).all(|t| {
-            let b = self.rb(self.ws.row[t]);
+            let b = self.rb(qp, self.ws.row[t]);
             b.bound(self.ws.side[t]).is_finite() && b.rho(self.ws.mode[t]) == self.ws.rho(t)
         }) && self.capped.iter().all(|&(r, s)| {
-            let b = self.rb(r);
+            let b = self.rb(qp, r);
             b.bound(s).is_finite() && b.soft() && b.l2 == 0.0
         })
     }
 
     /// Starts from the kept working set (warm starts on), else from `U*`; see
     /// [`Self::start_from_warm`].
-    fn warm_start(&mut self) {
+    fn warm_start(&mut self, qp: &OcpQp) {
         if !self.settings.warm_start {
             self.warm.clear();
             self.ws_is_warm = false;
         }
-        self.start_from_warm();
+        self.start_from_warm(qp);
     }
 
     /// Starts from the working set listed in `warm`, made dual feasible (else from `U*`).
     /// When it is the working set of the last solve and still factored (the matrices are the
     /// same and it was not shifted), the factor is kept: the start costs one solve with it,
     /// not a refactorisation.
-    fn start_from_warm(&mut self) {
-        if self.ws_is_warm && self.factored_start_valid() {
+    fn start_from_warm(&mut self, qp: &OcpQp) {
+        if self.ws_is_warm && self.factored_start_valid(qp) {
             self.member.fill(Member::Out);
             for t in 0..self.ws.len {
                 self.member[self.ws.row[t]] = Member::Working;
@@ -744,17 +719,17 @@ impl ActiveSetSolver {
                 self.member[r] = Member::Capped;
             }
         } else {
-            self.refactored_start();
+            self.refactored_start(qp);
         }
         let rounds = 2 * self.warm.len() + 2;
         for _ in 0..rounds {
-            self.direct_solve();
-            match self.fix_invalid() {
+            self.direct_solve(qp);
+            match self.fix_invalid(qp) {
                 Repair::Valid => return,
                 Repair::Changed => {}
                 Repair::Broken => {
                     self.remember_working_set();
-                    self.refactored_start();
+                    self.refactored_start(qp);
                 }
             }
         }
@@ -762,18 +737,18 @@ impl ActiveSetSolver {
         self.ws.clear();
         self.capped.clear();
         self.member.fill(Member::Out);
-        self.direct_solve();
+        self.direct_solve(qp);
     }
 
     /// Builds the working set anew from the kept list `warm` (the rows whose bounds are still
     /// finite; modes the bounds no longer allow fall back to `Hard`).
-    fn refactored_start(&mut self) {
+    fn refactored_start(&mut self, qp: &OcpQp) {
         self.ws.clear();
         self.capped.clear();
         self.member.fill(Member::Out);
         for e in 0..self.warm.len() {
             let (r, s, mode) = self.warm[e];
-            let b = self.rb(r);
+            let b = self.rb(qp, r);
             if !b.bound(s).is_finite() || self.member[r] != Member::Out {
                 continue;
             }
@@ -788,7 +763,7 @@ impl ActiveSetSolver {
                         Some(Mode::Elastic) if b.soft() && b.l2 > 0.0 => Mode::Elastic,
                         _ => Mode::Hard,
                     };
-                    self.push(r, s, mode, 0.0);
+                    self.push(qp, r, s, mode, 0.0);
                 }
             }
         }
@@ -796,9 +771,9 @@ impl ActiveSetSolver {
 
     /// Refactors the current working set from scratch (dependent rows dropped) and makes it
     /// dual feasible again.
-    fn rebuild(&mut self) {
+    fn rebuild(&mut self, qp: &OcpQp) {
         self.remember_working_set();
-        self.start_from_warm();
+        self.start_from_warm(qp);
     }
 
     /// Lists the current working set (and capped rows) in `warm`, to be refactored.
@@ -814,63 +789,114 @@ impl ActiveSetSolver {
         }
     }
 
+    /// One pass over the row values `v` against the bounds, read in place from `qp`: the
+    /// most violated row outside the working set, and the hard rows' residual. A row within
+    /// its bounds costs two comparisons; only violated rows (and NaNs) take the slow branch.
+    fn scan(&mut self, qp: &OcpQp) {
+        match (self.dims.nx, self.dims.nu) {
+            (4, 2) => self.scan_sized::<4, 2>(qp),
+            _ => self.scan_sized::<0, 0>(qp),
+        }
+    }
+
+    /// `scan` with the stage's row counts known at compile time when `NX, NU > 0`.
+    fn scan_sized<const NX: usize, const NU: usize>(&mut self, qp: &OcpQp) {
+        let (nx, nu) = Sz::<NX, NU>::new(self.dims.nx, self.dims.nu).dims();
+        let n = self.dims.n;
+        let mut out = Scan {
+            enter: None,
+            res_hard: 0.0,
+            hard_hold: true,
+            no_nan: true,
+        };
+        let mut best = self.settings.tol_primal;
+        // Rows are stored stage by stage: inputs, states (k >= 1), general rows; a row within
+        // its bounds costs two comparisons, the rest (violated, NaN) is the slow branch.
+        let mut check = |i: usize, v: f64, lo: f64, hi: f64, hard: bool| {
+            if v >= lo && v <= hi {
+                return;
+            }
+            if v.is_nan() {
+                out.no_nan = false;
+                return;
+            }
+            let (side, bound) = if v > hi { (1.0, hi) } else { (-1.0, lo) };
+            let viol = side * (v - bound);
+            let scale = 1.0 + bound.abs();
+            if hard {
+                out.res_hard = out.res_hard.max(viol);
+                out.hard_hold &= viol <= SOLVED_VIOLATION * scale;
+            }
+            if self.member[i] == Member::Out && viol > best * scale {
+                best = viol / scale;
+                out.enter = Some((i, side));
+            }
+        };
+        let mut i = 0;
+        for (k, st) in qp.stages.iter().enumerate() {
+            if k < n {
+                let (lo, hi) = (&st.lbu.as_slice()[..nu], &st.ubu.as_slice()[..nu]);
+                for (j, &v) in self.v[i..i + nu].iter().enumerate() {
+                    check(i + j, v, lo[j], hi[j], true);
+                }
+                i += nu;
+            }
+            if k > 0 {
+                let (lo, hi) = (&st.lbx.as_slice()[..nx], &st.ubx.as_slice()[..nx]);
+                let soft = &st.soft[..nx];
+                for (j, &v) in self.v[i..i + nx].iter().enumerate() {
+                    check(i + j, v, lo[j], hi[j], soft[j].is_none());
+                }
+                i += nx;
+            }
+            let (lo, hi) = (st.lg.as_slice(), st.ug.as_slice());
+            for (j, &v) in self.v[i..i + lo.len()].iter().enumerate() {
+                check(i + j, v, lo[j], hi[j], true);
+            }
+            i += lo.len();
+        }
+        self.scanned = out;
+    }
+
     /// The dual active-set iterations; returns the final status.
-    fn iterate(&mut self, iters: &mut usize) -> SolveStatus {
-        self.warm_start();
+    fn iterate(&mut self, qp: &OcpQp, iters: &mut usize) -> SolveStatus {
+        self.warm_start(qp);
         let mut polished = false;
         let mut rebuilds = 0;
         loop {
-            // The most violated row not in the working set.
-            let mut best = 0.0;
-            let mut enter = None;
-            for i in 0..self.v.len() {
-                if self.member[i] != Member::Out {
-                    continue;
-                }
-                let b = self.rb(i);
-                let (side, viol) = if self.v[i] > b.hi {
-                    (1.0, self.v[i] - b.hi)
-                } else if self.v[i] < b.lo {
-                    (-1.0, b.lo - self.v[i])
-                } else {
-                    continue;
-                };
-                let scaled = viol / (1.0 + b.bound(side).abs());
-                if scaled > self.settings.tol_primal && scaled > best {
-                    best = scaled;
-                    enter = Some((i, side));
-                }
-            }
-            let Some((p, side)) = enter else {
+            self.scan(qp);
+            let Some((p, side)) = self.scanned.enter else {
                 if polished || self.exact {
+                    // `v` is the point just scanned: the solution's checks reuse the scan.
+                    self.scan_fresh = true;
                     return SolveStatus::Solved;
                 }
                 // Clear the drift of the steps and look once more.
-                self.direct_solve();
+                self.direct_solve(qp);
                 polished = true;
-                match self.fix_invalid() {
+                match self.fix_invalid(qp) {
                     Repair::Valid => {}
                     Repair::Changed => {
                         polished = false;
-                        self.direct_solve();
+                        self.direct_solve(qp);
                     }
                     Repair::Broken => {
                         polished = false;
-                        self.rebuild();
+                        self.rebuild(qp);
                     }
                 }
                 continue;
             };
             polished = false;
-            let added = self.add(p, side, iters);
-            self.primal();
+            let added = self.add(qp, p, side, iters);
+            self.primal(qp);
             self.eval_primal();
             match added {
                 Err(SolveStatus::NumericalError) if rebuilds < 3 => {
                     // A factor update met a (numerically) dependent row: refactor the working
                     // set from scratch, skipping dependent rows, and restart dual feasible.
                     rebuilds += 1;
-                    self.rebuild();
+                    self.rebuild(qp);
                 }
                 Err(status) => return status,
                 Ok(()) => {}
@@ -881,13 +907,13 @@ impl ActiveSetSolver {
     /// Moves the multipliers until row `p` (violated on side `sp`) holds; see the module docs.
     /// Works on multipliers and Gram entries only (`O(len^2)` per step); the caller recomputes
     /// `u` from the multipliers afterwards.
-    fn add(&mut self, p: usize, sp: f64, iters: &mut usize) -> Result<(), SolveStatus> {
-        let bp = self.rb(p);
+    fn add(&mut self, qp: &OcpQp, p: usize, sp: f64, iters: &mut usize) -> Result<(), SolveStatus> {
+        let bp = self.rb(qp, p);
         let mut mode_p = Mode::Hard;
         let mut mu_p = 0.0;
-        let mut viol_p = self.viol(p, sp);
+        let mut viol_p = self.viol(qp, p, sp);
         for (c, &(r, s)) in self.capped.iter().enumerate() {
-            self.cviol[c] = s * (self.v[r] - self.rb(r).bound(s));
+            self.cviol[c] = s * (self.v[r] - self.rb(qp, r).bound(s));
         }
         self.ensure_col(p);
         self.exact = false;
@@ -931,7 +957,7 @@ impl ActiveSetSolver {
             }
             for t in 0..len {
                 let (mu, dm) = (self.ws.mu[t], self.dmu[t]);
-                let b = self.rb(self.ws.row[t]);
+                let b = self.rb(qp, self.ws.row[t]);
                 let cand = match self.ws.mode[t] {
                     Mode::Hard if dm < 0.0 => Some((mu / -dm, Event::Leave(t))),
                     Mode::Hard if dm > 0.0 && b.soft() => {
@@ -979,7 +1005,7 @@ impl ActiveSetSolver {
             }
             let ok = match event {
                 Event::Full => {
-                    if !self.push(p, sp, mode_p, mu_p) {
+                    if !self.push(qp, p, sp, mode_p, mu_p) {
                         return Err(SolveStatus::NumericalError);
                     }
                     return Ok(());
@@ -1001,7 +1027,7 @@ impl ActiveSetSolver {
                 }
                 Event::ToPenalty(t) => {
                     let r = self.ws.row[t];
-                    let b = self.rb(r);
+                    let b = self.rb(qp, r);
                     self.ws.mu[t] = b.l1;
                     if b.l2 > 0.0 {
                         self.ws.set_mode(t, Mode::Elastic, b.rho(Mode::Elastic))
@@ -1015,14 +1041,14 @@ impl ActiveSetSolver {
                     }
                 }
                 Event::ToHard(t) => {
-                    self.ws.mu[t] = self.l1[self.ws.row[t]];
+                    self.ws.mu[t] = self.rb(qp, self.ws.row[t]).l1;
                     self.ws.set_mode(t, Mode::Hard, 0.0)
                 }
                 Event::Uncap(c) => {
                     let (r, s) = self.capped.swap_remove(c);
                     self.cviol.swap(c, self.capped.len());
                     self.member[r] = Member::Out;
-                    self.push(r, s, Mode::Hard, self.rb(r).l1)
+                    self.push(qp, r, s, Mode::Hard, self.rb(qp, r).l1)
                 }
             };
             if !ok {
@@ -1037,19 +1063,13 @@ impl ActiveSetSolver {
         if !self.exact {
             self.cond
                 .eval(Some(&self.vecs), &self.u, &mut self.x, &mut self.v);
+            self.scan_fresh = false;
         }
-        let (mut res_ineq, mut within) = (0.0f64, true);
-        for (((v, lo), hi), l1) in self.v.iter().zip(&self.lo).zip(&self.hi).zip(&self.l1) {
-            if l1.is_infinite() {
-                let (below, above) = (lo - v, v - hi);
-                res_ineq = res_ineq.max(below).max(above);
-                // (False for a NaN.)
-                within &= below <= SOLVED_VIOLATION * (1.0 + lo.abs())
-                    && above <= SOLVED_VIOLATION * (1.0 + hi.abs());
-            }
+        if !self.scan_fresh {
+            self.scan(qp);
         }
-        info.res_inequality = res_ineq;
-        self.hard_rows_hold = within;
+        self.scan_fresh = false;
+        info.res_inequality = self.scanned.res_hard;
         match (nx, nu) {
             (4, 2) => copy_out::<4, 2>(&self.x, &self.u, sol),
             _ => copy_out::<0, 0>(&self.x, &self.u, sol),
@@ -1065,7 +1085,7 @@ impl ActiveSetSolver {
             self.mult[self.ws.row[t]] = self.ws.side[t] * self.ws.mu[t];
         }
         for &(r, s) in &self.capped {
-            self.mult[r] = s * self.rb(r).l1;
+            self.mult[r] = s * self.rb(qp, r).l1;
         }
         self.cond.adjoint(
             &self.vecs,
@@ -1095,6 +1115,21 @@ fn copy_out<const NX: usize, const NU: usize>(x: &[f64], u: &[f64], sol: &mut Oc
     for (k, uk) in sol.u.iter_mut().enumerate() {
         uk.as_mut_slice()[..nu].copy_from_slice(&u[k * nu..(k + 1) * nu]);
     }
+}
+
+/// Whether every entry of `xs` is finite: `e * 0` is 0 exactly for finite `e` (NaN for
+/// infinities and NaNs), summed in four independent lanes (no branch per entry, no serial
+/// chain of additions).
+fn all_finite(xs: &[f64]) -> bool {
+    let mut acc = [0.0; 4];
+    let chunks = xs.chunks_exact(4);
+    let rest: f64 = chunks.remainder().iter().map(|e| e * 0.0).sum();
+    for c in chunks {
+        for l in 0..4 {
+            acc[l] += c[l] * 0.0;
+        }
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + rest == 0.0
 }
 
 /// `y += a x`.

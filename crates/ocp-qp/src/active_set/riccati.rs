@@ -164,34 +164,40 @@ impl Riccati {
         let n = self.n;
         let (nx, nu) = Sz::<NX, NU>::new(self.nx, self.nu).dims();
         // The costate p lives in x[N] (the last state is written only by the forward sweep)
-        // and h in x[0] (written last, from x0).
+        // and h in x[0] (written last, from x0). Stages are walked by zipped chunk iterators:
+        // with the sizes known at compile time no index is checked inside a stage.
         let (head, tail) = x.split_at_mut(n * nx);
         let p = &mut tail[..nx];
         let h = &mut head[..nx];
+        let rbar = &mut self.tmp[..nu];
         p.copy_from_slice(&v.q[n * nx..(n + 1) * nx]);
-        for k in (0..n).rev() {
-            let pn = &self.p_next[k * nx * nx..(k + 1) * nx * nx];
-            let c = &v.c[k * nx..(k + 1) * nx];
+        let backward = self
+            .p_next
+            .chunks_exact(nx * nx)
+            .zip(m.b.chunks_exact(nx * nu))
+            .zip(self.r_inv.chunks_exact(nu * nu))
+            .zip(self.s_bar.chunks_exact(nu * nx))
+            .zip(m.a.chunks_exact(nx * nx))
+            .zip(self.kk.chunks_exact_mut(nu))
+            .zip(v.c.chunks_exact(nx))
+            .zip(v.q.chunks_exact(nx))
+            .zip(v.r.chunks_exact(nu))
+            .take(n)
+            .rev();
+        for ((((((((pn, b), ri), sb), a), kk), c), q), r) in backward {
             for i in 0..nx {
                 h[i] = dot(&pn[i * nx..(i + 1) * nx], c) + p[i];
             }
-            let b = &m.b[k * nx * nu..(k + 1) * nx * nu];
-            let ri = &self.r_inv[k * nu * nu..(k + 1) * nu * nu];
-            let sb = &self.s_bar[k * nu * nx..(k + 1) * nu * nx];
-            let rbar = &mut self.tmp[..nu];
             for i in 0..nu {
-                let mut s = v.r[k * nu + i];
+                let mut s = r[i];
                 for l in 0..nx {
                     s += b[l * nu + i] * h[l];
                 }
                 rbar[i] = s;
             }
-            let kk = &mut self.kk[k * nu..(k + 1) * nu];
             for i in 0..nu {
                 kk[i] = -dot(&ri[i * nu..(i + 1) * nu], rbar);
             }
-            let a = &m.a[k * nx * nx..(k + 1) * nx * nx];
-            let q = &v.q[k * nx..(k + 1) * nx];
             for i in 0..nx {
                 let mut s = q[i];
                 for l in 0..nx {
@@ -204,20 +210,27 @@ impl Riccati {
             }
         }
         x[..nx].copy_from_slice(&v.x0);
-        for k in 0..n {
-            let (cur, next) = x[k * nx..(k + 2) * nx].split_at_mut(nx);
-            let kg = &self.k[k * nu * nx..(k + 1) * nu * nx];
-            let uk = &mut u[k * nu..(k + 1) * nu];
+        let forward = self
+            .k
+            .chunks_exact(nu * nx)
+            .zip(self.kk.chunks_exact(nu))
+            .zip(m.a.chunks_exact(nx * nx))
+            .zip(m.b.chunks_exact(nx * nu))
+            .zip(v.c.chunks_exact(nx))
+            .zip(u.chunks_exact_mut(nu))
+            .take(n);
+        let mut rest = &mut x[..];
+        for (((((kg, kk), a), b), c), uk) in forward {
+            let (cur, tail) = core::mem::take(&mut rest).split_at_mut(nx);
+            let next = &mut tail[..nx];
             for i in 0..nu {
-                uk[i] = dot(&kg[i * nx..(i + 1) * nx], cur) + self.kk[k * nu + i];
+                uk[i] = dot(&kg[i * nx..(i + 1) * nx], cur) + kk[i];
             }
-            let a = &m.a[k * nx * nx..(k + 1) * nx * nx];
-            let b = &m.b[k * nx * nu..(k + 1) * nx * nu];
-            let c = &v.c[k * nx..(k + 1) * nx];
             for i in 0..nx {
                 next[i] =
                     dot(&a[i * nx..(i + 1) * nx], cur) + dot(&b[i * nu..(i + 1) * nu], uk) + c[i];
             }
+            rest = tail;
         }
     }
 }
