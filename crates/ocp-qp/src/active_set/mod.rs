@@ -554,6 +554,7 @@ impl ActiveSetSolver {
     }
 
     /// Signed violation of row `i` on side `side` at the values `v`.
+    #[inline(always)]
     fn viol(&self, qp: &OcpQp, i: usize, side: f64) -> f64 {
         side * (self.v[i] - self.rb(qp, i).bound(side))
     }
@@ -1132,10 +1133,19 @@ fn all_finite(xs: &[f64]) -> bool {
     (acc[0] + acc[1]) + (acc[2] + acc[3]) + rest == 0.0
 }
 
-/// `y += a x`.
+/// `y += a x` (four lanes at a time: packed arithmetic).
 #[inline]
 fn axpy(y: &mut [f64], a: f64, x: &[f64]) {
-    for (yi, xi) in y.iter_mut().zip(x) {
+    let n = y.len().min(x.len());
+    let (y, x) = (&mut y[..n], &x[..n]);
+    let mut yc = y.chunks_exact_mut(4);
+    let mut xc = x.chunks_exact(4);
+    for (yb, xb) in (&mut yc).zip(&mut xc) {
+        for l in 0..4 {
+            yb[l] += a * xb[l];
+        }
+    }
+    for (yi, xi) in yc.into_remainder().iter_mut().zip(xc.remainder()) {
         *yi += a * xi;
     }
 }

@@ -213,7 +213,9 @@ impl WorkingSet {
     pub fn forward(&self, b: &mut [f64]) {
         let c = self.cap;
         for i in 0..self.len {
-            b[i] = (b[i] - dot(&self.l[i * c..i * c + i], &b[..i])) / self.l[i * c + i];
+            // The reciprocal does not wait for `b`: the division leaves the serial chain.
+            let inv = 1.0 / self.l[i * c + i];
+            b[i] = (b[i] - dot(&self.l[i * c..i * c + i], &b[..i])) * inv;
         }
     }
 
@@ -221,7 +223,7 @@ impl WorkingSet {
     pub fn backward(&self, b: &mut [f64]) {
         let c = self.cap;
         for i in (0..self.len).rev() {
-            let bi = b[i] / self.l[i * c + i];
+            let bi = b[i] * (1.0 / self.l[i * c + i]);
             b[i] = bi;
             for t in 0..i {
                 b[t] -= self.l[i * c + t] * bi;
