@@ -224,11 +224,23 @@ impl Condensed {
         convex
     }
 
-    /// The unconstrained minimiser `U* = -H^-1 g` (inputs `u`, states `x`) and its row values,
-    /// by the cached Riccati recursion.
+    /// The unconstrained minimiser `U* = -H^-1 g` (inputs `u`, states `x`) and its general
+    /// rows' values, by the cached Riccati recursion.
     pub fn unconstrained(&mut self, v: &Vectors, u: &mut [f64], x: &mut [f64], vals: &mut [f64]) {
         self.riccati.solve(&self.st, v, u, x);
-        self.row_values(u, x, vals);
+        self.general_values(u, x, vals);
+    }
+
+    /// The value of row `i` at the inputs `u`, states `x` and general rows' values `vals`: a
+    /// box row's is an entry of `u` or `x` (which is why only general rows are stored).
+    #[inline(always)]
+    pub fn value(&self, i: usize, u: &[f64], x: &[f64], vals: &[f64]) -> f64 {
+        let RowInfo { kind, k, j, .. } = self.rows[i];
+        match kind {
+            RowKind::Input => u[k * self.nu + j],
+            RowKind::State => x[k * self.nx + j],
+            RowKind::General => vals[i],
+        }
     }
 
     /// `w_i = H^-1 a_i` (computed by [`solve_rows`](Self::solve_rows) first).
@@ -284,22 +296,34 @@ impl Condensed {
     }
 
     /// The state trajectory `x` ((N+1) nx) and every row's value `vals` (m) for inputs `u`:
-    /// with `qp` the affine map (from `x0`, with `c`), without it the linear part.
+    /// with `qp` the affine map (from `x0`, with `c`), without it the linear part (the rows'
+    /// response to `u`, a Gram column when `u = w_j`).
     pub fn eval(&self, qp: Option<&Vectors>, u: &[f64], x: &mut [f64], vals: &mut [f64]) {
         match (self.nx, self.nu) {
-            (4, 2) => self.eval_sized::<4, 2>(qp, u, x, vals),
-            _ => self.eval_sized::<0, 0>(qp, u, x, vals),
+            (4, 2) => self.states_sized::<4, 2>(qp, u, x),
+            _ => self.states_sized::<0, 0>(qp, u, x),
         }
+        self.row_values(u, x, vals);
     }
 
-    /// `eval` with the loop lengths known at compile time when `NX, NU > 0` (the wrist MPC's
-    /// 4 and 2: unrolled kernels), read from `self` when 0.
-    fn eval_sized<const NX: usize, const NU: usize>(
+    /// The state trajectory `x` for inputs `u` (the affine map of the QP's vectors) and the
+    /// general rows' values in `vals` (the entries of box rows are left alone: see
+    /// [`value`](Self::value)).
+    pub fn rollout(&self, qp: &Vectors, u: &[f64], x: &mut [f64], vals: &mut [f64]) {
+        match (self.nx, self.nu) {
+            (4, 2) => self.states_sized::<4, 2>(Some(qp), u, x),
+            _ => self.states_sized::<0, 0>(Some(qp), u, x),
+        }
+        self.general_values(u, x, vals);
+    }
+
+    /// The states of `eval` and `rollout`, with the loop lengths known at compile time when
+    /// `NX, NU > 0` (the wrist MPC's 4 and 2: unrolled kernels), read from `self` when 0.
+    fn states_sized<const NX: usize, const NU: usize>(
         &self,
         qp: Option<&Vectors>,
         u: &[f64],
         x: &mut [f64],
-        vals: &mut [f64],
     ) {
         let n = self.n;
         let (nx, nu) = Sz::<NX, NU>::new(self.nx, self.nu).dims();
@@ -321,7 +345,25 @@ impl Condensed {
                 }
             }
         }
-        self.row_values(u, x, vals);
+    }
+
+    /// The general rows' values for inputs `u` and states `x` (nothing when there are none).
+    fn general_values(&self, u: &[f64], x: &[f64], vals: &mut [f64]) {
+        let (n, nx, nu) = (self.n, self.nx, self.nu);
+        for k in 0..=n {
+            let (g0, g1) = (self.goff[k], self.goff[k + 1]);
+            if g0 == g1 {
+                continue;
+            }
+            let first = self.row_off[k + 1] - (g1 - g0);
+            let xk = &x[k * nx..(k + 1) * nx];
+            for (v, g) in vals[first..self.row_off[k + 1]].iter_mut().zip(g0..g1) {
+                *v = dot(&self.cg[g * nx..(g + 1) * nx], xk);
+                if k < n {
+                    *v += dot(&self.dg[g * nu..(g + 1) * nu], &u[k * nu..(k + 1) * nu]);
+                }
+            }
+        }
     }
 
     /// Every row's value for inputs `u` and states `x`.
@@ -332,7 +374,7 @@ impl Condensed {
         }
     }
 
-    /// `row_values` with compile-time lengths (see `eval_sized`).
+    /// `row_values` with compile-time lengths (see `states_sized`).
     fn row_values_sized<const NX: usize, const NU: usize>(
         &self,
         u: &[f64],

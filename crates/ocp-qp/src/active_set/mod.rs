@@ -210,13 +210,16 @@ pub struct ActiveSetSolver {
     member: Vec<Member>,
     /// Capped rows and their sides.
     capped: Vec<(usize, f64)>,
-    /// Unconstrained minimiser, its states and row values; current iterate and step.
+    /// Unconstrained minimiser, its states and general rows' values; current iterate and
+    /// step. (Only general rows have stored values, at their row index: a box row's value is
+    /// an entry of the inputs or states, [`Condensed::value`].)
     ustar: Vec<f64>,
     xstar: Vec<f64>,
     vstar: Vec<f64>,
     u: Vec<f64>,
     du: Vec<f64>,
-    /// Row values at `u` and their step; states at `u` and of the step.
+    /// General rows' values at `u`; rates of the capped rows' violations; states at `u` and of
+    /// the step.
     v: Vec<f64>,
     dv: Vec<f64>,
     x: Vec<f64>,
@@ -553,10 +556,16 @@ impl ActiveSetSolver {
         );
     }
 
-    /// Signed violation of row `i` on side `side` at the values `v`.
+    /// The value of row `i` at the current iterate (`u`, `x`, general rows `v`).
+    #[inline(always)]
+    fn value(&self, i: usize) -> f64 {
+        self.cond.value(i, &self.u, &self.x, &self.v)
+    }
+
+    /// Signed violation of row `i` on side `side` at the current iterate.
     #[inline(always)]
     fn viol(&self, qp: &OcpQp, i: usize, side: f64) -> f64 {
-        side * (self.v[i] - self.rb(qp, i).bound(side))
+        side * (self.value(i) - self.rb(qp, i).bound(side))
     }
 
     /// Re-solves the equality system of the working set from `U*` (the capped rows at `l1`),
@@ -564,24 +573,29 @@ impl ActiveSetSolver {
     fn direct_solve(&mut self, qp: &OcpQp) {
         let len = self.ws.len;
         if len > 0 {
-            if self.capped.is_empty() {
-                // The row values at U* are known.
-                self.v.copy_from_slice(&self.vstar);
-            } else {
+            // The right-hand side: the working rows' violations where the multipliers are
+            // zero (the capped rows at `l1`): at U* itself when nothing is capped.
+            let star = self.capped.is_empty();
+            if !star {
                 self.u.copy_from_slice(&self.ustar);
                 for &(r, s) in &self.capped {
                     let l1 = self.rb(qp, r).l1;
                     axpy(&mut self.u, -s * l1, self.cond.w_row(r));
                 }
                 self.cond
-                    .eval(Some(&self.vecs), &self.u, &mut self.x, &mut self.v);
+                    .rollout(&self.vecs, &self.u, &mut self.x, &mut self.v);
             }
             for t in 0..len {
                 let (r, s) = (self.ws.row[t], self.ws.side[t]);
                 let b = self.rb(qp, r);
                 let rho = b.rho(self.ws.mode[t]);
                 let l1 = if rho > 0.0 { b.l1 } else { 0.0 };
-                self.dmu[t] = self.viol(qp, r, s) + rho * l1;
+                let value = if star {
+                    self.cond.value(r, &self.ustar, &self.xstar, &self.vstar)
+                } else {
+                    self.value(r)
+                };
+                self.dmu[t] = s * (value - b.bound(s)) + rho * l1;
             }
             self.ws.forward(&mut self.dmu);
             self.ws.backward(&mut self.dmu);
@@ -611,10 +625,10 @@ impl ActiveSetSolver {
         }
     }
 
-    /// States and row values at `u`.
+    /// States and general rows' values at `u`.
     fn eval_primal(&mut self) {
         self.cond
-            .eval(Some(&self.vecs), &self.u, &mut self.x, &mut self.v);
+            .rollout(&self.vecs, &self.u, &mut self.x, &mut self.v);
     }
 
     /// Fixes every invalid entry after a direct solve (multiplier of the wrong sign: out; a
@@ -837,7 +851,7 @@ impl ActiveSetSolver {
         for (k, st) in qp.stages.iter().enumerate() {
             if k < n {
                 let (lo, hi) = (&st.lbu.as_slice()[..nu], &st.ubu.as_slice()[..nu]);
-                for (j, &v) in self.v[i..i + nu].iter().enumerate() {
+                for (j, &v) in self.u[k * nu..(k + 1) * nu].iter().enumerate() {
                     check(i + j, v, lo[j], hi[j], true);
                 }
                 i += nu;
@@ -845,7 +859,7 @@ impl ActiveSetSolver {
             if k > 0 {
                 let (lo, hi) = (&st.lbx.as_slice()[..nx], &st.ubx.as_slice()[..nx]);
                 let soft = &st.soft[..nx];
-                for (j, &v) in self.v[i..i + nx].iter().enumerate() {
+                for (j, &v) in self.x[k * nx..(k + 1) * nx].iter().enumerate() {
                     check(i + j, v, lo[j], hi[j], soft[j].is_none());
                 }
                 i += nx;
@@ -914,7 +928,7 @@ impl ActiveSetSolver {
         let mut mu_p = 0.0;
         let mut viol_p = self.viol(qp, p, sp);
         for (c, &(r, s)) in self.capped.iter().enumerate() {
-            self.cviol[c] = s * (self.v[r] - self.rb(qp, r).bound(s));
+            self.cviol[c] = self.viol(qp, r, s);
         }
         self.ensure_col(p);
         self.exact = false;
@@ -1062,8 +1076,7 @@ impl ActiveSetSolver {
     fn write_solution(&mut self, qp: &OcpQp, sol: &mut OcpQpSol, info: &mut SolveInfo) {
         let (n, nx, nu) = (self.dims.n, self.dims.nx, self.dims.nu);
         if !self.exact {
-            self.cond
-                .eval(Some(&self.vecs), &self.u, &mut self.x, &mut self.v);
+            self.eval_primal();
             self.scan_fresh = false;
         }
         if !self.scan_fresh {
