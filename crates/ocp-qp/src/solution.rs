@@ -85,8 +85,9 @@ impl OcpQpSol {
         self.x.len() == dims.n + 1
             && self.u.len() == dims.n
             && self.pi.len() == dims.n
-            && self.x.iter().chain(&self.pi).all(|v| v.len() == dims.nx)
-            && self.u.iter().all(|v| v.len() == dims.nu)
+            && lengths_are(&self.x, dims.nx)
+            && lengths_are(&self.pi, dims.nx)
+            && lengths_are(&self.u, dims.nu)
     }
 
     /// A zero solution of the given dimensions.
@@ -97,4 +98,9 @@ impl OcpQpSol {
             pi: (0..dims.n).map(|_| DVector::zeros(dims.nx)).collect(),
         }
     }
+}
+
+/// Whether every vector of `vs` has length `len` (no branch per vector: this runs each solve).
+fn lengths_are(vs: &[DVector<f64>], len: usize) -> bool {
+    vs.iter().fold(true, |ok, v| ok & (v.len() == len))
 }

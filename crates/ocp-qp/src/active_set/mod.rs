@@ -825,12 +825,8 @@ impl ActiveSetSolver {
             no_nan: true,
         };
         let mut best = self.settings.tol_primal;
-        // Rows are stored stage by stage: inputs, states (k >= 1), general rows; a row within
-        // its bounds costs two comparisons, the rest (violated, NaN) is the slow branch.
-        let mut check = |i: usize, v: f64, lo: f64, hi: f64, hard: bool| {
-            if v >= lo && v <= hi {
-                return;
-            }
+        // A row outside its bounds (or NaN): the slow branch.
+        let mut slow = |i: usize, v: f64, lo: f64, hi: f64, hard: bool| {
             if v.is_nan() {
                 out.no_nan = false;
                 return;
@@ -847,26 +843,34 @@ impl ActiveSetSolver {
                 out.enter = Some((i, side));
             }
         };
+        // Rows are stored stage by stage: inputs, states (k >= 1), general rows; a row within
+        // its bounds costs two comparisons.
+        let within = |v: f64, lo: f64, hi: f64| v >= lo && v <= hi;
         let mut i = 0;
         for (k, st) in qp.stages.iter().enumerate() {
             if k < n {
                 let (lo, hi) = (&st.lbu.as_slice()[..nu], &st.ubu.as_slice()[..nu]);
                 for (j, &v) in self.u[k * nu..(k + 1) * nu].iter().enumerate() {
-                    check(i + j, v, lo[j], hi[j], true);
+                    if !within(v, lo[j], hi[j]) {
+                        slow(i + j, v, lo[j], hi[j], true);
+                    }
                 }
                 i += nu;
             }
             if k > 0 {
                 let (lo, hi) = (&st.lbx.as_slice()[..nx], &st.ubx.as_slice()[..nx]);
-                let soft = &st.soft[..nx];
                 for (j, &v) in self.x[k * nx..(k + 1) * nx].iter().enumerate() {
-                    check(i + j, v, lo[j], hi[j], soft[j].is_none());
+                    if !within(v, lo[j], hi[j]) {
+                        slow(i + j, v, lo[j], hi[j], st.soft[j].is_none());
+                    }
                 }
                 i += nx;
             }
             let (lo, hi) = (st.lg.as_slice(), st.ug.as_slice());
             for (j, &v) in self.v[i..i + lo.len()].iter().enumerate() {
-                check(i + j, v, lo[j], hi[j], true);
+                if !within(v, lo[j], hi[j]) {
+                    slow(i + j, v, lo[j], hi[j], true);
+                }
             }
             i += lo.len();
         }
@@ -1090,7 +1094,7 @@ impl ActiveSetSolver {
         }
         if !self.settings.full_solution {
             for pi in sol.pi.iter_mut() {
-                pi.fill(f64::NAN);
+                pi.as_mut_slice().fill(f64::NAN);
             }
             return;
         }
