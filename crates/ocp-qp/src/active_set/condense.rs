@@ -145,7 +145,7 @@ impl Condensed {
             },
             xtmp: vec![0.0; (n + 1) * nx],
             riccati: Riccati::new(n, nx, nu),
-            riccati_scratch: vec![0.0; 2 * nx * nx + 2 * nx * nu + 2 * nu * nu],
+            riccati_scratch: vec![0.0; 2 * nx * nx + 3 * nx * nu + 2 * nu * nu],
             prepared: None,
         }
     }
