@@ -154,7 +154,7 @@ enum Event {
     Uncap(usize),
 }
 
-/// One pass over every row's value (see [`ActiveSetSolver::scan`]).
+/// What one pass over every row found (see [`ActiveSetSolver::scan`]).
 #[derive(Debug, Clone, Copy, Default)]
 struct Scan {
     /// The most violated row outside the working set (scaled violation above `tol_primal`)
@@ -242,8 +242,8 @@ pub struct ActiveSetSolver {
     repeat: Vec<(usize, f64, Option<Mode>)>,
     /// Whether `u`, `x`, `v` come from a direct solve (no ratio-test step taken since).
     exact: bool,
-    /// What the last [`scan`](Self::scan) found at the values `v`, and whether `v` is still
-    /// the point it scanned (the solution's checks then reuse it).
+    /// What the last [`scan`](Self::scan) found at the current iterate, and whether the
+    /// iterate is still the point it scanned (the solution's checks then reuse it).
     scanned: Scan,
     scan_fresh: bool,
     /// Whether `ws` still holds the factored working set that `warm` lists (nothing condensed,
