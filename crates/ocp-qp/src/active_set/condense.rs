@@ -386,23 +386,16 @@ impl Condensed {
         for k in 0..=n {
             let mut i = self.row_off[k];
             let xk = &x[k * nx..(k + 1) * nx];
+            // The box rows' values are copies; the general rows follow.
             if k < n {
                 vals[i..i + nu].copy_from_slice(&u[k * nu..(k + 1) * nu]);
                 i += nu;
             }
             if k > 0 {
                 vals[i..i + nx].copy_from_slice(xk);
-                i += nx;
-            }
-            for g in self.goff[k]..self.goff[k + 1] {
-                let mut v = dot(&self.cg[g * nx..(g + 1) * nx], xk);
-                if k < n {
-                    v += dot(&self.dg[g * nu..(g + 1) * nu], &u[k * nu..(k + 1) * nu]);
-                }
-                vals[i] = v;
-                i += 1;
             }
         }
+        self.general_values(u, x, vals);
     }
 
     /// The adjoint (costate) recursion at the trajectory `(x, u)` with row multipliers `mult`:
