@@ -571,6 +571,14 @@ impl ActiveSetSolver {
     /// Re-solves the equality system of the working set from `U*` (the capped rows at `l1`),
     /// setting the multipliers, `u`, `x` and `v` exactly.
     fn direct_solve(&mut self, qp: &OcpQp) {
+        self.solve_multipliers(qp);
+        self.primal_point(qp);
+    }
+
+    /// The working multipliers of [`direct_solve`](Self::direct_solve): the working set's
+    /// equality system solved with its factor (`O(len^2)`; with capped rows, after a rollout
+    /// of `U*` less their terms, which `u`, `x` and `v` then hold).
+    fn solve_multipliers(&mut self, qp: &OcpQp) {
         let len = self.ws.len;
         if len > 0 {
             // The right-hand side: the working rows' violations where the multipliers are
@@ -601,7 +609,12 @@ impl ActiveSetSolver {
             self.ws.backward(&mut self.dmu);
             self.ws.mu[..len].copy_from_slice(&self.dmu[..len]);
         }
-        if len == 0 && self.capped.is_empty() {
+    }
+
+    /// The primal point of [`direct_solve`](Self::direct_solve) from the multipliers: `u` by
+    /// the stationarity condition, `x` and `v` by a rollout.
+    fn primal_point(&mut self, qp: &OcpQp) {
+        if self.ws.len == 0 && self.capped.is_empty() {
             self.u.copy_from_slice(&self.ustar);
             self.x.copy_from_slice(&self.xstar);
             self.v.copy_from_slice(&self.vstar);
@@ -633,8 +646,9 @@ impl ActiveSetSolver {
 
     /// Fixes every invalid entry after a direct solve (multiplier of the wrong sign: out; a
     /// soft row's multiplier on the wrong side of `l1`: other mode). All at once: a warm
-    /// start after a shift often has several, and each round costs a direct solve.
-    fn fix_invalid(&mut self, qp: &OcpQp) -> Repair {
+    /// start after a shift often has several, and each round costs a direct solve. Capped
+    /// rows are checked against the primal point, so only when it is up to date (`fresh`).
+    fn fix_invalid(&mut self, qp: &OcpQp, fresh: bool) -> Repair {
         let mu_max = self.ws.mu[..self.ws.len]
             .iter()
             .fold(0.0, |m: f64, v| m.max(v.abs()));
@@ -676,7 +690,7 @@ impl ActiveSetSolver {
                 _ => {}
             }
         }
-        for c in (0..self.capped.len()).rev() {
+        for c in (0..if fresh { self.capped.len() } else { 0 }).rev() {
             let (r, s) = self.capped[c];
             if self.viol(qp, r, s) < -self.tol(qp, r, s) {
                 // Satisfied strictly: its multiplier must come down from l1.
@@ -738,9 +752,21 @@ impl ActiveSetSolver {
         }
         let rounds = 2 * self.warm.len() + 2;
         for _ in 0..rounds {
-            self.direct_solve(qp);
-            match self.fix_invalid(qp) {
-                Repair::Valid => return,
+            // Dual feasibility is a matter of the multipliers alone, unless capped rows must
+            // be checked at the primal point: a repair round then costs a solve with the
+            // factor, not a rollout too.
+            let fresh = !self.capped.is_empty();
+            self.solve_multipliers(qp);
+            if fresh {
+                self.primal_point(qp);
+            }
+            match self.fix_invalid(qp, fresh) {
+                Repair::Valid => {
+                    if !fresh {
+                        self.primal_point(qp);
+                    }
+                    return;
+                }
                 Repair::Changed => {}
                 Repair::Broken => {
                     self.remember_working_set();
@@ -893,7 +919,7 @@ impl ActiveSetSolver {
                 // Clear the drift of the steps and look once more.
                 self.direct_solve(qp);
                 polished = true;
-                match self.fix_invalid(qp) {
+                match self.fix_invalid(qp, true) {
                     Repair::Valid => {}
                     Repair::Changed => {
                         polished = false;
