@@ -225,8 +225,8 @@ impl WorkingSet {
         for i in (0..self.len).rev() {
             let bi = b[i] * (1.0 / self.l[i * c + i]);
             b[i] = bi;
-            for t in 0..i {
-                b[t] -= self.l[i * c + t] * bi;
+            for (bt, lt) in b[..i].iter_mut().zip(&self.l[i * c..i * c + i]) {
+                *bt -= lt * bi;
             }
         }
     }
