@@ -350,6 +350,9 @@ impl Condensed {
     /// The general rows' values for inputs `u` and states `x` (nothing when there are none).
     fn general_values(&self, u: &[f64], x: &[f64], vals: &mut [f64]) {
         let (n, nx, nu) = (self.n, self.nx, self.nu);
+        if self.goff[n + 1] == 0 {
+            return;
+        }
         for k in 0..=n {
             let (g0, g1) = (self.goff[k], self.goff[k + 1]);
             if g0 == g1 {
