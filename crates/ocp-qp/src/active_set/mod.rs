@@ -1050,9 +1050,18 @@ impl ActiveSetSolver {
             }
             let ok = match event {
                 Event::Full => {
-                    if !self.push(qp, p, sp, mode_p, mu_p) {
+                    // The new row of the factor is the forward-solved `col` of this step.
+                    let m = self.cond.m();
+                    let gram = &self.gcol[p * m..(p + 1) * m];
+                    let rho = bp.rho(mode_p);
+                    let lrow = &self.col[..len];
+                    if !self
+                        .ws
+                        .push_solved(p, sp, mode_p, mu_p, rho, |q| gram[q], lrow)
+                    {
                         return Err(SolveStatus::NumericalError);
                     }
+                    self.member[p] = Member::Working;
                     return Ok(());
                 }
                 Event::EnteringAtL1 => {

@@ -83,6 +83,57 @@ impl WorkingSet {
         rho: f64,
         gram: impl Fn(usize) -> f64,
     ) -> bool {
+        if !self.append_entry(row, side, mode, mu, rho, gram) {
+            return false;
+        }
+        if self.factor_from(self.len - 1, PUSH_PIVOT) {
+            true
+        } else {
+            self.len -= 1;
+            false
+        }
+    }
+
+    /// [`push`](Self::push) when the new row of the factor is known: `lrow = L^-1 k` for the
+    /// entry's column `k` of `K` (the caller solved it already: the dual step of the row
+    /// about to enter). Costs `O(len)` instead of a forward solve with a division per entry.
+    #[allow(clippy::too_many_arguments)]
+    pub fn push_solved(
+        &mut self,
+        row: usize,
+        side: f64,
+        mode: Mode,
+        mu: f64,
+        rho: f64,
+        gram: impl Fn(usize) -> f64,
+        lrow: &[f64],
+    ) -> bool {
+        let p = self.len;
+        if lrow.len() != p || !self.append_entry(row, side, mode, mu, rho, gram) {
+            return false;
+        }
+        let c = self.cap;
+        let kpp = self.k[p * c + p];
+        let d = kpp - dot(lrow, lrow);
+        if d.is_nan() || d <= 0.0 || d <= PUSH_PIVOT * kpp.abs() {
+            self.len -= 1;
+            return false;
+        }
+        self.l[p * c..p * c + p].copy_from_slice(lrow);
+        self.l[p * c + p] = libm::sqrt(d);
+        true
+    }
+
+    /// Appends entry `len` with its row of `K` (not yet factored); `false` if full.
+    fn append_entry(
+        &mut self,
+        row: usize,
+        side: f64,
+        mode: Mode,
+        mu: f64,
+        rho: f64,
+        gram: impl Fn(usize) -> f64,
+    ) -> bool {
         let p = self.len;
         if p == self.cap {
             return false;
@@ -98,12 +149,7 @@ impl WorkingSet {
         self.mu[p] = mu;
         self.rho[p] = rho;
         self.len += 1;
-        if self.factor_from(p, PUSH_PIVOT) {
-            true
-        } else {
-            self.len -= 1;
-            false
-        }
+        true
     }
 
     /// Removes entry `p` (later entries move up one place). The factor is updated in
