@@ -4,7 +4,8 @@
 //!
 //! Besides criterion's statistics it prints, per solver and sequence, the median / p90 / p99 /
 //! max of the individual solve times (each solver's own timer: ours the wall clock inside
-//! `solve`, Clarabel's setup excluded) and iteration counts, measured side by side in one run.
+//! `solve`, Clarabel's setup excluded; the max also without the first, cold QP) and iteration
+//! counts, measured side by side in one run: best of [`ROUNDS`] interleaved rounds.
 #![allow(missing_docs)] // criterion_group! generates an undocumented function
 
 #[path = "../tests/common/paper.rs"]
@@ -53,38 +54,82 @@ fn run(solver: &mut dyn OcpSolver, qps: &[OcpQp], shift: bool) -> (Vec<f64>, Vec
     )
 }
 
+/// Rounds of the per-solve report: every solver replays the sequence once per round, the
+/// rounds of all solvers interleaved, and each solver's round with the lowest median is
+/// printed (with the medians of all rounds): a slow phase of a shared machine then hits every
+/// solver alike instead of whichever happened to run in it.
+const ROUNDS: usize = 3;
+
+/// The solvers of the report, built fresh for each round.
+fn contenders(dims: &ocp_qp::OcpDims) -> Vec<(&'static str, Box<dyn OcpSolver>, bool)> {
+    let warm_ipm = IpmSettings {
+        warm_start: true,
+        ..IpmSettings::realtime()
+    };
+    vec![
+        (
+            "active-set (warm)",
+            Box::new(ActiveSetSolver::new(dims, realtime_active_set()).unwrap()),
+            true,
+        ),
+        (
+            "riccati-ipm (cold)",
+            Box::new(RiccatiIpm::new(dims, IpmSettings::realtime()).unwrap()),
+            false,
+        ),
+        (
+            "riccati-ipm (shifted)",
+            Box::new(RiccatiIpm::new(dims, warm_ipm).unwrap()),
+            true,
+        ),
+        (
+            "clarabel",
+            Box::new(ClarabelBackend {
+                tolerance: 1e-6,
+                ..Default::default()
+            }),
+            false,
+        ),
+    ]
+}
+
 /// Solves every QP with each solver and prints the per-solve statistics side by side.
 fn report(name: &str, qps: &[OcpQp]) {
     let dims = &qps[0].dims;
-    let line = |label: &str, (t, it): (Vec<f64>, Vec<f64>)| {
-        let (p, i) = (percentiles(t), percentiles(it));
+    // rounds[solver] = (times, iterations) of each round.
+    let mut rounds: Vec<Vec<(Vec<f64>, Vec<f64>)>> = vec![Vec::new(); contenders(dims).len()];
+    let mut t_prep = 0.0;
+    for round in 0..ROUNDS {
+        for (s, (_, mut solver, shift)) in contenders(dims).into_iter().enumerate() {
+            if round == 0 && s == 0 {
+                let start = Instant::now();
+                solver.prepare(&qps[0]).unwrap();
+                t_prep = start.elapsed().as_secs_f64() * 1e6;
+            }
+            rounds[s].push(run(solver.as_mut(), qps, shift));
+        }
+    }
+    let mut best = Vec::new();
+    for ((label, _, _), runs) in contenders(dims).iter().zip(rounds) {
+        let medians: Vec<f64> = runs
+            .iter()
+            .map(|(t, _)| percentiles(t.clone())[0])
+            .collect();
+        let b = (0..runs.len())
+            .min_by(|&i, &j| medians[i].total_cmp(&medians[j]))
+            .unwrap();
+        let (t, it) = &runs[b];
+        let (p, i) = (percentiles(t.clone()), percentiles(it.clone()));
+        // The first QP is a cold start for every solver; the "max" is the warm one.
+        let warm_max = t[1..].iter().fold(0.0f64, |m, v| m.max(*v));
         eprintln!(
-            "{name}: {label:<22} median {:>8.2} p90 {:>8.2} p99 {:>8.2} max {:>8.2} us | iterations median {} p99 {} max {}",
-            p[0], p[1], p[2], p[3], i[0], i[2], i[3]
+            "{name}: {label:<22} median {:>8.2} p90 {:>8.2} p99 {:>8.2} max {:>8.2} us (after the first QP {:>8.2}, first {:>8.2}) | iterations median {} p99 {} max {} | round medians {:?}",
+            p[0], p[1], p[2], p[3], warm_max, t[0], i[0], i[2], i[3],
+            medians.iter().map(|m| format!("{m:.2}")).collect::<Vec<_>>()
         );
-        p[0]
-    };
-    let mut aset = ActiveSetSolver::new(dims, realtime_active_set()).unwrap();
-    let start = Instant::now();
-    aset.prepare(&qps[0]).unwrap();
-    let t_prep = start.elapsed().as_secs_f64() * 1e6;
-    let a = line("active-set (warm)", run(&mut aset, qps, true));
-    let mut ipm = RiccatiIpm::new(dims, IpmSettings::realtime()).unwrap();
-    let r = line("riccati-ipm (cold)", run(&mut ipm, qps, false));
-    let mut warm = RiccatiIpm::new(
-        dims,
-        IpmSettings {
-            warm_start: true,
-            ..IpmSettings::realtime()
-        },
-    )
-    .unwrap();
-    line("riccati-ipm (shifted)", run(&mut warm, qps, true));
-    let mut clarabel = ClarabelBackend {
-        tolerance: 1e-6,
-        ..Default::default()
-    };
-    let c = line("clarabel", run(&mut clarabel, qps, false));
+        best.push(p[0]);
+    }
+    let (a, r, c) = (best[0], best[1], best[3]);
     eprintln!(
         "{name}: active-set prepare (condensing, once: the matrices never change here) {t_prep:.1} us; ratio of medians clarabel / active-set {:.0}x, riccati / active-set {:.0}x, clarabel / riccati {:.1}x",
         c / a,

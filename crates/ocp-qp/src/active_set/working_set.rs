@@ -338,4 +338,35 @@ mod tests {
         assert!(ws.remove(0));
         check(&ws);
     }
+
+    #[test]
+    fn push_solved_builds_the_factor_push_builds() {
+        let mut by_push = WorkingSet::new(4);
+        assert!(by_push.push(0, 1.0, Mode::Hard, 0.0, 0.0, |r| g(r, 0)));
+        assert!(by_push.push(3, -1.0, Mode::Hard, 0.0, 0.0, |r| g(r, 3)));
+        let mut solved = by_push.clone();
+        // Row 1 on side +1: its column of K is side * side_t * G(row_t, 1).
+        let mut lrow: Vec<f64> = (0..2)
+            .map(|t| solved.side[t] * g(solved.row[t], 1))
+            .collect();
+        solved.forward(&mut lrow);
+        assert!(by_push.push(1, 1.0, Mode::Hard, 0.0, 0.0, |r| g(r, 1)));
+        assert!(solved.push_solved(1, 1.0, Mode::Hard, 0.0, 0.0, |r| g(r, 1), &lrow));
+        assert_eq!(solved.len, 3);
+        for i in 0..3 {
+            for j in 0..=i {
+                let (a, b) = (by_push.l[i * 4 + j], solved.l[i * 4 + j]);
+                assert!((a - b).abs() < 1e-14, "L[{i}][{j}]: {a} vs {b}");
+            }
+        }
+        // A dependent row (row 2 = row 0 + row 1) is refused, the set unchanged; so is a row
+        // of the wrong length.
+        let mut lrow: Vec<f64> = (0..3)
+            .map(|t| solved.side[t] * g(solved.row[t], 2))
+            .collect();
+        solved.forward(&mut lrow);
+        assert!(!solved.push_solved(2, 1.0, Mode::Hard, 0.0, 0.0, |r| g(r, 2), &lrow));
+        assert!(!solved.push_solved(2, 1.0, Mode::Hard, 0.0, 0.5, |r| g(r, 2), &lrow[..2]));
+        assert_eq!(solved.len, 3);
+    }
 }
