@@ -117,6 +117,10 @@ impl ActiveSetSettings {
 /// the conditioning of their system). Beyond it the status is `NumericalError`.
 const SOLVED_VIOLATION: f64 = 1e-6;
 
+/// How exactly the working rows must hold after ratio-test steps for the closing re-solve to
+/// be skipped (relative to `1 + |bound|`; see `working_rows_exact`).
+const EXACT_ROWS: f64 = 1e-11;
+
 /// What a repair round of the warm start found.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Repair {
@@ -903,6 +907,28 @@ impl ActiveSetSolver {
         self.scanned = out;
     }
 
+    /// Whether the steps since the last direct solve left the working set as exact as one
+    /// would: no capped rows, and every working row's equation (`a'u = bound`, an elastic
+    /// row's `a'u - bound = rho (mu - l1)`) holding to `EXACT_ROWS` relative to `1 + |bound|`.
+    /// The ratio test keeps the multipliers' signs, so a re-solve would then change nothing
+    /// beyond round-off: a solve that ends after a few steps skips it (a tenth of its cost
+    /// per transition on the paper's QP).
+    fn working_rows_exact(&self, qp: &OcpQp) -> bool {
+        self.capped.is_empty()
+            && (0..self.ws.len).all(|t| {
+                let (r, s, mode) = (self.ws.row[t], self.ws.side[t], self.ws.mode[t]);
+                let b = self.rb(qp, r);
+                let bound = b.bound(s);
+                let rho = b.rho(mode);
+                let target = if rho > 0.0 {
+                    rho * (self.ws.mu[t] - b.l1)
+                } else {
+                    0.0
+                };
+                (s * (self.value(r) - bound) - target).abs() <= EXACT_ROWS * (1.0 + bound.abs())
+            })
+    }
+
     /// The dual active-set iterations; returns the final status.
     fn iterate(&mut self, qp: &OcpQp, iters: &mut usize) -> SolveStatus {
         self.warm_start(qp);
@@ -911,12 +937,13 @@ impl ActiveSetSolver {
         loop {
             self.scan(qp);
             let Some((p, side)) = self.scanned.enter else {
-                if polished || self.exact {
+                if polished || self.exact || self.working_rows_exact(qp) {
                     // `v` is the point just scanned: the solution's checks reuse the scan.
                     self.scan_fresh = true;
                     return SolveStatus::Solved;
                 }
-                // Clear the drift of the steps and look once more.
+                // Clear the drift of the steps (re-solve the multipliers, repair their signs)
+                // and look once more.
                 self.direct_solve(qp);
                 polished = true;
                 match self.fix_invalid(qp, true) {
