@@ -911,8 +911,8 @@ impl ActiveSetSolver {
     /// would: no capped rows, and every working row's equation (`a'u = bound`, an elastic
     /// row's `a'u - bound = rho (mu - l1)`) holding to `EXACT_ROWS` relative to `1 + |bound|`.
     /// The ratio test keeps the multipliers' signs, so a re-solve would then change nothing
-    /// beyond round-off: a solve that ends after a few steps skips it (a tenth of its cost
-    /// per transition on the paper's QP).
+    /// beyond round-off and is skipped (on the paper's saturating sequence: 5 % fewer
+    /// instructions per solve).
     fn working_rows_exact(&self, qp: &OcpQp) -> bool {
         self.capped.is_empty()
             && (0..self.ws.len).all(|t| {
