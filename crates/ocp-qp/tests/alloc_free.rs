@@ -96,6 +96,12 @@ fn solve_allocates_nothing() {
         let before = allocations();
         ipm.solve(&qp, &mut sol).unwrap();
         assert_eq!(allocations() - before, 0);
+        // So does a polished solve (the accurate preset).
+        ipm.set_settings(IpmSettings::accurate()).unwrap();
+        let before = allocations();
+        let info = ipm.solve(&qp, &mut sol).unwrap();
+        assert_eq!(info.status, SolveStatus::Solved);
+        assert_eq!(allocations() - before, 0, "a polished solve allocated");
     }
 }
 

@@ -6,22 +6,26 @@ use common::{max_diff, random_qp, specs, warm_resolves_match_cold, Spec};
 use nalgebra::{DMatrix, DVector};
 use ocp_qp::clarabel_backend::ClarabelBackend;
 use ocp_qp::{
-    ActiveSetSettings, Backend, IpmSettings, OcpQpSol, OcpSolver, RiccatiIpm, SolveStatus,
-    SolverKind,
+    ActiveSetSettings, ActiveSetSolver, Backend, IpmSettings, OcpQpSol, OcpSolver, RiccatiIpm,
+    SolveStatus, SolverKind,
 };
 use proptest::prelude::*;
 
-fn compare(spec: Spec, seed: u64) -> Result<(), TestCaseError> {
-    let qp = random_qp(spec, seed);
-    // Tight tolerances: an interior point's distance to the optimum scales with the remaining
-    // complementarity, and the comparison is on the solution itself.
-    let tight = IpmSettings {
+/// Tight tolerances (and the polish of the accurate preset): an interior point's distance to
+/// the optimum scales with the remaining complementarity, and the comparisons are on the
+/// solution itself.
+fn tight() -> IpmSettings {
+    IpmSettings {
         tol_stationarity: 1e-10,
         tol_feasibility: 1e-10,
         tol_complementarity: 1e-11,
         ..IpmSettings::accurate()
-    };
-    let mut ipm = RiccatiIpm::new(&qp.dims, tight).unwrap();
+    }
+}
+
+fn compare(spec: Spec, seed: u64) -> Result<(), TestCaseError> {
+    let qp = random_qp(spec, seed);
+    let mut ipm = RiccatiIpm::new(&qp.dims, tight()).unwrap();
     let mut sol = OcpQpSol::new(&qp.dims);
     let info = ipm.solve(&qp, &mut sol).unwrap();
     let (ref_sol, ref_info) = ClarabelBackend {
@@ -78,11 +82,8 @@ proptest! {
     #[test]
     fn warm_starts_after_vector_changes_match_cold_solves((spec, seed) in specs()) {
         let settings = IpmSettings {
-            tol_stationarity: 1e-10,
-            tol_feasibility: 1e-10,
-            tol_complementarity: 1e-11,
             warm_start: true,
-            ..IpmSettings::accurate()
+            ..tight()
         };
         let make = |d: &_| RiccatiIpm::new(d, settings).unwrap();
         warm_resolves_match_cold(spec, seed, make, 1e-6, 1e-9)?;
@@ -90,6 +91,87 @@ proptest! {
 }
 
 /// The unconstrained QP's KKT system, assembled densely and solved by LU.
+/// QPs of the random generator on which the interior point, solved to complementarity 1e-11,
+/// stops 2e-6 to 2e-5 away from the optimum (weakly active rows: found by a 3000-QP sweep,
+/// seed 7): polished, it matches the exact active-set solution to round-off. The second needs
+/// the polish to change the role of a row the iterate misjudged.
+#[test]
+fn polish_makes_degenerate_qps_exact() {
+    let cases = [
+        (
+            Spec {
+                n: 26,
+                nx: 1,
+                nu: 1,
+                active: true,
+                general: true,
+                soft: false,
+            },
+            6808710675003322395,
+        ),
+        (
+            Spec {
+                n: 38,
+                nx: 1,
+                nu: 2,
+                active: true,
+                general: true,
+                soft: false,
+            },
+            1408039476067895707,
+        ),
+        (
+            Spec {
+                n: 39,
+                nx: 4,
+                nu: 2,
+                active: false,
+                general: false,
+                soft: true,
+            },
+            6078481964917569599,
+        ),
+        (
+            Spec {
+                n: 23,
+                nx: 1,
+                nu: 3,
+                active: true,
+                general: true,
+                soft: false,
+            },
+            13077808099874369167,
+        ),
+    ];
+    for (spec, seed) in cases {
+        let qp = random_qp(spec, seed);
+        let mut exact = ActiveSetSolver::new(&qp.dims, ActiveSetSettings::default()).unwrap();
+        let mut reference = OcpQpSol::new(&qp.dims);
+        assert_eq!(
+            exact.solve(&qp, &mut reference).unwrap().status,
+            SolveStatus::Solved
+        );
+        let settings = tight();
+        assert!(settings.polish);
+        let mut ipm = RiccatiIpm::new(&qp.dims, settings).unwrap();
+        let mut sol = OcpQpSol::new(&qp.dims);
+        let info = ipm.solve(&qp, &mut sol).unwrap();
+        assert_eq!(
+            info.status,
+            SolveStatus::Solved,
+            "{spec:?} {seed}: {info:?}"
+        );
+        let d = max_diff(&sol.x, &reference.x).max(max_diff(&sol.u, &reference.u));
+        assert!(
+            d < 1e-9,
+            "{spec:?} {seed}: polished solution {d:e} from the exact one"
+        );
+        assert!(info.res_inequality <= 1e-10 && info.mu <= 1e-11, "{info:?}");
+        let recomputed = qp.objective(&sol.x, &sol.u);
+        assert!((recomputed - info.objective).abs() < 1e-9 * recomputed.abs().max(1.0));
+    }
+}
+
 #[test]
 fn unconstrained_case_matches_a_dense_kkt_solve() {
     let spec = Spec {

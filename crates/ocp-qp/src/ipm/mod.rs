@@ -14,6 +14,14 @@
 //! and the corrector only repeat the vector pass. Primal infeasibility is detected by a Farkas
 //! certificate test on the normalised multipliers; unboundedness by diverging iterates.
 //!
+//! Optionally ([`IpmSettings::polish`]) a solved iterate is polished: the rows keep the roles
+//! the iterate gives them (active rows as equations, by the method of multipliers with the
+//! same Riccati recursion; violated soft rows with their penalties), a role the polished point
+//! contradicts is changed and the polish repeated (at most [`POLISH_ATTEMPTS`] times), and the
+//! polished point is kept only if it is primal and dual feasible and meets every tolerance.
+//! This removes the `O(sqrt(mu))` distance at which an interior point stops when a row is
+//! weakly active.
+//!
 //! Layout: the iterate is one flat vector `y = [u_0; x_0; u_1; x_1; ...; u_N; x_N]` of equal
 //! stage blocks (the terminal `u_N` is padding), the rows one flat array ([`rows`]); the
 //! stage matrices are read in place from the QP. The whole iteration is compiled twice: with
@@ -56,7 +64,26 @@ pub struct RiccatiIpm {
     e: Vec<f64>,
     /// Whether the workspace holds the multipliers of a previous solve.
     solved_once: bool,
+    /// The interior point's solution while a polish is checked (`y`, `pi`, the rows'
+    /// slacks and multipliers).
+    y_keep: Vec<f64>,
+    pi_keep: Vec<f64>,
+    rows_keep: Vec<f64>,
 }
+
+/// The polish's equation weight, relative to `1 +` the largest diagonal entry of the QP's
+/// Hessians: large enough that each round of the method of multipliers shrinks the
+/// equations' residuals about a thousandfold, small enough that the multipliers
+/// `vh + rho (a'y - b)` carry no more than `rho` times the round-off of `a'y`.
+const POLISH_WEIGHT: f64 = 1e3;
+
+/// Rounds of the polish's method of multipliers (each one Riccati solve), and the equation
+/// residual (relative to `1 + |b|`) that ends them early.
+const POLISH_ROUNDS: usize = 6;
+const POLISH_EXACT: f64 = 1e-14;
+
+/// Role changes the polish tries before it keeps the interior point's solution.
+const POLISH_ATTEMPTS: usize = 3;
 
 /// Residuals of an iterate.
 #[derive(Debug, Clone, Copy)]
@@ -70,6 +97,16 @@ struct Residuals {
     scale: f64,
 }
 
+impl Residuals {
+    /// Whether every residual meets its tolerance in `s` (the interior point's stopping test).
+    fn converged(&self, s: &IpmSettings) -> bool {
+        self.stationarity <= s.tol_stationarity * self.scale
+            && self.dynamics <= s.tol_feasibility
+            && self.inequality <= s.tol_feasibility
+            && self.mu <= s.tol_complementarity
+    }
+}
+
 impl RiccatiIpm {
     /// Sizes all memory for `dims`; `solve` allocates nothing afterwards.
     pub fn new(dims: &OcpDims, settings: IpmSettings) -> Result<Self, OcpError> {
@@ -77,10 +114,12 @@ impl RiccatiIpm {
         settings.validate()?;
         let (n, nx, nu) = (dims.n, dims.nx, dims.nu);
         let ylen = (n + 1) * (nx + nu);
+        let rows = Rows::new(n, nx, nu, &dims.ng);
+        let rows_keep = Vec::with_capacity(rows.saved_len());
         Ok(Self {
             dims: dims.clone(),
             settings,
-            rows: Rows::new(n, nx, nu, &dims.ng),
+            rows,
             kkt: Riccati::new(n, nx, nu),
             y: vec![0.0; ylen],
             dy: vec![0.0; ylen],
@@ -93,6 +132,9 @@ impl RiccatiIpm {
             pi_new: vec![0.0; n * nx],
             e: vec![0.0; n * nx],
             solved_once: false,
+            y_keep: vec![0.0; ylen],
+            pi_keep: vec![0.0; n * nx],
+            rows_keep,
         })
     }
 
@@ -161,7 +203,104 @@ impl RiccatiIpm {
             info = self.iterate(sz, qp);
             info.iterations += first;
         }
+        if self.settings.polish && info.status == SolveStatus::Solved {
+            self.polish(sz, qp, &mut info);
+        }
         info
+    }
+
+    /// The method of multipliers on the polish's equations (each round one Riccati solve with
+    /// one factorisation, linearised at the iterate `y`: the QP is quadratic, so exact); the
+    /// polished point in `dy`, its dynamics multipliers in `pi_new` (NaN if the factorisation
+    /// fails).
+    fn polish_rounds<const NX: usize, const NU: usize>(
+        &mut self,
+        sz: Sz<NX, NU>,
+        qp: &OcpQp,
+        rho: f64,
+    ) {
+        for round in 0..POLISH_ROUNDS {
+            self.grad.copy_from_slice(&self.hyg);
+            self.rows
+                .polish_system(&self.y, rho, &mut self.hdiag, &mut self.grad);
+            if round == 0
+                && !self.kkt.factorize(
+                    sz,
+                    qp,
+                    &self.hdiag,
+                    &self.rows,
+                    self.settings.regularization,
+                )
+            {
+                self.pi_new.fill(f64::NAN);
+                return;
+            }
+            self.kkt
+                .solve(sz, qp, &self.grad, &self.e, &mut self.dy, &mut self.pi_new);
+            // The subproblem's solution in `dy` (free once the step is known).
+            for (d, y) in self.dy.iter_mut().zip(&self.y) {
+                *d += y;
+            }
+            if self.rows.polish_update(&self.dy, rho) <= POLISH_EXACT {
+                break;
+            }
+        }
+    }
+
+    /// Polishes the solved iterate (see [`IpmSettings::polish`]): the Newton system of
+    /// [`Rows::polish_system`] at `y` (whose `H y + g` and dynamics defects the last
+    /// residuals left in `hyg` and `e`), solved with the Riccati recursion; the polished point
+    /// replaces the iterate if its rows keep their roles and its residuals meet every
+    /// tolerance, otherwise the iterate stays as it was.
+    fn polish<const NX: usize, const NU: usize>(
+        &mut self,
+        sz: Sz<NX, NU>,
+        qp: &OcpQp,
+        info: &mut SolveInfo,
+    ) {
+        let s = self.settings;
+        let (nx, nu) = (sz.nx(), sz.nu());
+        let hmax = qp.stages.iter().fold(0.0f64, |m, st| {
+            let q = (0..nx).fold(m, |m, i| m.max(st.q_mat[(i, i)].abs()));
+            (0..st.r_mat.nrows().min(nu)).fold(q, |m, i| m.max(st.r_mat[(i, i)].abs()))
+        });
+        let rho = POLISH_WEIGHT * (1.0 + hmax);
+        self.rows.polish_begin(rho);
+        let (tol_p, tol_d) = (s.tol_feasibility, s.tol_stationarity);
+        for attempt in 0..POLISH_ATTEMPTS {
+            self.polish_rounds(sz, qp, rho);
+            let finite = self.dy.iter().chain(&self.pi_new).all(|v| v.is_finite());
+            if finite && self.rows.polish_accepts(&self.dy, tol_p, tol_d) {
+                break;
+            }
+            // A weakly active row the iterate misjudged: change the roles the polished point
+            // contradicts and polish again (a step of an active-set method).
+            if !finite
+                || attempt + 1 == POLISH_ATTEMPTS
+                || !self.rows.polish_flip(&self.dy, rho, tol_p, tol_d)
+            {
+                return;
+            }
+        }
+        self.y_keep.copy_from_slice(&self.y);
+        self.pi_keep.copy_from_slice(&self.pi);
+        self.rows.save(&mut self.rows_keep);
+        self.y.copy_from_slice(&self.dy);
+        self.pi.copy_from_slice(&self.pi_new);
+        self.rows.polish_commit(&self.y);
+        let r = self.residuals(sz, qp);
+        if r.converged(&s) {
+            info.res_stationarity = r.stationarity;
+            info.res_dynamics = r.dynamics;
+            info.res_inequality = r.inequality;
+            info.mu = r.mu;
+        } else {
+            self.y.copy_from_slice(&self.y_keep);
+            self.pi.copy_from_slice(&self.pi_keep);
+            self.rows.restore(&self.rows_keep);
+            // `hyg` again at the iterate (the objective reads it).
+            self.residuals(sz, qp);
+        }
     }
 
     /// Builds the rows, the start point and the multipliers.
@@ -342,11 +481,7 @@ impl RiccatiIpm {
                 info.status = SolveStatus::NumericalError;
                 return info;
             }
-            if r.stationarity <= s.tol_stationarity * r.scale
-                && r.dynamics <= s.tol_feasibility
-                && r.inequality <= s.tol_feasibility
-                && r.mu <= s.tol_complementarity
-            {
+            if r.converged(&s) {
                 info.status = SolveStatus::Solved;
                 return info;
             }

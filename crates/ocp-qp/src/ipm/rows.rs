@@ -277,6 +277,95 @@ impl<S: Shape> Hard<S> {
     fn max_multiplier(&self) -> f64 {
         self.rows.iter().fold(0.0, |m, r| m.max(r.lam))
     }
+
+    /// Starts a polish (see [`Rows::polish_begin`]): an active row (`lam > t`) gets the
+    /// weight `rho` in `w` and its multiplier estimate `lam` in `vh`; an inactive one the
+    /// weight 0.
+    fn polish_begin(&mut self, rho: f64) {
+        for r in &mut self.rows {
+            (r.w, r.vh) = if r.lam > r.t {
+                (rho, r.lam)
+            } else {
+                (0.0, 0.0)
+            };
+        }
+    }
+
+    /// Adds the active rows' augmented-Lagrangian gradients `vh + rho (a'y - b)` to `grad`.
+    fn polish_rhs(&self, y: &[f64], rho: f64, grad: &mut [f64]) {
+        for r in self.rows.iter().filter(|r| r.w > 0.0) {
+            let coef = r.vh + rho * (self.shape.dot(r.col, r.sign, y) - r.bound);
+            self.shape.add(r.col, r.sign, coef, grad);
+        }
+    }
+
+    /// The multiplier update `vh += rho (a'y - b)` of the active rows at the subproblem's
+    /// solution `y`; returns the largest `|a'y - b| / (1 + |b|)` of those rows.
+    fn polish_update(&mut self, y: &[f64], rho: f64) -> f64 {
+        let mut worst = 0.0f64;
+        for r in self.rows.iter_mut().filter(|r| r.w > 0.0) {
+            let v = self.shape.dot(r.col, r.sign, y) - r.bound;
+            r.vh += rho * v;
+            worst = worst.max(v.abs() / (1.0 + r.bound.abs()));
+        }
+        worst
+    }
+
+    /// Whether the polished point `y` keeps the roles: active rows with multipliers
+    /// `vh >= -tol_d (1 + vh)`, inactive rows within their bounds to `tol_p (1 + |b|)`.
+    fn polish_accepts(&self, y: &[f64], tol_p: f64, tol_d: f64) -> bool {
+        self.rows.iter().all(|r| {
+            if r.w > 0.0 {
+                r.vh >= -tol_d * (1.0 + r.vh.abs())
+            } else {
+                self.shape.dot(r.col, r.sign, y) - r.bound <= tol_p * (1.0 + r.bound.abs())
+            }
+        })
+    }
+
+    /// Changes the role of every row [`polish_accepts`](Self::polish_accepts) would refuse:
+    /// an active row with a negative multiplier drops out, a violated inactive row becomes an
+    /// equation (multiplier estimate 0). Returns whether any changed.
+    fn polish_flip(&mut self, y: &[f64], rho: f64, tol_p: f64, tol_d: f64) -> bool {
+        let mut flipped = false;
+        for r in &mut self.rows {
+            let change = if r.w > 0.0 {
+                r.vh < -tol_d * (1.0 + r.vh.abs())
+            } else {
+                self.shape.dot(r.col, r.sign, y) - r.bound > tol_p * (1.0 + r.bound.abs())
+            };
+            if change {
+                (r.w, r.vh) = (if r.w > 0.0 { 0.0 } else { rho }, 0.0);
+                flipped = true;
+            }
+        }
+        flipped
+    }
+
+    /// Takes the polished point's slacks and multipliers (inactive rows: multiplier 0).
+    fn polish_commit(&mut self, y: &[f64]) {
+        for r in &mut self.rows {
+            let v = self.shape.dot(r.col, r.sign, y) - r.bound;
+            r.lam = if r.w > 0.0 { r.vh.max(0.0) } else { 0.0 };
+            r.t = (-v).max(0.0);
+        }
+    }
+
+    /// Appends the rows' `t, lam` to `out`.
+    fn save(&self, out: &mut Vec<f64>) {
+        for r in &self.rows {
+            out.extend_from_slice(&[r.t, r.lam]);
+        }
+    }
+
+    /// Restores what [`save`](Self::save) wrote from the front of `from`; returns the rest.
+    fn restore<'a>(&mut self, from: &'a [f64]) -> &'a [f64] {
+        let (mine, rest) = from.split_at(2 * self.rows.len());
+        for (r, v) in self.rows.iter_mut().zip(mine.chunks_exact(2)) {
+            (r.t, r.lam) = (v[0], v[1]);
+        }
+        rest
+    }
 }
 
 impl Hard<BoxRows> {
@@ -455,6 +544,115 @@ impl Soft {
             r.lam += alpha * r.dlam;
             r.s += alpha * r.ds;
             r.lam_s += alpha * r.dlam_s;
+        }
+    }
+
+    /// Starts a polish, as [`Hard::polish_begin`]: the multiplier estimate of a row at its
+    /// kink (`a'y = b`, `0 <= lam <= l1`) in `vh`.
+    fn polish_begin(&mut self) {
+        for r in &mut self.rows {
+            r.vh = r.lam;
+        }
+    }
+
+    /// The polish system's terms: an inactive row (`lam <= t`) nothing, an elastic one
+    /// (`s > lam_s`: violated, the penalty `l1 v + 1/2 l2 v^2` of its violation `v`) the
+    /// weight `l2` and the gradient `l1 + l2 v`, one at its kink the weight `rho` and the
+    /// augmented-Lagrangian gradient `vh + rho v`.
+    fn polish_system(&self, y: &[f64], rho: f64, hdiag: &mut [f64], grad: &mut [f64]) {
+        for r in &self.rows {
+            let v = r.sign * y[r.col] - r.bound;
+            let (weight, coef) = match r.role() {
+                SoftRole::Inactive => continue,
+                SoftRole::Elastic => (r.l2, r.l1 + r.l2 * v),
+                SoftRole::Kink => (rho, r.vh + rho * v),
+            };
+            hdiag[r.col] += weight;
+            grad[r.col] += coef * r.sign;
+        }
+    }
+
+    /// As [`Hard::polish_update`], for the rows at their kink.
+    fn polish_update(&mut self, y: &[f64], rho: f64) -> f64 {
+        let mut worst = 0.0f64;
+        for r in &mut self.rows {
+            if r.role() == SoftRole::Kink {
+                let v = r.sign * y[r.col] - r.bound;
+                r.vh += rho * v;
+                worst = worst.max(v.abs() / (1.0 + r.bound.abs()));
+            }
+        }
+        worst
+    }
+
+    /// As [`Hard::polish_accepts`]: inactive rows within their bounds, elastic ones violated
+    /// (or at their bound), kink multipliers within `[0, l1]` (to the tolerances).
+    fn polish_accepts(&self, y: &[f64], tol_p: f64, tol_d: f64) -> bool {
+        self.rows.iter().all(|r| {
+            let v = r.sign * y[r.col] - r.bound;
+            let tp = tol_p * (1.0 + r.bound.abs());
+            match r.role() {
+                SoftRole::Inactive => v <= tp,
+                SoftRole::Elastic => v >= -tp,
+                SoftRole::Kink => {
+                    let td = tol_d * (1.0 + r.l1);
+                    r.vh >= -td && r.vh <= r.l1 + td
+                }
+            }
+        })
+    }
+
+    /// Takes the polished point's slacks, violations and multipliers (the soft stationarity
+    /// `l1 + l2 s - lam - lam_s` exactly zero).
+    fn polish_commit(&mut self, y: &[f64]) {
+        for r in &mut self.rows {
+            let v = r.sign * y[r.col] - r.bound;
+            match r.role() {
+                SoftRole::Inactive => (r.s, r.lam) = (0.0, 0.0),
+                SoftRole::Elastic => (r.s, r.lam) = (v.max(0.0), r.l1 + r.l2 * v.max(0.0)),
+                SoftRole::Kink => (r.s, r.lam) = (0.0, r.vh.clamp(0.0, r.l1)),
+            }
+            r.t = (r.s - v).max(0.0);
+            r.lam_s = r.l1 + r.l2 * r.s - r.lam;
+        }
+    }
+
+    /// As [`Hard::save`] (`t, lam, s, lam_s`).
+    fn save(&self, out: &mut Vec<f64>) {
+        for r in &self.rows {
+            out.extend_from_slice(&[r.t, r.lam, r.s, r.lam_s]);
+        }
+    }
+
+    /// As [`Hard::restore`].
+    fn restore<'a>(&mut self, from: &'a [f64]) -> &'a [f64] {
+        let (mine, rest) = from.split_at(4 * self.rows.len());
+        for (r, v) in self.rows.iter_mut().zip(mine.chunks_exact(4)) {
+            (r.t, r.lam, r.s, r.lam_s) = (v[0], v[1], v[2], v[3]);
+        }
+        rest
+    }
+}
+
+/// A soft row's role at the solution, for the polish.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum SoftRole {
+    /// Within its bound (`lam <= t`).
+    Inactive,
+    /// At its bound, the multiplier between 0 and `l1`.
+    Kink,
+    /// Violated (`s > lam_s`), paying the penalty.
+    Elastic,
+}
+
+impl SoftRow {
+    fn role(&self) -> SoftRole {
+        if self.lam <= self.t {
+            SoftRole::Inactive
+        } else if self.s > self.lam_s {
+            SoftRole::Elastic
+        } else {
+            SoftRole::Kink
         }
     }
 }
@@ -714,6 +912,83 @@ impl Rows {
         self.hard.update(alpha);
         self.soft.update(alpha);
         self.general.update(alpha);
+    }
+
+    /// Starts a polish of the interior point's solution: each row keeps the role the iterate
+    /// gives it — an active hard row or a soft row at its bound becomes an equation
+    /// `a'y = b`, handled by the augmented Lagrangian `vh a'y + rho/2 (a'y - b)^2` whose
+    /// multiplier estimate `vh` starts at the iterate's `lam` (see
+    /// [`polish_update`](Self::polish_update)); a violated soft row keeps its penalty; an
+    /// inactive row drops out. The rest is the QP itself.
+    pub fn polish_begin(&mut self, rho: f64) {
+        self.hard.polish_begin(rho);
+        self.soft.polish_begin();
+        self.general.polish_begin(rho);
+    }
+
+    /// The polish's Newton system at `y`: writes the box rows' weights into `hdiag` (the
+    /// general rows keep theirs for [`Rows::add_general_hessian`]) and adds the rows'
+    /// gradients to `grad` (which holds `H y + g`).
+    pub fn polish_system(&mut self, y: &[f64], rho: f64, hdiag: &mut [f64], grad: &mut [f64]) {
+        hdiag.fill(0.0);
+        self.hard.polish_rhs(y, rho, grad);
+        self.hard.add_weights(hdiag);
+        self.soft.polish_system(y, rho, hdiag, grad);
+        self.general.polish_rhs(y, rho, grad);
+    }
+
+    /// The multiplier update of the equations at the subproblem's solution `y`
+    /// (`vh += rho (a'y - b)`, the method of multipliers); returns their largest residual
+    /// `|a'y - b| / (1 + |b|)` at `y`.
+    pub fn polish_update(&mut self, y: &[f64], rho: f64) -> f64 {
+        self.hard
+            .polish_update(y, rho)
+            .max(self.soft.polish_update(y, rho))
+            .max(self.general.polish_update(y, rho))
+    }
+
+    /// Whether the polished point `y` is primal and dual feasible with the roles of
+    /// [`polish_begin`](Self::polish_begin) (to `tol_p`, `tol_d` relative).
+    pub fn polish_accepts(&self, y: &[f64], tol_p: f64, tol_d: f64) -> bool {
+        self.hard.polish_accepts(y, tol_p, tol_d)
+            && self.soft.polish_accepts(y, tol_p, tol_d)
+            && self.general.polish_accepts(y, tol_p, tol_d)
+    }
+
+    /// Changes the roles of the hard rows the polished point `y` contradicts (see
+    /// [`Hard::polish_flip`]; soft rows keep theirs); returns whether any changed.
+    pub fn polish_flip(&mut self, y: &[f64], rho: f64, tol_p: f64, tol_d: f64) -> bool {
+        let box_rows = self.hard.polish_flip(y, rho, tol_p, tol_d);
+        self.general.polish_flip(y, rho, tol_p, tol_d) | box_rows
+    }
+
+    /// Sets slacks and multipliers to those of the polished point `y`.
+    pub fn polish_commit(&mut self, y: &[f64]) {
+        self.hard.polish_commit(y);
+        self.soft.polish_commit(y);
+        self.general.polish_commit(y);
+    }
+
+    /// Length of the buffer [`save`](Self::save) fills.
+    pub fn saved_len(&self) -> usize {
+        2 * (self.hard.rows.capacity() + self.general.rows.capacity())
+            + 4 * self.soft.rows.capacity()
+    }
+
+    /// Writes every row's slacks and multipliers into `out` (cleared first; its capacity
+    /// must be [`saved_len`](Self::saved_len), so nothing allocates).
+    pub fn save(&self, out: &mut Vec<f64>) {
+        out.clear();
+        self.hard.save(out);
+        self.soft.save(out);
+        self.general.save(out);
+    }
+
+    /// Restores what [`save`](Self::save) wrote.
+    pub fn restore(&mut self, from: &[f64]) {
+        let rest = self.hard.restore(from);
+        let rest = self.soft.restore(rest);
+        self.general.restore(rest);
     }
 
     /// The soft rows' penalties `l1 v + 1/2 l2 v^2` at `y` (`v` the violation).
