@@ -58,12 +58,25 @@ fn compare(spec: Spec, seed: u64) -> Result<(), TestCaseError> {
         info.objective,
         ref_info.objective
     );
-    prop_assert!(
-        dx < 1e-6 && du < 1e-6,
-        "|x - x*| = {:e}, |u - u*| = {:e}",
-        dx,
-        du
-    );
+    if dx >= 1e-6 || du >= 1e-6 {
+        // Clarabel at 1e-12 is itself off by a few 1e-6 on about one random QP in 1500 (weakly
+        // active rows): the exact active set arbitrates — the interior point must match it,
+        // and Clarabel's point must be no better.
+        let mut exact = ActiveSetSolver::new(&qp.dims, ActiveSetSettings::default()).unwrap();
+        let mut ex = OcpQpSol::new(&qp.dims);
+        let ex_info = exact.solve(&qp, &mut ex).unwrap();
+        prop_assert_eq!(ex_info.status, SolveStatus::Solved);
+        let d = max_diff(&sol.x, &ex.x).max(max_diff(&sol.u, &ex.u));
+        prop_assert!(
+            d < 1e-8
+                && ex_info.objective
+                    <= ref_info.objective + 1e-9 * ref_info.objective.abs().max(1.0),
+            "|x - x*| = {:e}, |u - u*| = {:e} from Clarabel, {:e} from the exact solution",
+            dx,
+            du,
+            d
+        );
+    }
     let recomputed = qp.objective(&sol.x, &sol.u);
     prop_assert!((recomputed - info.objective).abs() < 1e-8 * recomputed.abs().max(1.0));
     Ok(())
