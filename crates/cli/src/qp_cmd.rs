@@ -52,6 +52,11 @@ pub struct SolveArgs {
     /// Convergence tolerance.
     #[arg(long, default_value_t = 1e-8)]
     tolerance: f64,
+    /// Polish the interior point's solution (`--solver riccati`): the rows keep the roles the
+    /// iterate gives them and the equality QP is solved exactly, so the solution is exact where
+    /// an interior point stops short (weakly active rows). The other solvers ignore it.
+    #[arg(long)]
+    polish: bool,
 }
 
 /// Arguments of `qp bench`.
@@ -80,29 +85,30 @@ fn read(path: &Path) -> Result<OcpQp> {
     json::from_str(&text).with_context(|| format!("{}", path.display()))
 }
 
-fn settings(tolerance: f64) -> Result<IpmSettings> {
+fn settings(tolerance: f64, polish: bool) -> Result<IpmSettings> {
     let s = IpmSettings {
         tol_stationarity: tolerance,
         tol_feasibility: tolerance,
         tol_complementarity: tolerance,
+        polish,
         ..IpmSettings::default()
     };
     s.validate().context("--tolerance")?;
     Ok(s)
 }
 
-fn backend(qp: &OcpQp, solver: Solver, tolerance: f64) -> Result<Backend> {
+fn backend(qp: &OcpQp, solver: Solver, tolerance: f64, polish: bool) -> Result<Backend> {
     Ok(Backend::new(
         solver.kind(),
         &qp.dims,
-        settings(tolerance)?,
+        settings(tolerance, polish)?,
         ActiveSetSettings::default(),
     )?)
 }
 
-fn solve(qp: &OcpQp, solver: Solver, tolerance: f64) -> Result<(OcpQpSol, SolveInfo)> {
+fn solve(qp: &OcpQp, a: &SolveArgs) -> Result<(OcpQpSol, SolveInfo)> {
     let mut sol = OcpQpSol::new(&qp.dims);
-    let info = backend(qp, solver, tolerance)?.solve(qp, &mut sol)?;
+    let info = backend(qp, a.solver, a.tolerance, a.polish)?.solve(qp, &mut sol)?;
     Ok((sol, info))
 }
 
@@ -111,7 +117,7 @@ pub fn run(cmd: QpCommand) -> Result<()> {
     match cmd {
         QpCommand::Solve(a) => {
             let qp = read(&a.file)?;
-            let (sol, info) = solve(&qp, a.solver, a.tolerance)?;
+            let (sol, info) = solve(&qp, &a)?;
             println!(
                 "{}",
                 serde_json::to_string_pretty(&json::solution_value(
@@ -140,11 +146,11 @@ pub fn run(cmd: QpCommand) -> Result<()> {
             for solver in solvers {
                 let mut times = Vec::new();
                 let mut iters = Vec::new();
-                let mut solver_obj = backend(&qps[0], solver, a.tolerance)?;
+                let mut solver_obj = backend(&qps[0], solver, a.tolerance, false)?;
                 let mut dims = &qps[0].dims;
                 for qp in &qps {
                     if qp.dims != *dims {
-                        solver_obj = backend(qp, solver, a.tolerance)?;
+                        solver_obj = backend(qp, solver, a.tolerance, false)?;
                         dims = &qp.dims;
                     }
                     let mut sol = OcpQpSol::new(&qp.dims);

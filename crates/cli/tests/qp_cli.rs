@@ -57,6 +57,38 @@ fn solve_prints_the_solution_format_and_solvers_agree() {
 }
 
 #[test]
+fn polished_interior_point_solution_matches_the_exact_one() {
+    let file = write(
+        "polish.json",
+        &json::to_value(&small_qp(), None).to_string(),
+    );
+    let run = |extra: &[&str]| {
+        let mut args = vec!["qp".as_ref(), "solve".as_ref(), file.as_os_str()];
+        args.extend(extra.iter().map(std::ffi::OsStr::new));
+        let v = json_output(args);
+        assert_eq!(v["status"], "solved");
+        let u: Vec<f64> = v["u"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|uk| uk[0].as_f64().unwrap())
+            .collect();
+        u
+    };
+    let exact = run(&["--solver", "active-set"]);
+    let polished = run(&["--solver", "riccati", "--polish"]);
+    let plain = run(&["--solver", "riccati"]);
+    let dist = |a: &[f64]| {
+        a.iter()
+            .zip(&exact)
+            .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
+    };
+    assert!(dist(&polished) < 1e-10, "polished {:e}", dist(&polished));
+    // Without the polish the interior point stops at its tolerance (here 1e-8).
+    assert!(dist(&plain) < 1e-5, "plain {:e}", dist(&plain));
+}
+
+#[test]
 fn bench_prints_percentiles_and_bad_files_are_reported() {
     let file = write("bench.json", &json::to_value(&small_qp(), None).to_string());
     let out = succeed(
