@@ -1141,10 +1141,8 @@ impl ActiveSetSolver {
     /// Writes `x`, `u`, the costates and the statistics.
     fn write_solution(&mut self, qp: &OcpQp, sol: &mut OcpQpSol, info: &mut SolveInfo) {
         let (n, nx, nu) = (self.dims.n, self.dims.nx, self.dims.nu);
-        if !self.exact {
-            self.eval_primal();
-            self.scan_fresh = false;
-        }
+        // `x` and `v` are those of `u` at every return of `iterate` (a direct solve, or a
+        // rollout after each added row); the row pass is redone unless it is of this point.
         if !self.scan_fresh {
             self.scan(qp);
         }
