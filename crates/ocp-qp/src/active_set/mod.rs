@@ -373,7 +373,7 @@ impl ActiveSetSolver {
         let m = self.cond.m();
         let col = &self.gcol[r * m..(r + 1) * m];
         let rho = self.rb(qp, r).rho(mode);
-        let ok = self.ws.push(r, side, mode, mu, rho, |q| col[q]);
+        let ok = self.ws.push(r, side, mode, mu, rho, |q| col[q], None);
         if ok {
             self.member[r] = Member::Working;
         }
@@ -1084,7 +1084,7 @@ impl ActiveSetSolver {
                     let lrow = &self.col[..len];
                     if !self
                         .ws
-                        .push_solved(p, sp, mode_p, mu_p, rho, |q| gram[q], lrow)
+                        .push(p, sp, mode_p, mu_p, rho, |q| gram[q], Some(lrow))
                     {
                         return Err(SolveStatus::NumericalError);
                     }

@@ -72,8 +72,12 @@ impl WorkingSet {
     }
 
     /// Appends an entry; `gram(row_t)` gives `G(row_t, row)` for the rows already in and for
-    /// `row` itself. Returns `false` (and leaves the set unchanged) if the row is linearly
-    /// dependent on the hard entries (its pivot vanishes) or there is no room.
+    /// `row` itself. Its row of the factor is solved for, or taken as `lrow` when the caller
+    /// knows it already (`lrow = L^-1 k` for the entry's column `k` of `K`: the dual step of
+    /// the row about to enter; `O(len)` instead of a forward solve with a division per entry).
+    /// Returns `false` (and leaves the set unchanged) if the row is linearly dependent on the
+    /// hard entries (its pivot vanishes), `lrow` has the wrong length, or there is no room.
+    #[allow(clippy::too_many_arguments)]
     pub fn push(
         &mut self,
         row: usize,
@@ -82,60 +86,10 @@ impl WorkingSet {
         mu: f64,
         rho: f64,
         gram: impl Fn(usize) -> f64,
-    ) -> bool {
-        if !self.append_entry(row, side, mode, mu, rho, gram) {
-            return false;
-        }
-        if self.factor_from(self.len - 1, PUSH_PIVOT) {
-            true
-        } else {
-            self.len -= 1;
-            false
-        }
-    }
-
-    /// [`push`](Self::push) when the new row of the factor is known: `lrow = L^-1 k` for the
-    /// entry's column `k` of `K` (the caller solved it already: the dual step of the row
-    /// about to enter). Costs `O(len)` instead of a forward solve with a division per entry.
-    #[allow(clippy::too_many_arguments)]
-    pub fn push_solved(
-        &mut self,
-        row: usize,
-        side: f64,
-        mode: Mode,
-        mu: f64,
-        rho: f64,
-        gram: impl Fn(usize) -> f64,
-        lrow: &[f64],
+        lrow: Option<&[f64]>,
     ) -> bool {
         let p = self.len;
-        if lrow.len() != p || !self.append_entry(row, side, mode, mu, rho, gram) {
-            return false;
-        }
-        let c = self.cap;
-        let kpp = self.k[p * c + p];
-        let d = kpp - dot(lrow, lrow);
-        if d.is_nan() || d <= 0.0 || d <= PUSH_PIVOT * kpp.abs() {
-            self.len -= 1;
-            return false;
-        }
-        self.l[p * c..p * c + p].copy_from_slice(lrow);
-        self.l[p * c + p] = libm::sqrt(d);
-        true
-    }
-
-    /// Appends entry `len` with its row of `K` (not yet factored); `false` if full.
-    fn append_entry(
-        &mut self,
-        row: usize,
-        side: f64,
-        mode: Mode,
-        mu: f64,
-        rho: f64,
-        gram: impl Fn(usize) -> f64,
-    ) -> bool {
-        let p = self.len;
-        if p == self.cap {
+        if p == self.cap || lrow.is_some_and(|l| l.len() != p) {
             return false;
         }
         let c = self.cap;
@@ -149,7 +103,17 @@ impl WorkingSet {
         self.mu[p] = mu;
         self.rho[p] = rho;
         self.len += 1;
-        true
+        let ok = match lrow {
+            Some(l) => {
+                self.l[p * c..p * c + p].copy_from_slice(l);
+                self.set_pivot(p, PUSH_PIVOT)
+            }
+            None => self.factor_from(p, PUSH_PIVOT),
+        };
+        if !ok {
+            self.len -= 1;
+        }
+        ok
     }
 
     /// Removes entry `p` (later entries move up one place). The factor is updated in
@@ -246,12 +210,22 @@ impl WorkingSet {
                     self.k[i * c + j] - dot(&self.l[i * c..i * c + j], &self.l[j * c..j * c + j]);
                 self.l[i * c + j] = s / self.l[j * c + j];
             }
-            let d = self.k[i * c + i] - dot(&self.l[i * c..i * c + i], &self.l[i * c..i * c + i]);
-            if d.is_nan() || d <= 0.0 || d <= rel * self.k[i * c + i].abs() {
+            if !self.set_pivot(i, rel) {
                 return false;
             }
-            self.l[i * c + i] = libm::sqrt(d);
         }
+        true
+    }
+
+    /// The diagonal of factor row `i` from its off-diagonal part; `false` if the squared
+    /// pivot is not above `rel` times its diagonal entry (and positive).
+    fn set_pivot(&mut self, i: usize, rel: f64) -> bool {
+        let c = self.cap;
+        let d = self.k[i * c + i] - dot(&self.l[i * c..i * c + i], &self.l[i * c..i * c + i]);
+        if d.is_nan() || d <= 0.0 || d <= rel * self.k[i * c + i].abs() {
+            return false;
+        }
+        self.l[i * c + i] = libm::sqrt(d);
         true
     }
 
@@ -303,14 +277,14 @@ mod tests {
     #[test]
     fn push_remove_and_modes_keep_the_factor() {
         let mut ws = WorkingSet::new(4);
-        assert!(ws.push(0, 1.0, Mode::Hard, 0.0, 0.0, |r| g(r, 0)));
-        assert!(ws.push(1, -1.0, Mode::Hard, 0.0, 0.0, |r| g(r, 1)));
+        assert!(ws.push(0, 1.0, Mode::Hard, 0.0, 0.0, |r| g(r, 0), None));
+        assert!(ws.push(1, -1.0, Mode::Hard, 0.0, 0.0, |r| g(r, 1), None));
         // Dependent on the two hard rows: refused.
-        assert!(!ws.push(2, 1.0, Mode::Hard, 0.0, 0.0, |r| g(r, 2)));
+        assert!(!ws.push(2, 1.0, Mode::Hard, 0.0, 0.0, |r| g(r, 2), None));
         assert_eq!(ws.len, 2);
         // With a regularising rho it is accepted.
-        assert!(ws.push(2, 1.0, Mode::Elastic, 0.0, 0.5, |r| g(r, 2)));
-        assert!(ws.push(3, 1.0, Mode::Hard, 0.0, 0.0, |r| g(r, 3)));
+        assert!(ws.push(2, 1.0, Mode::Elastic, 0.0, 0.5, |r| g(r, 2), None));
+        assert!(ws.push(3, 1.0, Mode::Hard, 0.0, 0.0, |r| g(r, 3), None));
         let check = |ws: &WorkingSet| {
             let n = ws.len;
             let kmat = |a: usize, b: usize| {
@@ -340,18 +314,18 @@ mod tests {
     }
 
     #[test]
-    fn push_solved_builds_the_factor_push_builds() {
+    fn push_with_a_known_row_builds_the_factor_push_builds() {
         let mut by_push = WorkingSet::new(4);
-        assert!(by_push.push(0, 1.0, Mode::Hard, 0.0, 0.0, |r| g(r, 0)));
-        assert!(by_push.push(3, -1.0, Mode::Hard, 0.0, 0.0, |r| g(r, 3)));
+        assert!(by_push.push(0, 1.0, Mode::Hard, 0.0, 0.0, |r| g(r, 0), None));
+        assert!(by_push.push(3, -1.0, Mode::Hard, 0.0, 0.0, |r| g(r, 3), None));
         let mut solved = by_push.clone();
         // Row 1 on side +1: its column of K is side * side_t * G(row_t, 1).
         let mut lrow: Vec<f64> = (0..2)
             .map(|t| solved.side[t] * g(solved.row[t], 1))
             .collect();
         solved.forward(&mut lrow);
-        assert!(by_push.push(1, 1.0, Mode::Hard, 0.0, 0.0, |r| g(r, 1)));
-        assert!(solved.push_solved(1, 1.0, Mode::Hard, 0.0, 0.0, |r| g(r, 1), &lrow));
+        assert!(by_push.push(1, 1.0, Mode::Hard, 0.0, 0.0, |r| g(r, 1), None));
+        assert!(solved.push(1, 1.0, Mode::Hard, 0.0, 0.0, |r| g(r, 1), Some(&lrow)));
         assert_eq!(solved.len, 3);
         for i in 0..3 {
             for j in 0..=i {
@@ -365,8 +339,8 @@ mod tests {
             .map(|t| solved.side[t] * g(solved.row[t], 2))
             .collect();
         solved.forward(&mut lrow);
-        assert!(!solved.push_solved(2, 1.0, Mode::Hard, 0.0, 0.0, |r| g(r, 2), &lrow));
-        assert!(!solved.push_solved(2, 1.0, Mode::Hard, 0.0, 0.5, |r| g(r, 2), &lrow[..2]));
+        assert!(!solved.push(2, 1.0, Mode::Hard, 0.0, 0.0, |r| g(r, 2), Some(&lrow)));
+        assert!(!solved.push(2, 1.0, Mode::Hard, 0.0, 0.5, |r| g(r, 2), Some(&lrow[..2])));
         assert_eq!(solved.len, 3);
     }
 }

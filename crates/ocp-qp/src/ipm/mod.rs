@@ -211,14 +211,14 @@ impl RiccatiIpm {
 
     /// The method of multipliers on the polish's equations (each round one Riccati solve with
     /// one factorisation, linearised at the iterate `y`: the QP is quadratic, so exact); the
-    /// polished point in `dy`, its dynamics multipliers in `pi_new` (NaN if the factorisation
-    /// fails).
+    /// polished point in `dy`, its dynamics multipliers in `pi_new`; `false` if the
+    /// factorisation fails.
     fn polish_rounds<const NX: usize, const NU: usize>(
         &mut self,
         sz: Sz<NX, NU>,
         qp: &OcpQp,
         rho: f64,
-    ) {
+    ) -> bool {
         for round in 0..POLISH_ROUNDS {
             self.grad.copy_from_slice(&self.hyg);
             self.rows
@@ -232,8 +232,7 @@ impl RiccatiIpm {
                     self.settings.regularization,
                 )
             {
-                self.pi_new.fill(f64::NAN);
-                return;
+                return false;
             }
             self.kkt
                 .solve(sz, qp, &self.grad, &self.e, &mut self.dy, &mut self.pi_new);
@@ -245,6 +244,7 @@ impl RiccatiIpm {
                 break;
             }
         }
+        true
     }
 
     /// Polishes the solved iterate (see [`IpmSettings::polish`]): the Newton system of
@@ -268,8 +268,8 @@ impl RiccatiIpm {
         self.rows.polish_begin(rho);
         let (tol_p, tol_d) = (s.tol_feasibility, s.tol_stationarity);
         for attempt in 0..POLISH_ATTEMPTS {
-            self.polish_rounds(sz, qp, rho);
-            let finite = self.dy.iter().chain(&self.pi_new).all(|v| v.is_finite());
+            let finite = self.polish_rounds(sz, qp, rho)
+                && self.dy.iter().chain(&self.pi_new).all(|v| v.is_finite());
             if finite && self.rows.polish_accepts(&self.dy, tol_p, tol_d) {
                 break;
             }

@@ -311,30 +311,32 @@ impl<S: Shape> Hard<S> {
         worst
     }
 
-    /// Whether the polished point `y` keeps the roles: active rows with multipliers
-    /// `vh >= -tol_d (1 + vh)`, inactive rows within their bounds to `tol_p (1 + |b|)`.
-    fn polish_accepts(&self, y: &[f64], tol_p: f64, tol_d: f64) -> bool {
-        self.rows.iter().all(|r| {
-            if r.w > 0.0 {
-                r.vh >= -tol_d * (1.0 + r.vh.abs())
-            } else {
-                self.shape.dot(r.col, r.sign, y) - r.bound <= tol_p * (1.0 + r.bound.abs())
-            }
-        })
+    /// Whether the polished point `y` contradicts row `r`'s role: an active row with a
+    /// multiplier `vh < -tol_d (1 + |vh|)`, an inactive row off its bound by more than
+    /// `tol_p (1 + |b|)`.
+    fn polish_contradicts(shape: &S, r: &HardRow, y: &[f64], tol_p: f64, tol_d: f64) -> bool {
+        if r.w > 0.0 {
+            r.vh < -tol_d * (1.0 + r.vh.abs())
+        } else {
+            shape.dot(r.col, r.sign, y) - r.bound > tol_p * (1.0 + r.bound.abs())
+        }
     }
 
-    /// Changes the role of every row [`polish_accepts`](Self::polish_accepts) would refuse:
-    /// an active row with a negative multiplier drops out, a violated inactive row becomes an
-    /// equation (multiplier estimate 0). Returns whether any changed.
+    /// Whether the polished point `y` keeps every row's role.
+    fn polish_accepts(&self, y: &[f64], tol_p: f64, tol_d: f64) -> bool {
+        !self
+            .rows
+            .iter()
+            .any(|r| Self::polish_contradicts(&self.shape, r, y, tol_p, tol_d))
+    }
+
+    /// Changes the role of every row the polished point `y` contradicts: an active row with a
+    /// negative multiplier drops out, a violated inactive row becomes an equation (multiplier
+    /// estimate 0). Returns whether any changed.
     fn polish_flip(&mut self, y: &[f64], rho: f64, tol_p: f64, tol_d: f64) -> bool {
         let mut flipped = false;
         for r in &mut self.rows {
-            let change = if r.w > 0.0 {
-                r.vh < -tol_d * (1.0 + r.vh.abs())
-            } else {
-                self.shape.dot(r.col, r.sign, y) - r.bound > tol_p * (1.0 + r.bound.abs())
-            };
-            if change {
+            if Self::polish_contradicts(&self.shape, r, y, tol_p, tol_d) {
                 (r.w, r.vh) = (if r.w > 0.0 { 0.0 } else { rho }, 0.0);
                 flipped = true;
             }
@@ -349,22 +351,6 @@ impl<S: Shape> Hard<S> {
             r.lam = if r.w > 0.0 { r.vh.max(0.0) } else { 0.0 };
             r.t = (-v).max(0.0);
         }
-    }
-
-    /// Appends the rows' `t, lam` to `out`.
-    fn save(&self, out: &mut Vec<f64>) {
-        for r in &self.rows {
-            out.extend_from_slice(&[r.t, r.lam]);
-        }
-    }
-
-    /// Restores what [`save`](Self::save) wrote from the front of `from`; returns the rest.
-    fn restore<'a>(&mut self, from: &'a [f64]) -> &'a [f64] {
-        let (mine, rest) = from.split_at(2 * self.rows.len());
-        for (r, v) in self.rows.iter_mut().zip(mine.chunks_exact(2)) {
-            (r.t, r.lam) = (v[0], v[1]);
-        }
-        rest
     }
 }
 
@@ -616,22 +602,29 @@ impl Soft {
             r.lam_s = r.l1 + r.l2 * r.s - r.lam;
         }
     }
+}
 
-    /// As [`Hard::save`] (`t, lam, s, lam_s`).
-    fn save(&self, out: &mut Vec<f64>) {
-        for r in &self.rows {
-            out.extend_from_slice(&[r.t, r.lam, r.s, r.lam_s]);
-        }
+/// Appends `get(row)` of every row to `out` (see [`Rows::save`]).
+fn save_rows<R, const K: usize>(rows: &[R], get: impl Fn(&R) -> [f64; K], out: &mut Vec<f64>) {
+    for r in rows {
+        out.extend_from_slice(&get(r));
     }
+}
 
-    /// As [`Hard::restore`].
-    fn restore<'a>(&mut self, from: &'a [f64]) -> &'a [f64] {
-        let (mine, rest) = from.split_at(4 * self.rows.len());
-        for (r, v) in self.rows.iter_mut().zip(mine.chunks_exact(4)) {
-            (r.t, r.lam, r.s, r.lam_s) = (v[0], v[1], v[2], v[3]);
-        }
-        rest
+/// Gives every row the `K` values [`save_rows`] wrote for it from the front of `from`; returns
+/// the rest.
+fn restore_rows<'a, R, const K: usize>(
+    rows: &mut [R],
+    set: impl Fn(&mut R, [f64; K]),
+    from: &'a [f64],
+) -> &'a [f64] {
+    let (mine, rest) = from.split_at(K * rows.len());
+    for (r, v) in rows.iter_mut().zip(mine.chunks_exact(K)) {
+        let mut vals = [0.0; K];
+        vals.copy_from_slice(v);
+        set(r, vals);
     }
+    rest
 }
 
 /// A soft row's role at the solution, for the polish.
@@ -979,16 +972,22 @@ impl Rows {
     /// must be [`saved_len`](Self::saved_len), so nothing allocates).
     pub fn save(&self, out: &mut Vec<f64>) {
         out.clear();
-        self.hard.save(out);
-        self.soft.save(out);
-        self.general.save(out);
+        let hard = |r: &HardRow| [r.t, r.lam];
+        save_rows(&self.hard.rows, hard, out);
+        save_rows(&self.soft.rows, |r| [r.t, r.lam, r.s, r.lam_s], out);
+        save_rows(&self.general.rows, hard, out);
     }
 
     /// Restores what [`save`](Self::save) wrote.
     pub fn restore(&mut self, from: &[f64]) {
-        let rest = self.hard.restore(from);
-        let rest = self.soft.restore(rest);
-        self.general.restore(rest);
+        let hard = |r: &mut HardRow, [t, lam]: [f64; 2]| (r.t, r.lam) = (t, lam);
+        let rest = restore_rows(&mut self.hard.rows, hard, from);
+        let rest = restore_rows(
+            &mut self.soft.rows,
+            |r, [t, lam, s, lam_s]| (r.t, r.lam, r.s, r.lam_s) = (t, lam, s, lam_s),
+            rest,
+        );
+        restore_rows(&mut self.general.rows, hard, rest);
     }
 
     /// The soft rows' penalties `l1 v + 1/2 l2 v^2` at `y` (`v` the violation).
