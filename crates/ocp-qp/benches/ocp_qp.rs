@@ -4,8 +4,10 @@
 //!
 //! Besides criterion's statistics it prints, per solver and sequence, the median / p90 / p99 /
 //! max of the individual solve times (each solver's own timer: ours the wall clock inside
-//! `solve`, Clarabel's setup excluded; the max also without the first, cold QP) and iteration
-//! counts, measured side by side in one run: best of [`ROUNDS`] interleaved rounds.
+//! `solve`, Clarabel's setup excluded; the max also without the first, cold QP, and the max
+//! over the QPs of each QP's fastest solve over the rounds: the algorithm's worst case without
+//! the machine's interruptions) and iteration counts, measured side by side in one run: best
+//! of [`ROUNDS`] interleaved rounds.
 #![allow(missing_docs)] // criterion_group! generates an undocumented function
 
 #[path = "../tests/common/paper.rs"]
@@ -58,7 +60,7 @@ fn run(solver: &mut dyn OcpSolver, qps: &[OcpQp], shift: bool) -> (Vec<f64>, Vec
 /// rounds of all solvers interleaved, and each solver's round with the lowest median is
 /// printed (with the medians of all rounds): a slow phase of a shared machine then hits every
 /// solver alike instead of whichever happened to run in it.
-const ROUNDS: usize = 3;
+const ROUNDS: usize = 5;
 
 /// The solvers of the report, built fresh for each round.
 fn contenders(dims: &ocp_qp::OcpDims) -> Vec<(&'static str, Box<dyn OcpSolver>, bool)> {
@@ -122,9 +124,15 @@ fn report(name: &str, qps: &[OcpQp]) {
         let (p, i) = (percentiles(t.clone()), percentiles(it.clone()));
         // The first QP is a cold start for every solver; the "max" is the warm one.
         let warm_max = t[1..].iter().fold(0.0f64, |m, v| m.max(*v));
+        // Each QP's fastest solve over the rounds (every round replays the same sequence from
+        // a fresh solver, so the work per QP is the same): its max is the slowest QP's own
+        // cost, without the machine's interruptions (tens of us on this VM, at random).
+        let floor_max = (1..t.len())
+            .map(|q| runs.iter().map(|(t, _)| t[q]).fold(f64::INFINITY, f64::min))
+            .fold(0.0f64, f64::max);
         eprintln!(
-            "{name}: {label:<22} median {:>8.2} p90 {:>8.2} p99 {:>8.2} max {:>8.2} us (after the first QP {:>8.2}, first {:>8.2}) | iterations median {} p99 {} max {} | round medians {:?}",
-            p[0], p[1], p[2], p[3], warm_max, t[0], i[0], i[2], i[3],
+            "{name}: {label:<22} median {:>8.2} p90 {:>8.2} p99 {:>8.2} max {:>8.2} us (after the first QP {:>8.2}, its fastest over the rounds {:>8.2}; first {:>8.2}) | iterations median {} p99 {} max {} | round medians {:?}",
+            p[0], p[1], p[2], p[3], warm_max, floor_max, t[0], i[0], i[2], i[3],
             medians.iter().map(|m| format!("{m:.2}")).collect::<Vec<_>>()
         );
         best.push(p[0]);

@@ -182,6 +182,23 @@ fn active_set_follows_both_sequences_exactly_and_its_capped_mode_never_lies() {
     }
 }
 
+/// The warm start repairs a start that is no longer dual feasible one entry at a time (the
+/// first to turn invalid on the path from the last multipliers): on the saturating sequence the
+/// transitions then cost few iterations. Fixing every invalid entry at once (the earlier repair)
+/// took 999 iterations after the first QP, 34 at most; this one takes 766, 24 at most.
+#[test]
+fn active_set_repairs_its_warm_start_without_losing_the_working_set() {
+    use ocp_qp::{replay, ActiveSetSettings, ActiveSetSolver};
+    let qps = closed_loop(Kind::Saturating, 20, 1000, 2026);
+    let mut aset = ActiveSetSolver::new(&qps[0].dims, ActiveSetSettings::default()).unwrap();
+    let infos = replay(&mut aset, &qps, true).unwrap();
+    assert!(infos.iter().all(|i| i.status == SolveStatus::Solved));
+    let its: Vec<usize> = infos[1..].iter().map(|i| i.iterations).collect();
+    let (sum, max) = (its.iter().sum::<usize>(), *its.iter().max().unwrap());
+    eprintln!("saturating, after the first QP: {sum} iterations in all, {max} at most");
+    assert!(sum <= 850 && max <= 28, "{sum} iterations, {max} at most");
+}
+
 #[test]
 fn replay_solves_a_sequence_in_order_with_the_warm_start_shifted() {
     use ocp_qp::{replay, ActiveSetSettings, ActiveSetSolver};

@@ -16,8 +16,11 @@
 //! 2. starts from the working set of the previous solve — kept in place by default, and then
 //!    still factored (`O(len^2)` to restart), or shifted one stage
 //!    ([`ActiveSetSettings::shift_working_set`], refactored, `O(len^3)`) — re-solving its
-//!    equality system and dropping entries whose multipliers have the wrong sign: a
-//!    dual-feasible start, whatever the previous set was;
+//!    equality system and repairing entries whose multipliers have the wrong sign, one per
+//!    round (`O(len^2)`): the first to turn invalid on the straight path from the previous
+//!    solution's multipliers to the re-solved ones leaves (or, a soft row, changes mode; a
+//!    second change removes it, so the repair ends): a dual-feasible start, whatever the
+//!    previous set was, that keeps the rows a transition does not touch;
 //! 3. repeatedly adds the most violated row `p`: the multipliers of the working rows move along
 //!    `dmu = -K^-1 G_Wp` and `U` along `dU = -(w_p + sum_W dmu_t w_t)` (signed), with a ratio
 //!    test for the first event — `p` satisfied (added), a working multiplier reaching zero
@@ -231,6 +234,11 @@ pub struct ActiveSetSolver {
     /// Per working entry: Gram column of the entering row, then `dmu`.
     col: Vec<f64>,
     dmu: Vec<f64>,
+    /// The working multipliers before the last [`solve_multipliers`](Self::solve_multipliers):
+    /// where the repair's path starts.
+    mu0: Vec<f64>,
+    /// Rows whose mode a repair of this solve changed (a second change removes them instead).
+    flipped: Vec<bool>,
     /// Columns of the Gram matrix `G = A H^-1 A'` (m x m), computed when a row first enters
     /// the working set after a `prepare` (one rollout each) and reused until the next.
     gcol: Vec<f64>,
@@ -283,6 +291,8 @@ impl ActiveSetSolver {
             dx: vec![0.0; (n + 1) * nx],
             col: vec![0.0; m],
             dmu: vec![0.0; m],
+            mu0: vec![0.0; m],
+            flipped: vec![false; m],
             gcol: vec![0.0; m * m],
             gvalid: vec![false; m],
             cviol: vec![0.0; m],
@@ -611,6 +621,7 @@ impl ActiveSetSolver {
             }
             self.ws.forward(&mut self.dmu);
             self.ws.backward(&mut self.dmu);
+            self.mu0[..len].copy_from_slice(&self.ws.mu[..len]);
             self.ws.mu[..len].copy_from_slice(&self.dmu[..len]);
         }
     }
@@ -648,50 +659,86 @@ impl ActiveSetSolver {
             .rollout(&self.vecs, &self.u, &mut self.x, &mut self.v);
     }
 
-    /// Fixes every invalid entry after a direct solve (multiplier of the wrong sign: out; a
-    /// soft row's multiplier on the wrong side of `l1`: other mode). All at once: a warm
-    /// start after a shift often has several, and each round costs a direct solve. Capped
-    /// rows are checked against the primal point, so only when it is up to date (`fresh`).
+    /// Fixes the first entry to turn invalid (multiplier of the wrong sign: out; a soft row's
+    /// multiplier on the wrong side of `l1`: other mode) on the straight path from the
+    /// multipliers before the last solve (`mu0`, valid: the last solution's) to the solved
+    /// ones, with the multipliers moved to that point of the path. One entry at a time: fixing
+    /// one moves every other multiplier, and the others' signs are often an effect of the
+    /// first — on the paper's saturating sequence, fixing every invalid entry at once removed
+    /// 19 of 51 rows where 5 had to go, and the iterations then spent 26 steps adding rows
+    /// back (84 us where the one-at-a-time repair takes 20). Entries already invalid at the
+    /// path's start (a refactored start has all multipliers at 0) come first, the most
+    /// invalid of them first. Capped rows are checked against the primal point, so only when
+    /// it is up to date (`fresh`).
     fn fix_invalid(&mut self, qp: &OcpQp, fresh: bool) -> Repair {
-        let mu_max = self.ws.mu[..self.ws.len]
+        let len = self.ws.len;
+        let mu_max = self.ws.mu[..len]
             .iter()
             .fold(0.0, |m: f64, v| m.max(v.abs()));
         let tol = 1e-9 * (1.0 + mu_max);
+        // The first entry to cross its threshold on the path `mu0 + tau (mu - mu0)`, by
+        // (tau, -how far beyond it the solved multiplier lies), and whether it crosses zero.
+        let mut first: Option<(usize, f64, f64, bool)> = None;
+        for t in 0..len {
+            let b = self.rb(qp, self.ws.row[t]);
+            let mu = self.ws.mu[t];
+            let threshold = match self.ws.mode[t] {
+                Mode::Hard if mu < -tol => 0.0,
+                Mode::Hard if b.soft() && mu > b.l1 + tol => b.l1,
+                Mode::Elastic if mu < b.l1 - tol => b.l1,
+                _ => continue,
+            };
+            let mu0 = self.mu0[t];
+            let tau = (threshold - mu0) / (mu - mu0);
+            let tau = if tau > 0.0 { tau.min(1.0) } else { 0.0 };
+            let beyond = (mu - threshold).abs();
+            if first.is_none_or(|(_, ft, fb, _)| tau < ft || (tau == ft && beyond > fb)) {
+                first = Some((t, tau, beyond, mu < 0.0));
+            }
+        }
         let mut fixed = false;
         // A factor update that fails (a downdate losing definiteness) leaves the factor
         // unusable: the working set must then be refactored.
         let mut intact = true;
-        // From the back: a removal moves only the entries already visited.
-        for t in (0..self.ws.len).rev() {
-            let (r, mu, mode) = (self.ws.row[t], self.ws.mu[t], self.ws.mode[t]);
+        if let Some((t, tau, _, to_zero)) = first {
+            fixed = true;
+            for (mu, mu0) in self.ws.mu[..len].iter_mut().zip(&self.mu0[..len]) {
+                *mu = mu0 + tau * (*mu - mu0);
+            }
+            let r = self.ws.row[t];
             let b = self.rb(qp, r);
-            match mode {
-                Mode::Hard if mu < -tol => {
+            // A mode changes once per solve: a multiplier that wants to cross `l1` back at once
+            // sits at `l1` in both modes (degenerate), and the row leaves instead (the
+            // iterations bring it back if it is violated) — so the repair ends.
+            let again = core::mem::replace(&mut self.flipped[r], true);
+            match self.ws.mode[t] {
+                Mode::Hard | Mode::Elastic if again && !to_zero => {
                     self.member[r] = Member::Out;
                     intact &= self.ws.remove(t);
-                    fixed = true;
                 }
-                Mode::Hard if b.soft() && mu > b.l1 + tol => {
-                    if b.l2 > 0.0 {
-                        intact &= self.ws.set_mode(t, Mode::Elastic, b.rho(Mode::Elastic));
-                    } else {
-                        let s = self.ws.side[t];
-                        intact &= self.ws.remove(t);
-                        self.member[r] = Member::Capped;
-                        self.capped.push((r, s));
-                    }
-                    fixed = true;
+                Mode::Hard if to_zero => {
+                    self.member[r] = Member::Out;
+                    intact &= self.ws.remove(t);
                 }
-                Mode::Elastic if mu < b.l1 - tol => {
+                Mode::Hard if b.l2 > 0.0 => {
+                    self.ws.mu[t] = b.l1;
+                    intact &= self.ws.set_mode(t, Mode::Elastic, b.rho(Mode::Elastic));
+                }
+                Mode::Hard => {
+                    let s = self.ws.side[t];
+                    intact &= self.ws.remove(t);
+                    self.member[r] = Member::Capped;
+                    self.capped.push((r, s));
+                }
+                Mode::Elastic => {
+                    self.ws.mu[t] = b.l1;
                     // A row that cannot be held hard (dependent without its rho) leaves; the
                     // iterations bring it back if it is violated.
                     if !self.ws.set_mode(t, Mode::Hard, 0.0) {
                         self.member[r] = Member::Out;
                         intact &= self.ws.remove(t);
                     }
-                    fixed = true;
                 }
-                _ => {}
             }
         }
         for c in (0..if fresh { self.capped.len() } else { 0 }).rev() {
@@ -731,6 +778,7 @@ impl ActiveSetSolver {
     /// Starts from the kept working set (warm starts on), else from `U*`; see
     /// [`Self::start_from_warm`].
     fn warm_start(&mut self, qp: &OcpQp) {
+        self.flipped.fill(false);
         if !self.settings.warm_start {
             self.warm.clear();
             self.ws_is_warm = false;
