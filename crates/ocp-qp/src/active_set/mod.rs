@@ -237,6 +237,10 @@ pub struct ActiveSetSolver {
     /// The working multipliers before the last [`solve_multipliers`](Self::solve_multipliers):
     /// where the repair's path starts.
     mu0: Vec<f64>,
+    /// The forward-solved right-hand side `L^-1 b` of the last `solve_multipliers` at `U*`,
+    /// and whether it is of this solve: its entries before `ws.stable` are still valid.
+    fwd: Vec<f64>,
+    fwd_valid: bool,
     /// Rows whose mode a repair of this solve changed (a second change removes them instead).
     flipped: Vec<bool>,
     /// Columns of the Gram matrix `G = A H^-1 A'` (m x m), computed when a row first enters
@@ -292,6 +296,8 @@ impl ActiveSetSolver {
             col: vec![0.0; m],
             dmu: vec![0.0; m],
             mu0: vec![0.0; m],
+            fwd: vec![0.0; m],
+            fwd_valid: false,
             flipped: vec![false; m],
             gcol: vec![0.0; m * m],
             gvalid: vec![false; m],
@@ -607,7 +613,15 @@ impl ActiveSetSolver {
                 self.cond
                     .rollout(&self.vecs, &self.u, &mut self.x, &mut self.v);
             }
-            for t in 0..len {
+            // At U* the right-hand side of an entry depends on its row and mode only: entries
+            // (and factor rows) before `ws.stable` are those of the last solve, and so is
+            // their part of the forward solve (a repair round changes one entry).
+            let from = if star && self.fwd_valid {
+                self.ws.stable.min(len)
+            } else {
+                0
+            };
+            for t in from..len {
                 let (r, s) = (self.ws.row[t], self.ws.side[t]);
                 let b = self.rb(qp, r);
                 let rho = b.rho(self.ws.mode[t]);
@@ -617,9 +631,12 @@ impl ActiveSetSolver {
                 } else {
                     self.value(r)
                 };
-                self.dmu[t] = s * (value - b.bound(s)) + rho * l1;
+                self.fwd[t] = s * (value - b.bound(s)) + rho * l1;
             }
-            self.ws.forward(&mut self.dmu);
+            self.ws.forward_from(&mut self.fwd, from);
+            self.ws.stable = len;
+            self.fwd_valid = star;
+            self.dmu[..len].copy_from_slice(&self.fwd[..len]);
             self.ws.backward(&mut self.dmu);
             self.mu0[..len].copy_from_slice(&self.ws.mu[..len]);
             self.ws.mu[..len].copy_from_slice(&self.dmu[..len]);
@@ -779,6 +796,7 @@ impl ActiveSetSolver {
     /// [`Self::start_from_warm`].
     fn warm_start(&mut self, qp: &OcpQp) {
         self.flipped.fill(false);
+        self.fwd_valid = false;
         if !self.settings.warm_start {
             self.warm.clear();
             self.ws_is_warm = false;

@@ -26,6 +26,9 @@ pub(crate) struct WorkingSet {
     cap: usize,
     /// Number of working rows.
     pub len: usize,
+    /// Entries before this one (and their rows of the factor) are unchanged since the caller
+    /// last set it: every change lowers it to the first entry changed.
+    pub stable: usize,
     /// Row index of each entry.
     pub row: Vec<usize>,
     /// Side of each entry: `+1` upper bound, `-1` lower bound.
@@ -50,6 +53,7 @@ impl WorkingSet {
         Self {
             cap,
             len: 0,
+            stable: 0,
             row: vec![0; cap],
             side: vec![0.0; cap],
             mode: vec![Mode::Hard; cap],
@@ -69,6 +73,7 @@ impl WorkingSet {
     /// Empties the set.
     pub fn clear(&mut self) {
         self.len = 0;
+        self.stable = 0;
     }
 
     /// Appends an entry; `gram(row_t)` gives `G(row_t, row)` for the rows already in and for
@@ -92,6 +97,7 @@ impl WorkingSet {
         if p == self.cap || lrow.is_some_and(|l| l.len() != p) {
             return false;
         }
+        self.stable = self.stable.min(p);
         let c = self.cap;
         for t in 0..p {
             self.k[p * c + t] = side * self.side[t] * gram(self.row[t]);
@@ -120,6 +126,7 @@ impl WorkingSet {
     /// `O(len^2)`: with `L = [L11; l21' l22; L31 l32 L33]`, the new trailing factor is the
     /// rank-one update `L33 L33' + l32 l32'` (Givens-like, always positive).
     pub fn remove(&mut self, p: usize) -> bool {
+        self.stable = self.stable.min(p);
         let c = self.cap;
         let m = self.len - 1;
         for i in p..m {
@@ -158,6 +165,7 @@ impl WorkingSet {
     /// lose positive definiteness (the row is dependent without its `rho`) fails and leaves
     /// the set as it was (its factor rows from `p` on refactored, `O((len - p) len^2)`).
     pub fn set_mode(&mut self, p: usize, mode: Mode, rho: f64) -> bool {
+        self.stable = self.stable.min(p);
         let (old_mode, old_rho) = (self.mode[p], self.rho[p]);
         if self.update_mode(p, mode, rho) {
             return true;
@@ -231,8 +239,13 @@ impl WorkingSet {
 
     /// Solves `L y = b` in place (first `len` entries).
     pub fn forward(&self, b: &mut [f64]) {
+        self.forward_from(b, 0);
+    }
+
+    /// [`forward`](Self::forward) with `b[..from]` solved already (rows before `from`).
+    pub fn forward_from(&self, b: &mut [f64], from: usize) {
         let c = self.cap;
-        for i in 0..self.len {
+        for i in from..self.len {
             // The reciprocal does not wait for `b`: the division leaves the serial chain.
             let inv = 1.0 / self.l[i * c + i];
             b[i] = (b[i] - dot(&self.l[i * c..i * c + i], &b[..i])) * inv;
@@ -342,5 +355,34 @@ mod tests {
         assert!(!solved.push(2, 1.0, Mode::Hard, 0.0, 0.0, |r| g(r, 2), Some(&lrow)));
         assert!(!solved.push(2, 1.0, Mode::Hard, 0.0, 0.5, |r| g(r, 2), Some(&lrow[..2])));
         assert_eq!(solved.len, 3);
+    }
+
+    #[test]
+    fn a_forward_solve_resumes_after_the_unchanged_entries() {
+        let mut ws = WorkingSet::new(4);
+        for (r, side) in [(0, 1.0), (1, -1.0), (3, 1.0)] {
+            assert!(ws.push(r, side, Mode::Hard, 0.0, 0.0, |q| g(q, r), None));
+        }
+        ws.stable = ws.len;
+        // Entries stay stable until changed; each change lowers the mark to its entry.
+        assert!(ws.set_mode(2, Mode::Elastic, 0.5));
+        assert_eq!(ws.stable, 2);
+        // The right-hand side of an entry belongs to its row: solve, change entry 1, and
+        // resume the forward solve at the mark.
+        let rhs =
+            |ws: &WorkingSet| -> Vec<f64> { (0..ws.len).map(|t| ws.row[t] as f64 + 0.5).collect() };
+        let mut y = rhs(&ws);
+        ws.forward(&mut y);
+        ws.stable = ws.len;
+        assert!(ws.remove(1));
+        assert_eq!(ws.stable, 1);
+        let mut resumed = rhs(&ws);
+        resumed[..ws.stable].copy_from_slice(&y[..ws.stable]);
+        ws.forward_from(&mut resumed, ws.stable);
+        let mut full = rhs(&ws);
+        ws.forward(&mut full);
+        assert_eq!(resumed, full);
+        ws.clear();
+        assert_eq!(ws.stable, 0);
     }
 }
