@@ -19,7 +19,9 @@ pub struct IpmSettings {
     pub step_fraction: f64,
     /// Start from the primal solution already in the solution struct and from the
     /// multipliers of the previous solve kept in the workspace (default false). If the warm
-    /// start does not converge, the solve restarts cold (the iterations of both count).
+    /// start does not converge, stalls (a step under 1 %) or starts less centred than a cold
+    /// start would, the solve restarts cold (the iterations of both count). The first solve
+    /// (no multipliers kept) starts from the given primal point, centred like a cold start.
     pub warm_start: bool,
     /// Diagonal regularisation added to the Riccati input Hessians (default 1e-12).
     pub regularization: f64,

@@ -71,6 +71,17 @@ pub struct RiccatiIpm {
     rows_keep: Vec<f64>,
 }
 
+/// A warm start that stalls — a step shorter than `STALL_STEP` — is abandoned for a cold
+/// start, and so is one whose mean complementarity exceeds `STALL_MU` (a cold start's is
+/// about 1: multipliers 1, slacks at least 1) before its first iteration. A warm start that
+/// meets a changed active set blocks on rows whose slacks or multipliers it kept near zero,
+/// or starts from the multipliers of rows the new QP moves far from their bounds: on the
+/// paper's saturating sequence such solves took 20-42 iterations (steps of 1e-3 and below
+/// for ten iterations at a time) where a cold start takes 11-13; with the restart the
+/// sequence's warm iterations are median 7, p99 18, max 21 (were 7, 24, 42).
+const STALL_STEP: f64 = 0.01;
+const STALL_MU: f64 = 1.0;
+
 /// The polish's equation weight, relative to `1 +` the largest diagonal entry of the QP's
 /// Hessians: large enough that each round of the method of multipliers shrinks the
 /// equations' residuals about a thousandfold, small enough that the multipliers
@@ -189,18 +200,19 @@ impl RiccatiIpm {
     ) -> SolveInfo {
         let warm = self.settings.warm_start;
         self.setup(qp, sol, warm);
-        let mut info = self.iterate(sz, qp);
+        let mut info = self.iterate(sz, qp, warm);
         if warm
             && matches!(
                 info.status,
                 SolveStatus::MaxIterations | SolveStatus::NumericalError
             )
         {
-            // A warm start can leave the iterate badly centred; fall back to a cold start
-            // (documented on `IpmSettings::warm_start`). Iterations add up.
+            // A warm start can leave the iterate badly centred (it stalls, or does not
+            // converge); fall back to a cold start (documented on `IpmSettings::warm_start`).
+            // Iterations add up.
             let first = info.iterations;
             self.setup(qp, sol, false);
-            info = self.iterate(sz, qp);
+            info = self.iterate(sz, qp, false);
             info.iterations += first;
         }
         if self.settings.polish && info.status == SolveStatus::Solved {
@@ -328,9 +340,10 @@ impl RiccatiIpm {
         }
         // A warm start keeps the previous solve's multipliers (when the rows are the same) and
         // moves slacks and multipliers a little away from zero.
-        let floors = if warm { Floors::WARM } else { Floors::COLD };
-        self.rows
-            .start_point(&self.y, floors, warm && self.solved_once);
+        // Without multipliers to reuse (the first solve) the start is centred like a cold one.
+        let reuse = warm && self.solved_once;
+        let floors = if reuse { Floors::WARM } else { Floors::COLD };
+        self.rows.start_point(&self.y, floors, reuse);
         self.solved_once = true;
     }
 
@@ -455,6 +468,7 @@ impl RiccatiIpm {
         &mut self,
         sz: Sz<NX, NU>,
         qp: &OcpQp,
+        stall_check: bool,
     ) -> SolveInfo {
         let s = self.settings;
         let mut info = SolveInfo {
@@ -483,6 +497,10 @@ impl RiccatiIpm {
             }
             if r.converged(&s) {
                 info.status = SolveStatus::Solved;
+                return info;
+            }
+            if stall_check && it == 0 && r.mu > STALL_MU {
+                // A warm start less centred than a cold one: start cold instead.
                 return info;
             }
             if self.infeasibility_certificate(qp) {
@@ -519,6 +537,11 @@ impl RiccatiIpm {
             let alpha = (s.step_fraction * self.rows.corrector_step(&self.dy)).min(1.0);
             if alpha.is_nan() || alpha <= 0.0 {
                 info.status = SolveStatus::NumericalError;
+                return info;
+            }
+            if stall_check && alpha < STALL_STEP {
+                // A stalled warm start ends like a capped one: the caller restarts cold.
+                info.iterations = it + 1;
                 return info;
             }
             for (y, dy) in self.y.iter_mut().zip(&self.dy) {
