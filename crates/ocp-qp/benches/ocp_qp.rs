@@ -4,10 +4,10 @@
 //!
 //! Besides criterion's statistics it prints, per solver and sequence, the median / p90 / p99 /
 //! max of the individual solve times (each solver's own timer: ours the wall clock inside
-//! `solve`, Clarabel's setup excluded; the max also without the first, cold QP, and the max
-//! over the QPs of each QP's fastest solve over the rounds: the algorithm's worst case without
-//! the machine's interruptions) and iteration counts, measured side by side in one run: best
-//! of [`ROUNDS`] interleaved rounds.
+//! `solve`, Clarabel's setup excluded; the max also without the first, cold QP; and the
+//! median, p99 and max of each QP's fastest solve over the rounds: the algorithm's own spread,
+//! without the machine's interruptions) and iteration counts, measured side by side in one
+//! run: best of [`ROUNDS`] interleaved rounds.
 #![allow(missing_docs)] // criterion_group! generates an undocumented function
 
 #[path = "../tests/common/paper.rs"]
@@ -127,12 +127,14 @@ fn report(name: &str, qps: &[OcpQp]) {
         // Each QP's fastest solve over the rounds (every round replays the same sequence from
         // a fresh solver, so the work per QP is the same): its max is the slowest QP's own
         // cost, without the machine's interruptions (tens of us on this VM, at random).
-        let floor_max = (1..t.len())
+        let floors: Vec<f64> = (0..t.len())
             .map(|q| runs.iter().map(|(t, _)| t[q]).fold(f64::INFINITY, f64::min))
-            .fold(0.0f64, f64::max);
+            .collect();
+        let floor_max = floors[1..].iter().fold(0.0f64, |m, v| m.max(*v));
+        let floor_p = percentiles(floors);
         eprintln!(
-            "{name}: {label:<22} median {:>8.2} p90 {:>8.2} p99 {:>8.2} max {:>8.2} us (after the first QP {:>8.2}, its fastest over the rounds {:>8.2}; first {:>8.2}) | iterations median {} p99 {} max {} | round medians {:?}",
-            p[0], p[1], p[2], p[3], warm_max, floor_max, t[0], i[0], i[2], i[3],
+            "{name}: {label:<22} median {:>8.2} p90 {:>8.2} p99 {:>8.2} max {:>8.2} us (after the first QP {:>8.2}; each QP's fastest over the rounds: median {:>8.2} p99 {:>8.2}, max after the first {:>8.2}; first {:>8.2}) | iterations median {} p99 {} max {} | round medians {:?}",
+            p[0], p[1], p[2], p[3], warm_max, floor_p[0], floor_p[2], floor_max, t[0], i[0], i[2], i[3],
             medians.iter().map(|m| format!("{m:.2}")).collect::<Vec<_>>()
         );
         best.push(p[0]);
