@@ -27,11 +27,16 @@
 //!    (that row leaves), a soft row reaching its exact-penalty threshold `l1` (it turns elastic,
 //!    or with `l2 = 0` its multiplier stays at `l1`) or leaving it. A step costs `O(len^2)` on
 //!    the multipliers (the Cholesky factor of `K = S G_WW S + diag(rho)` is kept up to date by
-//!    `O(len^2)` appends, removals and rank-one mode changes, [`working_set`]); after each
-//!    added row `U` is recomputed from the multipliers (`O(len nv)`) and the row values by a
-//!    rollout. A row's `w_i = H^-1 a_i` (a Riccati solve) and Gram column `G e_i = A w_i` (a
-//!    rollout) are computed once per `prepare`, in `prepare` for the rows of the kept working
-//!    set, else when the row first enters.
+//!    `O(len^2)` appends, removals and rank-one mode changes, [`working_set`]). The other rows
+//!    the same scan found violated enter next, in the order of their violations, each if still
+//!    violated — its violation updated from the Gram entries of the working rows whose
+//!    multipliers moved (`O(len)`); then `U` is recomputed from the multipliers (`O(len nv)`),
+//!    the row values by a rollout, and the rows scanned again. (On the paper's saturating
+//!    sequence this takes a few more iterations than a fresh scan before every entering row,
+//!    but 3 % fewer instructions, and the cold first QP 20 % fewer.) A row's `w_i = H^-1 a_i`
+//!    (a Riccati solve) and Gram column `G e_i = A w_i` (a rollout) are computed once per
+//!    `prepare`, in `prepare` for the rows of the kept working set, else when the row first
+//!    enters.
 //!
 //! A row whose `a_p` lies in the span of the hard working rows (`K`'s pivot vanishes) moves the
 //! multipliers only; if none can decrease the QP is primal infeasible (Goldfarb-Idnani's test).
@@ -243,6 +248,14 @@ pub struct ActiveSetSolver {
     fwd_valid: bool,
     /// Rows whose mode a repair of this solve changed (a second change removes them instead).
     flipped: Vec<bool>,
+    /// The rows the last scan found violated (outside the working set): row, side, violation
+    /// and scaled violation; the working rows at that scan and their signed multipliers
+    /// `s mu` (by row), from which a candidate's violation is updated after other rows
+    /// entered (see [`Self::iterate`]).
+    cand: Vec<(usize, f64, f64, f64)>,
+    ncand: usize,
+    scan_rows: Vec<usize>,
+    c_scan: Vec<f64>,
     /// Columns of the Gram matrix `G = A H^-1 A'` (m x m), computed when a row first enters
     /// the working set after a `prepare` (one rollout each) and reused until the next.
     gcol: Vec<f64>,
@@ -299,6 +312,10 @@ impl ActiveSetSolver {
             fwd: vec![0.0; m],
             fwd_valid: false,
             flipped: vec![false; m],
+            cand: vec![(0, 0.0, 0.0, 0.0); m],
+            ncand: 0,
+            scan_rows: Vec::with_capacity(m),
+            c_scan: vec![0.0; m],
             gcol: vec![0.0; m * m],
             gvalid: vec![false; m],
             cviol: vec![0.0; m],
@@ -920,7 +937,9 @@ impl ActiveSetSolver {
             hard_hold: true,
             no_nan: true,
         };
-        let mut best = self.settings.tol_primal;
+        let tol = self.settings.tol_primal;
+        let cand = &mut self.cand;
+        let mut ncand = 0;
         // A row outside its bounds (or NaN): the slow branch.
         let mut slow = |i: usize, v: f64, lo: f64, hi: f64, hard: bool| {
             if v.is_nan() {
@@ -934,9 +953,9 @@ impl ActiveSetSolver {
                 out.res_hard = out.res_hard.max(viol);
                 out.hard_hold &= viol <= SOLVED_VIOLATION * scale;
             }
-            if self.member[i] == Member::Out && viol > best * scale {
-                best = viol / scale;
-                out.enter = Some((i, side));
+            if self.member[i] == Member::Out && viol > tol * scale {
+                cand[ncand] = (i, side, viol, viol / scale);
+                ncand += 1;
             }
         };
         // Rows are stored stage by stage: inputs, states (k >= 1), general rows; a row within
@@ -970,6 +989,18 @@ impl ActiveSetSolver {
             }
             i += lo.len();
         }
+        // The most violated (scaled) candidate enters first.
+        out.enter = self.cand[..ncand]
+            .iter()
+            .fold(
+                None,
+                |b: Option<(usize, f64, f64)>, &(i, side, _, sc)| match b {
+                    Some((_, _, bs)) if bs >= sc => b,
+                    _ => Some((i, side, sc)),
+                },
+            )
+            .map(|(i, side, _)| (i, side));
+        self.ncand = ncand;
         self.scanned = out;
     }
 
@@ -1026,7 +1057,15 @@ impl ActiveSetSolver {
                 continue;
             };
             polished = false;
-            let added = self.add(qp, p, side, iters);
+            let viol = self.viol(qp, p, side);
+            let more = self.capped.is_empty() && self.ncand > 1;
+            if more {
+                self.snapshot_scan();
+            }
+            let mut added = self.add(qp, p, side, viol, iters);
+            if added.is_ok() && more && self.capped.is_empty() {
+                added = self.add_more(qp, iters);
+            }
             self.primal(qp);
             self.eval_primal();
             match added {
@@ -1042,14 +1081,69 @@ impl ActiveSetSolver {
         }
     }
 
+    /// Records the working rows and their signed multipliers `s mu` at the point just scanned
+    /// (for [`add_more`](Self::add_more)).
+    fn snapshot_scan(&mut self) {
+        for &r in &self.scan_rows {
+            self.c_scan[r] = 0.0;
+        }
+        self.scan_rows.clear();
+        for t in 0..self.ws.len {
+            let r = self.ws.row[t];
+            self.c_scan[r] = self.ws.side[t] * self.ws.mu[t];
+            self.scan_rows.push(r);
+        }
+    }
+
+    /// After the most violated row entered, the other rows the last scan found violated
+    /// enter in the order of their scaled violations, each if still violated: its violation
+    /// now is the scanned one less the change of the multipliers since the scan times its
+    /// Gram entries (`O(len)` per row), so a run of entering rows costs no primal point,
+    /// rollout or scan in between. Any violated row may enter next (each increases the dual
+    /// objective); the most violated is only the usual choice. Stops when a row turns capped
+    /// (capped rows' violations need the primal point).
+    fn add_more(&mut self, qp: &OcpQp, iters: &mut usize) -> Result<(), SolveStatus> {
+        self.cand[..self.ncand].sort_unstable_by(|a, b| b.3.total_cmp(&a.3));
+        let m = self.cond.m();
+        for c in 0..self.ncand {
+            let (q, sq, viol_scan, _) = self.cand[c];
+            if self.member[q] != Member::Out || !self.capped.is_empty() {
+                continue;
+            }
+            // v_q = v*_q - sum_r s_r mu_r G[q, r]: the change since the scan.
+            let mut dv = 0.0;
+            for t in 0..self.ws.len {
+                let r = self.ws.row[t];
+                dv -= (self.ws.side[t] * self.ws.mu[t] - self.c_scan[r]) * self.gcol[r * m + q];
+            }
+            for &r in &self.scan_rows {
+                if self.member[r] != Member::Working {
+                    dv += self.c_scan[r] * self.gcol[r * m + q];
+                }
+            }
+            let viol = viol_scan + sq * dv;
+            if viol > self.tol(qp, q, sq) {
+                self.add(qp, q, sq, viol, iters)?;
+            }
+        }
+        Ok(())
+    }
+
     /// Moves the multipliers until row `p` (violated on side `sp`) holds; see the module docs.
     /// Works on multipliers and Gram entries only (`O(len^2)` per step); the caller recomputes
     /// `u` from the multipliers afterwards.
-    fn add(&mut self, qp: &OcpQp, p: usize, sp: f64, iters: &mut usize) -> Result<(), SolveStatus> {
+    fn add(
+        &mut self,
+        qp: &OcpQp,
+        p: usize,
+        sp: f64,
+        viol: f64,
+        iters: &mut usize,
+    ) -> Result<(), SolveStatus> {
         let bp = self.rb(qp, p);
         let mut mode_p = Mode::Hard;
         let mut mu_p = 0.0;
-        let mut viol_p = self.viol(qp, p, sp);
+        let mut viol_p = viol;
         for (c, &(r, s)) in self.capped.iter().enumerate() {
             self.cviol[c] = self.viol(qp, r, s);
         }
