@@ -281,9 +281,11 @@ impl Condensed {
                     }
                 }
             }
-            self.riccati.solve(
+            // The row's terms sit at its stage k (`unit` is zero elsewhere, its `c` too).
+            self.riccati.solve_from(
                 &self.st,
                 &self.unit,
+                k,
                 &mut self.w[r * nv..(r + 1) * nv],
                 &mut self.xtmp,
             );

@@ -186,9 +186,24 @@ impl Riccati {
     /// The unconstrained minimiser: inputs `u` (N nu) and states `x` ((N+1) nx) for the
     /// vectors `v`.
     pub fn solve(&mut self, m: &StageMatrices, v: &Vectors, u: &mut [f64], x: &mut [f64]) {
+        self.solve_from(m, v, self.n, u, x);
+    }
+
+    /// [`solve`](Self::solve) for vectors that vanish after stage `last` (`q_k`, `r_k` zero for
+    /// `k > last`, every `c_k` zero): the costates are zero there, so the backward pass starts
+    /// at stage `last` (a row's `w_i = H^-1 a_i`, whose terms sit at the row's stage: half the
+    /// backward pass on average).
+    pub fn solve_from(
+        &mut self,
+        m: &StageMatrices,
+        v: &Vectors,
+        last: usize,
+        u: &mut [f64],
+        x: &mut [f64],
+    ) {
         match (self.nx, self.nu) {
-            (4, 2) => self.solve_sized::<4, 2>(m, v, u, x),
-            _ => self.solve_sized::<0, 0>(m, v, u, x),
+            (4, 2) => self.solve_sized::<4, 2>(m, v, last, u, x),
+            _ => self.solve_sized::<0, 0>(m, v, last, u, x),
         }
     }
 
@@ -197,18 +212,27 @@ impl Riccati {
         &mut self,
         m: &StageMatrices,
         v: &Vectors,
+        last: usize,
         u: &mut [f64],
         x: &mut [f64],
     ) {
         let n = self.n;
         let (nx, nu) = Sz::<NX, NU>::new(self.nx, self.nu).dims();
+        // Stages after `last` (at most n - 1 of them): zero feedforward and defect.
+        let first_zero = (last + 1).min(n);
+        self.kk[first_zero * nu..].fill(0.0);
+        self.e[first_zero * nx..].fill(0.0);
         // The costate p lives in x[N] (the last state is written only by the forward sweep)
         // and h in x[0] (written last, from x0). Stages are walked by zipped chunk iterators:
         // with the sizes known at compile time no index is checked inside a stage.
         let (head, tail) = x.split_at_mut(n * nx);
         let p = &mut tail[..nx];
         let h = &mut head[..nx];
-        p.copy_from_slice(&v.q[n * nx..(n + 1) * nx]);
+        if last >= n {
+            p.copy_from_slice(&v.q[n * nx..(n + 1) * nx]);
+        } else {
+            p.fill(0.0);
+        }
         let backward = self
             .p_next
             .chunks_exact(nx * nx)
@@ -222,7 +246,7 @@ impl Riccati {
             .zip(v.c.chunks_exact(nx))
             .zip(v.q.chunks_exact(nx))
             .zip(v.r.chunks_exact(nu))
-            .take(n)
+            .take(first_zero)
             .rev();
         for ((((((((((pn, acl_t), k_t), rinv_bt), ri), kk), e), b), c), q), r) in backward {
             for i in 0..nx {
@@ -291,5 +315,77 @@ fn small_chol_solve(l: &[f64], n: usize, b: &mut [f64]) {
     }
     for i in (0..n).rev() {
         b[i] = (b[i] - (i + 1..n).map(|t| l[t * n + i] * b[t]).sum::<f64>()) / l[i * n + i];
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A small LQ problem (n = 5, nx = 3, nu = 2) with deterministic, well-conditioned data.
+    fn problem() -> (StageMatrices, usize, usize, usize) {
+        let (n, nx, nu) = (5, 3, 2);
+        let f = |i: usize| ((i * 37 + 11) % 17) as f64 / 17.0 - 0.5;
+        let mut m = StageMatrices {
+            a: (0..n * nx * nx).map(|i| 0.3 * f(i)).collect(),
+            b: (0..n * nx * nu).map(|i| f(i + 100)).collect(),
+            q: vec![0.0; (n + 1) * nx * nx],
+            s: vec![0.0; n * nu * nx],
+            r: vec![0.0; n * nu * nu],
+        };
+        for k in 0..n {
+            for i in 0..nx {
+                m.a[k * nx * nx + i * nx + i] += 1.0;
+            }
+        }
+        for k in 0..=n {
+            for i in 0..nx {
+                m.q[k * nx * nx + i * nx + i] = 1.0 + 0.1 * i as f64;
+            }
+        }
+        for k in 0..n {
+            for i in 0..nu {
+                m.r[k * nu * nu + i * nu + i] = 0.5;
+            }
+        }
+        (m, n, nx, nu)
+    }
+
+    #[test]
+    fn a_solve_for_vectors_vanishing_after_a_stage_equals_the_full_solve() {
+        let (m, n, nx, nu) = problem();
+        let mut ric = Riccati::new(n, nx, nu);
+        let mut scratch = vec![0.0; 2 * nx * nx + 3 * nx * nu + 2 * nu * nu];
+        assert!(ric.factor(&m, &mut scratch));
+        for last in 0..=n {
+            let mut v = Vectors {
+                x0: vec![0.0; nx],
+                c: vec![0.0; n * nx],
+                q: vec![0.0; (n + 1) * nx],
+                r: vec![0.0; n * nu],
+            };
+            // Terms at stage `last` only (a row's functional), after a full solve of other
+            // vectors has left its feedforward terms behind.
+            let mut other = v.clone();
+            other
+                .q
+                .iter_mut()
+                .chain(other.c.iter_mut())
+                .for_each(|q| *q = 0.7);
+            let (mut u0, mut x0) = (vec![0.0; n * nu], vec![0.0; (n + 1) * nx]);
+            ric.solve(&m, &other, &mut u0, &mut x0);
+            v.q[last * nx + 1] = -1.0;
+            if last < n {
+                v.r[last * nu] = 0.5;
+            }
+            let (mut u1, mut x1) = (vec![0.0; n * nu], vec![0.0; (n + 1) * nx]);
+            ric.solve_from(&m, &v, last, &mut u1, &mut x1);
+            let (mut u2, mut x2) = (vec![0.0; n * nu], vec![0.0; (n + 1) * nx]);
+            ric.solve(&m, &v, &mut u2, &mut x2);
+            for (a, b) in u1.iter().chain(&x1).zip(u2.iter().chain(&x2)) {
+                assert!((a - b).abs() < 1e-14, "last {last}: {a} vs {b}");
+            }
+            assert!(u2.iter().any(|u| u.abs() > 1e-3), "the test must move u");
+        }
     }
 }
