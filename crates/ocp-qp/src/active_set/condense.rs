@@ -250,20 +250,29 @@ impl Condensed {
         &self.w[i * self.nv..(i + 1) * self.nv]
     }
 
-    /// Computes `w_i = H^-1 a_i` for the rows of `rows` that lack it. `w_i` is the minimiser
-    /// of `1/2 U'H U - a_i'U`: the cached Riccati recursion with the row's functional as the
-    /// only linear cost term (an input row: `r_k = -e_j`; a state row: `q_k = -e_j`; a general
-    /// row: `q_k = -C_j'`, `r_k = -D_j'`), `O(N (nx^2 + nx nu))`. A row is solved at most once
-    /// per `prepare`, when it is first met: most rows of an MPC problem never become active.
-    pub fn solve_rows(&mut self, rows: impl Iterator<Item = usize>) {
-        if self.prepared != Some(true) {
-            return;
+    /// Column `j` of the Gram matrix, `G[:, j] = A w_j` (every row's response to `w_j`), into
+    /// `out`, solving for `w_j` first if it lacks it: the states of that Riccati solve are the
+    /// rollout the column needs. Otherwise the states of `w_j` are rolled out into `dx`.
+    pub fn gram_column(&mut self, j: usize, dx: &mut [f64], out: &mut [f64]) {
+        if self.solve_row(j) {
+            self.row_values(&self.w[j * self.nv..(j + 1) * self.nv], &self.xtmp, out);
+        } else {
+            self.eval(None, self.w_row(j), dx, out);
+        }
+    }
+
+    /// Computes `w_r = H^-1 a_r` unless row `r` has it; returns whether it did (its states are
+    /// then in `xtmp`). `w_r` is the minimiser of `1/2 U'H U - a_r'U`: the cached Riccati
+    /// recursion with the row's functional as the only linear cost term (an input row:
+    /// `r_k = -e_j`; a state row: `q_k = -e_j`; a general row: `q_k = -C_j'`, `r_k = -D_j'`),
+    /// `O(N (nx^2 + nx nu))`. A row is solved at most once per `prepare`, when it is first
+    /// met: most rows of an MPC problem never become active.
+    fn solve_row(&mut self, r: usize) -> bool {
+        if self.prepared != Some(true) || self.w_valid[r] {
+            return false;
         }
         let (n, nx, nu, nv) = (self.n, self.nx, self.nu, self.nv);
-        for r in rows {
-            if self.w_valid[r] {
-                continue;
-            }
+        {
             let RowInfo { kind, k, j, .. } = self.rows[r];
             let unit = &mut self.unit;
             match kind {
@@ -295,6 +304,7 @@ impl Condensed {
             }
             self.w_valid[r] = true;
         }
+        true
     }
 
     /// The state trajectory `x` ((N+1) nx) and every row's value `vals` (m) for inputs `u`:

@@ -372,24 +372,18 @@ impl ActiveSetSolver {
                 self.likely.push(p);
             }
         }
-        self.cond.solve_rows(self.likely.iter().copied());
         for t in 0..self.likely.len() {
             self.ensure_col(self.likely[t]);
         }
     }
 
     /// Makes column `j` of the Gram matrix available: `G[:, j] = A w_j`, the rows' response
-    /// to `w_j` (a rollout, `O(N nx (nx + nu))`).
+    /// to `w_j` (from the Riccati solve for `w_j`, `O(N nx (nx + nu))`).
     fn ensure_col(&mut self, j: usize) {
         if !self.gvalid[j] {
-            self.cond.solve_rows(core::iter::once(j));
             let m = self.cond.m();
-            self.cond.eval(
-                None,
-                self.cond.w_row(j),
-                &mut self.dx,
-                &mut self.gcol[j * m..(j + 1) * m],
-            );
+            self.cond
+                .gram_column(j, &mut self.dx, &mut self.gcol[j * m..(j + 1) * m]);
             self.gvalid[j] = true;
         }
     }
