@@ -1183,13 +1183,18 @@ impl ActiveSetSolver {
             }
             for t in 0..len {
                 let (mu, dm) = (self.ws.mu[t], self.dmu[t]);
-                let b = self.rb(qp, self.ws.row[t]);
+                // The bounds only where a soft row's threshold matters.
+                let l1 = || self.rb(qp, self.ws.row[t]).l1;
                 let cand = match self.ws.mode[t] {
                     Mode::Hard if dm < 0.0 => Some((mu / -dm, Event::Leave(t))),
-                    Mode::Hard if dm > 0.0 && b.soft() => {
-                        Some(((b.l1 - mu) / dm, Event::ToPenalty(t)))
+                    Mode::Hard
+                        if dm > 0.0 && self.cond.rows[self.ws.row[t]].kind == RowKind::State =>
+                    {
+                        let l1 = l1();
+                        l1.is_finite()
+                            .then(|| ((l1 - mu) / dm, Event::ToPenalty(t)))
                     }
-                    Mode::Elastic if dm < 0.0 => Some(((mu - b.l1) / -dm, Event::ToHard(t))),
+                    Mode::Elastic if dm < 0.0 => Some(((mu - l1()) / -dm, Event::ToHard(t))),
                     _ => None,
                 };
                 if let Some((st, e)) = cand {
