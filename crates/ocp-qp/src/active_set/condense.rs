@@ -251,71 +251,52 @@ impl Condensed {
     }
 
     /// Column `j` of the Gram matrix, `G[:, j] = A w_j` (every row's response to `w_j`), into
-    /// `out`, solving for `w_j` first if it lacks it: the states of that Riccati solve are the
-    /// rollout the column needs. Otherwise the states of `w_j` are rolled out into `dx`.
-    pub fn gram_column(&mut self, j: usize, dx: &mut [f64], out: &mut [f64]) {
-        if self.solve_row(j) {
-            self.row_values(&self.w[j * self.nv..(j + 1) * self.nv], &self.xtmp, out);
-        } else {
-            self.eval(None, self.w_row(j), dx, out);
-        }
+    /// `out`, with `w_j` itself: the states of the Riccati solve for `w_j` are the rollout the
+    /// column needs. Once per row and `prepare` (the caller keeps the column), after a
+    /// `prepare` that found `H` positive definite.
+    pub fn gram_column(&mut self, j: usize, out: &mut [f64]) {
+        debug_assert!(self.prepared == Some(true));
+        self.solve_row(j);
+        self.row_values(&self.w[j * self.nv..(j + 1) * self.nv], &self.xtmp, out);
     }
 
-    /// Computes `w_r = H^-1 a_r` unless row `r` has it; returns whether it did (its states are
-    /// then in `xtmp`). `w_r` is the minimiser of `1/2 U'H U - a_r'U`: the cached Riccati
-    /// recursion with the row's functional as the only linear cost term (an input row:
-    /// `r_k = -e_j`; a state row: `q_k = -e_j`; a general row: `q_k = -C_j'`, `r_k = -D_j'`),
-    /// `O(N (nx^2 + nx nu))`. A row is solved at most once per `prepare`, when it is first
-    /// met: most rows of an MPC problem never become active.
-    fn solve_row(&mut self, r: usize) -> bool {
-        if self.prepared != Some(true) || self.w_valid[r] {
-            return false;
-        }
+    /// Computes `w_r = H^-1 a_r` (its states into `xtmp`): the minimiser of
+    /// `1/2 U'H U - a_r'U`, the cached Riccati recursion with the row's functional as the only
+    /// linear cost term (an input row: `r_k = -e_j`; a state row: `q_k = -e_j`; a general row:
+    /// `q_k = -C_j'`, `r_k = -D_j'`), `O(N (nx^2 + nx nu))`. A row is solved when it is first
+    /// met after a `prepare`: most rows of an MPC problem never become active.
+    fn solve_row(&mut self, r: usize) {
         let (n, nx, nu, nv) = (self.n, self.nx, self.nu, self.nv);
-        {
-            let RowInfo { kind, k, j, .. } = self.rows[r];
-            let unit = &mut self.unit;
-            match kind {
-                RowKind::Input => unit.r[k * nu + j] = -1.0,
-                RowKind::State => unit.q[k * nx + j] = -1.0,
-                RowKind::General => {
-                    let g = self.goff[k] + j;
-                    for l in 0..nx {
-                        unit.q[k * nx + l] = -self.cg[g * nx + l];
-                    }
-                    if k < n {
-                        for l in 0..nu {
-                            unit.r[k * nu + l] = -self.dg[g * nu + l];
-                        }
+        let RowInfo { kind, k, j, .. } = self.rows[r];
+        let unit = &mut self.unit;
+        match kind {
+            RowKind::Input => unit.r[k * nu + j] = -1.0,
+            RowKind::State => unit.q[k * nx + j] = -1.0,
+            RowKind::General => {
+                let g = self.goff[k] + j;
+                for l in 0..nx {
+                    unit.q[k * nx + l] = -self.cg[g * nx + l];
+                }
+                if k < n {
+                    for l in 0..nu {
+                        unit.r[k * nu + l] = -self.dg[g * nu + l];
                     }
                 }
             }
-            // The row's terms sit at its stage k (`unit` is zero elsewhere, its `c` too).
-            self.riccati.solve_from(
-                &self.st,
-                &self.unit,
-                k,
-                &mut self.w[r * nv..(r + 1) * nv],
-                &mut self.xtmp,
-            );
-            self.unit.q[k * nx..(k + 1) * nx].fill(0.0);
-            if k < n {
-                self.unit.r[k * nu..(k + 1) * nu].fill(0.0);
-            }
-            self.w_valid[r] = true;
         }
-        true
-    }
-
-    /// The state trajectory `x` ((N+1) nx) and every row's value `vals` (m) for inputs `u`:
-    /// with `qp` the affine map (from `x0`, with `c`), without it the linear part (the rows'
-    /// response to `u`, a Gram column when `u = w_j`).
-    pub fn eval(&self, qp: Option<&Vectors>, u: &[f64], x: &mut [f64], vals: &mut [f64]) {
-        match (self.nx, self.nu) {
-            (4, 2) => self.states_sized::<4, 2>(qp, u, x),
-            _ => self.states_sized::<0, 0>(qp, u, x),
+        // The row's terms sit at its stage k (`unit` is zero elsewhere, its `c` too).
+        self.riccati.solve_from(
+            &self.st,
+            &self.unit,
+            k,
+            &mut self.w[r * nv..(r + 1) * nv],
+            &mut self.xtmp,
+        );
+        self.unit.q[k * nx..(k + 1) * nx].fill(0.0);
+        if k < n {
+            self.unit.r[k * nu..(k + 1) * nu].fill(0.0);
         }
-        self.row_values(u, x, vals);
+        self.w_valid[r] = true;
     }
 
     /// The state trajectory `x` for inputs `u` (the affine map of the QP's vectors) and the
@@ -323,26 +304,23 @@ impl Condensed {
     /// [`value`](Self::value)).
     pub fn rollout(&self, qp: &Vectors, u: &[f64], x: &mut [f64], vals: &mut [f64]) {
         match (self.nx, self.nu) {
-            (4, 2) => self.states_sized::<4, 2>(Some(qp), u, x),
-            _ => self.states_sized::<0, 0>(Some(qp), u, x),
+            (4, 2) => self.states_sized::<4, 2>(qp, u, x),
+            _ => self.states_sized::<0, 0>(qp, u, x),
         }
         self.general_values(u, x, vals);
     }
 
-    /// The states of `eval` and `rollout`, with the loop lengths known at compile time when
-    /// `NX, NU > 0` (the wrist MPC's 4 and 2: unrolled kernels), read from `self` when 0.
+    /// The states of `rollout`, with the loop lengths known at compile time when `NX, NU > 0`
+    /// (the wrist MPC's 4 and 2: unrolled kernels), read from `self` when 0.
     fn states_sized<const NX: usize, const NU: usize>(
         &self,
-        qp: Option<&Vectors>,
+        qp: &Vectors,
         u: &[f64],
         x: &mut [f64],
     ) {
         let n = self.n;
         let (nx, nu) = Sz::<NX, NU>::new(self.nx, self.nu).dims();
-        match qp {
-            Some(qp) => x[..nx].copy_from_slice(&qp.x0),
-            None => x[..nx].fill(0.0),
-        }
+        x[..nx].copy_from_slice(&qp.x0);
         for k in 0..n {
             let (cur, next) = x[k * nx..(k + 2) * nx].split_at_mut(nx);
             let uk = &u[k * nu..(k + 1) * nu];
@@ -351,10 +329,8 @@ impl Condensed {
             for i in 0..nx {
                 next[i] = dot(&a[i * nx..(i + 1) * nx], cur) + dot(&b[i * nu..(i + 1) * nu], uk);
             }
-            if let Some(qp) = qp {
-                for (xi, ci) in next.iter_mut().zip(&qp.c[k * nx..(k + 1) * nx]) {
-                    *xi += ci;
-                }
+            for (xi, ci) in next.iter_mut().zip(&qp.c[k * nx..(k + 1) * nx]) {
+                *xi += ci;
             }
         }
     }

@@ -230,12 +230,10 @@ pub struct ActiveSetSolver {
     vstar: Vec<f64>,
     u: Vec<f64>,
     du: Vec<f64>,
-    /// General rows' values at `u`; rates of the capped rows' violations; states at `u` and of
-    /// the step.
+    /// General rows' values at `u`; rates of the capped rows' violations; states at `u`.
     v: Vec<f64>,
     dv: Vec<f64>,
     x: Vec<f64>,
-    dx: Vec<f64>,
     /// Per working entry: Gram column of the entering row, then `dmu`.
     col: Vec<f64>,
     dmu: Vec<f64>,
@@ -305,7 +303,6 @@ impl ActiveSetSolver {
             v: vec![0.0; m],
             dv: vec![0.0; m],
             x: vec![0.0; (n + 1) * nx],
-            dx: vec![0.0; (n + 1) * nx],
             col: vec![0.0; m],
             dmu: vec![0.0; m],
             mu0: vec![0.0; m],
@@ -382,8 +379,7 @@ impl ActiveSetSolver {
     fn ensure_col(&mut self, j: usize) {
         if !self.gvalid[j] {
             let m = self.cond.m();
-            self.cond
-                .gram_column(j, &mut self.dx, &mut self.gcol[j * m..(j + 1) * m]);
+            self.cond.gram_column(j, &mut self.gcol[j * m..(j + 1) * m]);
             self.gvalid[j] = true;
         }
     }
