@@ -245,24 +245,71 @@ impl WorkingSet {
     /// [`forward`](Self::forward) with `b[..from]` solved already (rows before `from`).
     pub fn forward_from(&self, b: &mut [f64], from: usize) {
         let c = self.cap;
-        for i in from..self.len {
-            // The reciprocal does not wait for `b`: the division leaves the serial chain.
-            let inv = 1.0 / self.l[i * c + i];
-            b[i] = (b[i] - dot(&self.l[i * c..i * c + i], &b[..i])) * inv;
+        let mut i = from;
+        // Two rows at a time: their products with the solved part share its loads, and the
+        // second row waits for the first only through one entry.
+        while i + 1 < self.len {
+            let (d0, d1) = dot2(
+                &self.l[i * c..i * c + i],
+                &self.l[(i + 1) * c..(i + 1) * c + i],
+                &b[..i],
+            );
+            // The reciprocals do not wait for `b`: the divisions leave the serial chain.
+            let (inv0, inv1) = (1.0 / self.l[i * c + i], 1.0 / self.l[(i + 1) * c + i + 1]);
+            let b0 = (b[i] - d0) * inv0;
+            b[i] = b0;
+            b[i + 1] = (b[i + 1] - d1 - self.l[(i + 1) * c + i] * b0) * inv1;
+            i += 2;
+        }
+        if i < self.len {
+            b[i] = (b[i] - dot(&self.l[i * c..i * c + i], &b[..i])) * (1.0 / self.l[i * c + i]);
         }
     }
 
     /// Solves `L' y = b` in place (first `len` entries).
     pub fn backward(&self, b: &mut [f64]) {
         let c = self.cap;
-        for i in (0..self.len).rev() {
-            let bi = b[i] * (1.0 / self.l[i * c + i]);
-            b[i] = bi;
-            for (bt, lt) in b[..i].iter_mut().zip(&self.l[i * c..i * c + i]) {
-                *bt -= lt * bi;
+        let mut i = self.len;
+        // Two rows at a time (`hi = i - 1`, `lo = i - 2`): one pass over `b[..lo]` for both.
+        while i >= 2 {
+            let (hi, lo) = (i - 1, i - 2);
+            let (inv_hi, inv_lo) = (1.0 / self.l[hi * c + hi], 1.0 / self.l[lo * c + lo]);
+            let bh = b[hi] * inv_hi;
+            b[hi] = bh;
+            let bl = (b[lo] - self.l[hi * c + lo] * bh) * inv_lo;
+            b[lo] = bl;
+            let (rh, rl) = (&self.l[hi * c..hi * c + lo], &self.l[lo * c..lo * c + lo]);
+            for ((bt, h), l) in b[..lo].iter_mut().zip(rh).zip(rl) {
+                *bt -= h * bh + l * bl;
             }
+            i -= 2;
+        }
+        if i == 1 {
+            b[0] *= 1.0 / self.l[0];
         }
     }
+}
+
+/// `(a' v, b' v)` of two rows over the same `v` (equal lengths), with two partial sums each.
+#[inline]
+fn dot2(a: &[f64], b: &[f64], v: &[f64]) -> (f64, f64) {
+    let n = v.len();
+    let (a, b) = (&a[..n], &b[..n]);
+    let (mut sa, mut sb) = ([0.0; 2], [0.0; 2]);
+    let (ca, cb, cv) = (a.chunks_exact(2), b.chunks_exact(2), v.chunks_exact(2));
+    let (ra, rb, rv) = (ca.remainder(), cb.remainder(), cv.remainder());
+    for ((x, y), z) in ca.zip(cb).zip(cv) {
+        for l in 0..2 {
+            sa[l] += x[l] * z[l];
+            sb[l] += y[l] * z[l];
+        }
+    }
+    let (mut da, mut db) = (sa[0] + sa[1], sb[0] + sb[1]);
+    if let (Some(x), Some(y), Some(z)) = (ra.first(), rb.first(), rv.first()) {
+        da += x * z;
+        db += y * z;
+    }
+    (da, db)
 }
 
 #[cfg(test)]
@@ -384,5 +431,51 @@ mod tests {
         assert_eq!(resumed, full);
         ws.clear();
         assert_eq!(ws.stable, 0);
+    }
+
+    #[test]
+    fn blocked_triangular_solves_match_the_plain_ones() {
+        // Seven rows of a diagonally dominant Gram matrix: odd and even lengths, resumed at odd
+        // and even entries.
+        let gram = |i: usize, j: usize| {
+            let v = ((i * 7 + j * 7 + i * j) % 11) as f64 / 11.0;
+            if i == j {
+                8.0 + i as f64
+            } else {
+                v
+            }
+        };
+        for len in 1..=7 {
+            let mut ws = WorkingSet::new(8);
+            for r in 0..len {
+                assert!(ws.push(r, 1.0, Mode::Hard, 0.0, 0.0, |q| gram(q, r), None));
+            }
+            let b: Vec<f64> = (0..len).map(|i| 1.0 - 0.3 * i as f64).collect();
+            // The plain row-by-row solves.
+            let c = ws.cap;
+            let mut y = b.clone();
+            for i in 0..len {
+                let s: f64 = (0..i).map(|j| ws.l[i * c + j] * y[j]).sum();
+                y[i] = (y[i] - s) / ws.l[i * c + i];
+            }
+            let fwd = y.clone();
+            for i in (0..len).rev() {
+                let s: f64 = (i + 1..len).map(|j| ws.l[j * c + i] * y[j]).sum();
+                y[i] = (y[i] - s) / ws.l[i * c + i];
+            }
+            for from in 0..len {
+                let mut z = b.clone();
+                z[..from].copy_from_slice(&fwd[..from]);
+                ws.forward_from(&mut z, from);
+                for (a, e) in z.iter().zip(&fwd) {
+                    assert!((a - e).abs() < 1e-14, "len {len} from {from}: {a} vs {e}");
+                }
+            }
+            let mut z = fwd.clone();
+            ws.backward(&mut z);
+            for (a, e) in z.iter().zip(&y) {
+                assert!((a - e).abs() < 1e-14, "len {len}: {a} vs {e}");
+            }
+        }
     }
 }
