@@ -150,9 +150,10 @@ impl WorkingSet {
             let (lkk, wk) = (self.l[k * c + k], self.w[k]);
             let r = libm::hypot(lkk, wk);
             let (cs, sn) = (r / lkk, wk / lkk);
+            let inv_cs = lkk / r;
             self.l[k * c + k] = r;
             for i in k + 1..m {
-                let lik = (self.l[i * c + k] + sn * self.w[i]) / cs;
+                let lik = (self.l[i * c + k] + sn * self.w[i]) * inv_cs;
                 self.l[i * c + k] = lik;
                 self.w[i] = cs * self.w[i] - sn * lik;
             }
