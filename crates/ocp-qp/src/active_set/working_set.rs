@@ -199,9 +199,10 @@ impl WorkingSet {
             }
             let r = libm::sqrt(r2);
             let (cs, sn) = (r / lkk, wk / lkk);
+            let inv_cs = lkk / r;
             self.l[k * c + k] = r;
             for i in k + 1..self.len {
-                let lik = (self.l[i * c + k] + sign * sn * self.w[i]) / cs;
+                let lik = (self.l[i * c + k] + sign * sn * self.w[i]) * inv_cs;
                 self.l[i * c + k] = lik;
                 self.w[i] = cs * self.w[i] - sn * lik;
             }
