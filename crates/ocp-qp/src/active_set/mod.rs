@@ -1139,25 +1139,30 @@ impl ActiveSetSolver {
         }
         self.ensure_col(p);
         self.exact = false;
+        let gpp = self.g(p, p);
+        // The direction (`col`, `dmu`, `z_hard`) depends on the working set only: after a step
+        // that changed just `p`'s own mode (`EnteringAtL1`) it is still valid.
+        let (mut z_hard, mut direction) = (0.0, false);
         loop {
             if *iters >= self.settings.max_iterations {
                 return Err(SolveStatus::MaxIterations);
             }
             *iters += 1;
             let len = self.ws.len;
-            for t in 0..len {
-                self.col[t] = sp * self.ws.side[t] * self.g(self.ws.row[t], p);
+            if !direction {
+                for t in 0..len {
+                    self.col[t] = sp * self.ws.side[t] * self.g(self.ws.row[t], p);
+                }
+                self.ws.forward(&mut self.col);
+                z_hard = gpp - condense::dot(&self.col[..len], &self.col[..len]);
+                self.dmu[..len].copy_from_slice(&self.col[..len]);
+                self.ws.backward(&mut self.dmu);
+                for d in &mut self.dmu[..len] {
+                    *d = -*d;
+                }
             }
-            let gpp = self.g(p, p);
-            self.ws.forward(&mut self.col);
-            let z_hard = gpp - condense::dot(&self.col[..len], &self.col[..len]);
             let rho_p = bp.rho(mode_p);
             let z = z_hard + rho_p;
-            self.dmu[..len].copy_from_slice(&self.col[..len]);
-            self.ws.backward(&mut self.dmu);
-            for d in &mut self.dmu[..len] {
-                *d = -*d;
-            }
             // Ratio test. Per unit increase of mu_p, viol_p falls by z_hard and the working
             // multipliers move by dmu.
             let r_p = viol_p
@@ -1290,6 +1295,7 @@ impl ActiveSetSolver {
             if !ok {
                 return Err(SolveStatus::NumericalError);
             }
+            direction = event == Event::EnteringAtL1;
         }
     }
 
