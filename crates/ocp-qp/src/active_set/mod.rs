@@ -169,9 +169,9 @@ enum Event {
 /// What one pass over every row found (see [`ActiveSetSolver::scan`]).
 #[derive(Debug, Clone, Copy, Default)]
 struct Scan {
-    /// The most violated row outside the working set (scaled violation above `tol_primal`)
-    /// and its side.
-    enter: Option<(usize, f64)>,
+    /// The most violated row outside the working set (scaled violation above `tol_primal`),
+    /// its side and violation.
+    enter: Option<(usize, f64, f64)>,
     /// The largest violation of a hard row (absolute, >= 0).
     res_hard: f64,
     /// Whether every hard row holds to `SOLVED_VIOLATION` relative to `1 + |bound|`.
@@ -247,15 +247,16 @@ pub struct ActiveSetSolver {
     /// Rows whose mode a repair of this solve changed (a second change removes them instead).
     flipped: Vec<bool>,
     /// The rows the last scan found violated (outside the working set): row, side, violation
-    /// and scaled violation; the working rows at that scan and their signed multipliers
-    /// `s mu` (by row), from which a candidate's violation is updated after other rows
-    /// entered (see [`Self::iterate`]).
+    /// and scaled violation, the first `ncand` of a buffer of `m`; the working rows at that
+    /// scan and their signed multipliers `s mu` (by row), from which a candidate's violation
+    /// is updated after other rows entered (see [`Self::add_more`]).
     cand: Vec<(usize, f64, f64, f64)>,
     ncand: usize,
     scan_rows: Vec<usize>,
     c_scan: Vec<f64>,
     /// Columns of the Gram matrix `G = A H^-1 A'` (m x m), computed when a row first enters
-    /// the working set after a `prepare` (one rollout each) and reused until the next.
+    /// the working set after a `prepare` (with its `w_i`, one Riccati solve each) and reused
+    /// until the next.
     gcol: Vec<f64>,
     gvalid: Vec<bool>,
     /// Violations of the capped rows during a step sequence.
@@ -736,11 +737,9 @@ impl ActiveSetSolver {
             // iterations bring it back if it is violated) — so the repair ends.
             let again = core::mem::replace(&mut self.flipped[r], true);
             match self.ws.mode[t] {
-                Mode::Hard | Mode::Elastic if again && !to_zero => {
-                    self.member[r] = Member::Out;
-                    intact &= self.ws.remove(t);
-                }
-                Mode::Hard if to_zero => {
+                // Its solved multiplier is negative (an elastic one crosses `l1`, then zero),
+                // or its mode changed already.
+                _ if to_zero || again => {
                     self.member[r] = Member::Out;
                     intact &= self.ws.remove(t);
                 }
@@ -982,14 +981,11 @@ impl ActiveSetSolver {
         // The most violated (scaled) candidate enters first.
         out.enter = self.cand[..ncand]
             .iter()
-            .fold(
-                None,
-                |b: Option<(usize, f64, f64)>, &(i, side, _, sc)| match b {
-                    Some((_, _, bs)) if bs >= sc => b,
-                    _ => Some((i, side, sc)),
-                },
-            )
-            .map(|(i, side, _)| (i, side));
+            .fold(None, |b: Option<(usize, f64, f64, f64)>, &c| match b {
+                Some(best) if best.3 >= c.3 => b,
+                _ => Some(c),
+            })
+            .map(|(i, side, viol, _)| (i, side, viol));
         self.ncand = ncand;
         self.scanned = out;
     }
@@ -1023,7 +1019,7 @@ impl ActiveSetSolver {
         let mut rebuilds = 0;
         loop {
             self.scan(qp);
-            let Some((p, side)) = self.scanned.enter else {
+            let Some((p, side, viol)) = self.scanned.enter else {
                 if polished || self.exact || self.working_rows_exact(qp) {
                     // `v` is the point just scanned: the solution's checks reuse the scan.
                     self.scan_fresh = true;
@@ -1047,7 +1043,6 @@ impl ActiveSetSolver {
                 continue;
             };
             polished = false;
-            let viol = self.viol(qp, p, side);
             let more = self.capped.is_empty() && self.ncand > 1;
             if more {
                 self.snapshot_scan();
