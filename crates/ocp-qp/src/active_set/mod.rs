@@ -575,6 +575,17 @@ impl ActiveSetSolver {
         }
     }
 
+    /// Row `i`'s exact-penalty threshold `l1` alone (infinite for a hard row; only state
+    /// bounds can be soft): the bounds are not read.
+    #[inline(always)]
+    fn l1(&self, qp: &OcpQp, i: usize) -> f64 {
+        let RowInfo { kind, k, j, .. } = self.cond.rows[i];
+        match kind {
+            RowKind::State => qp.stages[k].soft[j].map_or(f64::INFINITY, |p| p.l1),
+            RowKind::Input | RowKind::General => f64::INFINITY,
+        }
+    }
+
     fn unconstrained(&mut self) {
         self.cond.unconstrained(
             &self.vecs,
@@ -1089,21 +1100,23 @@ impl ActiveSetSolver {
     /// (capped rows' violations need the primal point).
     fn add_more(&mut self, qp: &OcpQp, iters: &mut usize) -> Result<(), SolveStatus> {
         self.cand[..self.ncand].sort_unstable_by(|a, b| b.3.total_cmp(&a.3));
-        let m = self.cond.m();
         for c in 0..self.ncand {
+            if !self.capped.is_empty() {
+                break;
+            }
             let (q, sq, viol_scan, _) = self.cand[c];
-            if self.member[q] != Member::Out || !self.capped.is_empty() {
+            if self.member[q] != Member::Out {
                 continue;
             }
             // v_q = v*_q - sum_r s_r mu_r G[q, r]: the change since the scan.
             let mut dv = 0.0;
             for t in 0..self.ws.len {
                 let r = self.ws.row[t];
-                dv -= (self.ws.side[t] * self.ws.mu[t] - self.c_scan[r]) * self.gcol[r * m + q];
+                dv -= (self.ws.side[t] * self.ws.mu[t] - self.c_scan[r]) * self.g(q, r);
             }
             for &r in &self.scan_rows {
                 if self.member[r] != Member::Working {
-                    dv += self.c_scan[r] * self.gcol[r * m + q];
+                    dv += self.c_scan[r] * self.g(q, r);
                 }
             }
             let viol = viol_scan + sq * dv;
@@ -1114,7 +1127,8 @@ impl ActiveSetSolver {
         Ok(())
     }
 
-    /// Moves the multipliers until row `p` (violated on side `sp`) holds; see the module docs.
+    /// Moves the multipliers until row `p` (violated on side `sp` by `viol_p` at the current
+    /// multipliers) holds; see the module docs.
     /// Works on multipliers and Gram entries only (`O(len^2)` per step); the caller recomputes
     /// `u` from the multipliers afterwards.
     fn add(
@@ -1122,13 +1136,12 @@ impl ActiveSetSolver {
         qp: &OcpQp,
         p: usize,
         sp: f64,
-        viol: f64,
+        mut viol_p: f64,
         iters: &mut usize,
     ) -> Result<(), SolveStatus> {
         let bp = self.rb(qp, p);
         let mut mode_p = Mode::Hard;
         let mut mu_p = 0.0;
-        let mut viol_p = viol;
         for (c, &(r, s)) in self.capped.iter().enumerate() {
             self.cviol[c] = self.viol(qp, r, s);
         }
@@ -1179,13 +1192,11 @@ impl ActiveSetSolver {
             }
             for t in 0..len {
                 let (mu, dm) = (self.ws.mu[t], self.dmu[t]);
-                // The bounds only where a soft row's threshold matters.
-                let l1 = || self.rb(qp, self.ws.row[t]).l1;
+                // The threshold only where it matters (a hard row's is infinite).
+                let l1 = || self.l1(qp, self.ws.row[t]);
                 let cand = match self.ws.mode[t] {
                     Mode::Hard if dm < 0.0 => Some((mu / -dm, Event::Leave(t))),
-                    Mode::Hard
-                        if dm > 0.0 && self.cond.rows[self.ws.row[t]].kind == RowKind::State =>
-                    {
+                    Mode::Hard if dm > 0.0 => {
                         let l1 = l1();
                         l1.is_finite()
                             .then(|| ((l1 - mu) / dm, Event::ToPenalty(t)))
