@@ -1,4 +1,5 @@
-//! Benchmark `ocp_qp`: ActiveSetSolver, RiccatiIpm and the clarabel crate on two closed-loop
+//! Benchmark `ocp_qp`: ActiveSetSolver (as the MPC runs it, and with every Gram column computed
+//! in `prepare`), RiccatiIpm and the clarabel crate on two closed-loop
 //! sequences of the paper's QP (tracking, saturating; 1000 QPs each, fixed seed; the IPMs at
 //! 1e-6 accuracy, the active set exact), and the growth of the solve time with the horizon.
 //!
@@ -7,7 +8,7 @@
 //! `solve`, Clarabel's setup excluded; the max also without the first, cold QP; and the
 //! median, p99 and max of each QP's fastest solve over the rounds: the algorithm's own spread,
 //! without the machine's interruptions) and iteration counts, measured side by side in one
-//! run: best of [`ROUNDS`] interleaved rounds.
+//! run: best of [`ROUNDS`] interleaved rounds; and each solver's fastest `prepare`.
 #![allow(missing_docs)] // criterion_group! generates an undocumented function
 
 #[path = "../tests/common/paper.rs"]
@@ -68,10 +69,19 @@ fn contenders(dims: &ocp_qp::OcpDims) -> Vec<(&'static str, Box<dyn OcpSolver>, 
         warm_start: true,
         ..IpmSettings::realtime()
     };
+    let eager = ActiveSetSettings {
+        gram_in_prepare: true,
+        ..realtime_active_set()
+    };
     vec![
         (
             "active-set (warm)",
             Box::new(ActiveSetSolver::new(dims, realtime_active_set()).unwrap()),
+            true,
+        ),
+        (
+            "active-set (Gram prep.)",
+            Box::new(ActiveSetSolver::new(dims, eager).unwrap()),
             true,
         ),
         (
@@ -100,19 +110,19 @@ fn report(name: &str, qps: &[OcpQp]) {
     let dims = &qps[0].dims;
     // rounds[solver] = (times, iterations) of each round.
     let mut rounds: Vec<Vec<(Vec<f64>, Vec<f64>)>> = vec![Vec::new(); contenders(dims).len()];
-    let mut t_prep = 0.0;
-    for round in 0..ROUNDS {
+    // The fastest `prepare` of each solver over the rounds (matrix work, once per sequence:
+    // the matrices never change here; the IPM and Clarabel have none).
+    let mut t_prep = vec![f64::INFINITY; rounds.len()];
+    for _ in 0..ROUNDS {
         for (s, (_, mut solver, shift)) in contenders(dims).into_iter().enumerate() {
-            if round == 0 && s == 0 {
-                let start = Instant::now();
-                solver.prepare(&qps[0]).unwrap();
-                t_prep = start.elapsed().as_secs_f64() * 1e6;
-            }
+            let start = Instant::now();
+            solver.prepare(&qps[0]).unwrap();
+            t_prep[s] = t_prep[s].min(start.elapsed().as_secs_f64() * 1e6);
             rounds[s].push(run(solver.as_mut(), qps, shift));
         }
     }
     let mut best = Vec::new();
-    for ((label, _, _), runs) in contenders(dims).iter().zip(rounds) {
+    for (((label, _, _), runs), prep) in contenders(dims).iter().zip(rounds).zip(&t_prep) {
         let medians: Vec<f64> = runs
             .iter()
             .map(|(t, _)| percentiles(t.clone())[0])
@@ -130,18 +140,19 @@ fn report(name: &str, qps: &[OcpQp]) {
         let floors: Vec<f64> = (0..t.len())
             .map(|q| runs.iter().map(|(t, _)| t[q]).fold(f64::INFINITY, f64::min))
             .collect();
+        let first_floor = floors[0];
         let floor_max = floors[1..].iter().fold(0.0f64, |m, v| m.max(*v));
         let floor_p = percentiles(floors);
         eprintln!(
-            "{name}: {label:<22} median {:>8.2} p90 {:>8.2} p99 {:>8.2} max {:>8.2} us (after the first QP {:>8.2}; each QP's fastest over the rounds: median {:>8.2} p99 {:>8.2}, max after the first {:>8.2}; first {:>8.2}) | iterations median {} p99 {} max {} | round medians {:?}",
-            p[0], p[1], p[2], p[3], warm_max, floor_p[0], floor_p[2], floor_max, t[0], i[0], i[2], i[3],
+            "{name}: {label:<22} median {:>8.2} p90 {:>8.2} p99 {:>8.2} max {:>8.2} us (after the first QP {:>8.2}; each QP's fastest over the rounds: median {:>8.2} p99 {:>8.2}, max after the first {:>8.2}; first {:>8.2}, fastest over the rounds {:>8.2}; prepare {:>6.1}) | iterations median {} p99 {} max {} | round medians {:?}",
+            p[0], p[1], p[2], p[3], warm_max, floor_p[0], floor_p[2], floor_max, t[0], first_floor, prep, i[0], i[2], i[3],
             medians.iter().map(|m| format!("{m:.2}")).collect::<Vec<_>>()
         );
         best.push(p[0]);
     }
-    let (a, r, c) = (best[0], best[1], best[3]);
+    let (a, r, c) = (best[0], best[2], best[4]);
     eprintln!(
-        "{name}: active-set prepare (condensing, once: the matrices never change here) {t_prep:.1} us; ratio of medians clarabel / active-set {:.0}x, riccati / active-set {:.0}x, clarabel / riccati {:.1}x",
+        "{name}: ratio of medians clarabel / active-set {:.0}x, riccati / active-set {:.0}x, clarabel / riccati {:.1}x",
         c / a,
         r / a,
         c / r

@@ -20,6 +20,7 @@ mod error;
 mod ipm;
 #[cfg(feature = "json")]
 pub mod json;
+mod mem;
 mod problem;
 mod settings;
 mod sized;

@@ -244,3 +244,38 @@ fn replay_solves_a_sequence_in_order_with_the_warm_start_shifted() {
     );
     assert!(replay(&mut warm, &[], true).unwrap().is_empty());
 }
+
+/// The Gram columns computed in `prepare` (`gram_in_prepare`) and those computed when a row
+/// first enters (the default) are the same numbers: with the matrices changed every fifth QP (as an MPC
+/// re-linearises), both solvers take the same iterations to the same solutions, bit for bit.
+#[test]
+fn gram_columns_in_prepare_change_no_solution() {
+    use ocp_qp::{ActiveSetSettings, ActiveSetSolver};
+    let mut qps = closed_loop(Kind::Saturating, 20, 200, 2026);
+    for (k, qp) in qps.iter_mut().enumerate() {
+        let scale = 1.0 + 1e-3 * (k / 5) as f64;
+        for st in &mut qp.stages {
+            st.a *= scale;
+        }
+    }
+    let eager_settings = ActiveSetSettings {
+        gram_in_prepare: true,
+        ..ActiveSetSettings::default()
+    };
+    let mut eager = ActiveSetSolver::new(&qps[0].dims, eager_settings).unwrap();
+    let mut lazy = ActiveSetSolver::new(&qps[0].dims, ActiveSetSettings::default()).unwrap();
+    let (mut se, mut sl) = (OcpQpSol::new(&qps[0].dims), OcpQpSol::new(&qps[0].dims));
+    for (k, qp) in qps.iter().enumerate() {
+        let (ie, il) = (
+            eager.solve(qp, &mut se).unwrap(),
+            lazy.solve(qp, &mut sl).unwrap(),
+        );
+        assert_eq!(ie.status, SolveStatus::Solved, "QP {k}: {ie:?}");
+        assert_eq!(
+            (ie.status, ie.iterations),
+            (il.status, il.iterations),
+            "QP {k}"
+        );
+        assert_eq!(se.u, sl.u, "QP {k}");
+    }
+}

@@ -14,6 +14,7 @@
 //! that become active.
 
 use super::riccati::{Riccati, StageMatrices};
+use crate::mem::zeros;
 use crate::problem::{OcpDims, OcpQp};
 use crate::sized::Sz;
 use alloc::vec;
@@ -126,26 +127,26 @@ impl Condensed {
             row_off,
             goff,
             st: StageMatrices {
-                a: vec![0.0; n * nx * nx],
-                b: vec![0.0; n * nx * nu],
-                q: vec![0.0; (n + 1) * nx * nx],
-                s: vec![0.0; n * nu * nx],
-                r: vec![0.0; n * nu * nu],
+                a: zeros(n * nx * nx),
+                b: zeros(n * nx * nu),
+                q: zeros((n + 1) * nx * nx),
+                s: zeros(n * nu * nx),
+                r: zeros(n * nu * nu),
             },
-            cg: vec![0.0; gtot * nx],
-            dg: vec![0.0; gtot * nu],
+            cg: zeros(gtot * nx),
+            dg: zeros(gtot * nu),
             fingerprint: Vec::with_capacity(fingerprint_len),
-            w: vec![0.0; m * nv],
+            w: zeros(m * nv),
             w_valid: vec![false; m],
             unit: Vectors {
-                x0: vec![0.0; nx],
-                c: vec![0.0; n * nx],
-                q: vec![0.0; (n + 1) * nx],
-                r: vec![0.0; n * nu],
+                x0: zeros(nx),
+                c: zeros(n * nx),
+                q: zeros((n + 1) * nx),
+                r: zeros(n * nu),
             },
-            xtmp: vec![0.0; (n + 1) * nx],
+            xtmp: zeros((n + 1) * nx),
             riccati: Riccati::new(n, nx, nu),
-            riccati_scratch: vec![0.0; 2 * nx * nx + 3 * nx * nu + 2 * nu * nu],
+            riccati_scratch: zeros(2 * nx * nx + 3 * nx * nu + 2 * nu * nu),
             prepared: None,
         }
     }
@@ -506,10 +507,10 @@ impl Vectors {
     /// Sized for `c`.
     pub fn new(c: &Condensed) -> Self {
         Self {
-            x0: vec![0.0; c.nx],
-            c: vec![0.0; c.n * c.nx],
-            q: vec![0.0; (c.n + 1) * c.nx],
-            r: vec![0.0; c.n * c.nu],
+            x0: zeros(c.nx),
+            c: zeros(c.n * c.nx),
+            q: zeros((c.n + 1) * c.nx),
+            r: zeros(c.n * c.nu),
         }
     }
 
@@ -547,7 +548,7 @@ impl Scratch {
     /// Sized for `c`.
     pub fn new(c: &Condensed) -> Self {
         Self {
-            lam: vec![0.0; 2 * c.nx],
+            lam: zeros(2 * c.nx),
         }
     }
 }

@@ -35,8 +35,8 @@
 //!    sequence this takes a few more iterations than a fresh scan before every entering row,
 //!    but 3 % fewer instructions, and the cold first QP 20 % fewer.) A row's `w_i = H^-1 a_i`
 //!    (a Riccati solve) and Gram column `G e_i = A w_i` (a rollout) are computed once per
-//!    `prepare`, in `prepare` for the rows of the kept working set, else when the row first
-//!    enters.
+//!    `prepare`, in `prepare` for the rows of the kept working set (for every row with
+//!    [`ActiveSetSettings::gram_in_prepare`]), else when the row first enters.
 //!
 //! A row whose `a_p` lies in the span of the hard working rows (`K`'s pivot vanishes) moves the
 //! multipliers only; if none can decrease the QP is primal infeasible (Goldfarb-Idnani's test).
@@ -57,6 +57,7 @@ mod riccati;
 mod working_set;
 
 use crate::error::OcpError;
+use crate::mem::zeros;
 use crate::problem::{OcpDims, OcpQp};
 use crate::sized::Sz;
 use crate::solution::{OcpQpSol, SolveInfo, SolveStatus};
@@ -90,6 +91,17 @@ pub struct ActiveSetSettings {
     /// saturating sequence of the paper's QP the median is 0 iterations in place and 9
     /// shifted. Shifting suits patterns fixed in time (a limit approaching one stage a step).
     pub shift_working_set: bool,
+    /// Whether `prepare` computes the Gram column (and `w_i`, one Riccati solve) of every row
+    /// with a finite bound, or only those of the rows the kept working set makes likely
+    /// (default false). On, a solve never runs a Riccati solve for a row it meets: the cold
+    /// first QP of the paper's saturating sequence (76 working rows at its solution) takes
+    /// about a quarter less time, and so does any solve just after a re-linearisation that
+    /// brings new rows in, so the solve time depends less on what changed; `prepare` then costs
+    /// `O(m N nx (nx + nu))` more (on the paper's QP, 200 rows: ~55 us on this project's test
+    /// machine). Off suits an MPC whose constraints are seldom active (the built-in scenarios:
+    /// never), where those columns would go unused. A row whose column is missing (its bounds
+    /// were infinite at `prepare`) gets it when it first enters, either way.
+    pub gram_in_prepare: bool,
 }
 
 impl Default for ActiveSetSettings {
@@ -100,6 +112,7 @@ impl Default for ActiveSetSettings {
             warm_start: true,
             full_solution: true,
             shift_working_set: false,
+            gram_in_prepare: false,
         }
     }
 }
@@ -254,9 +267,9 @@ pub struct ActiveSetSolver {
     ncand: usize,
     scan_rows: Vec<usize>,
     c_scan: Vec<f64>,
-    /// Columns of the Gram matrix `G = A H^-1 A'` (m x m), computed when a row first enters
-    /// the working set after a `prepare` (with its `w_i`, one Riccati solve each) and reused
-    /// until the next.
+    /// Columns of the Gram matrix `G = A H^-1 A'` (m x m), computed in `prepare` or when a row
+    /// first enters the working set after it (with its `w_i`, one Riccati solve each) and
+    /// reused until the next.
     gcol: Vec<f64>,
     gvalid: Vec<bool>,
     /// Violations of the capped rows during a step sequence.
@@ -296,29 +309,29 @@ impl ActiveSetSolver {
             ws: WorkingSet::new(m),
             member: vec![Member::Out; m],
             capped: Vec::with_capacity(m),
-            ustar: vec![0.0; nv],
-            xstar: vec![0.0; (n + 1) * nx],
-            vstar: vec![0.0; m],
-            u: vec![0.0; nv],
-            du: vec![0.0; nv],
-            v: vec![0.0; m],
-            dv: vec![0.0; m],
-            x: vec![0.0; (n + 1) * nx],
-            col: vec![0.0; m],
-            dmu: vec![0.0; m],
-            mu0: vec![0.0; m],
-            fwd: vec![0.0; m],
+            ustar: zeros(nv),
+            xstar: zeros((n + 1) * nx),
+            vstar: zeros(m),
+            u: zeros(nv),
+            du: zeros(nv),
+            v: zeros(m),
+            dv: zeros(m),
+            x: zeros((n + 1) * nx),
+            col: zeros(m),
+            dmu: zeros(m),
+            mu0: zeros(m),
+            fwd: zeros(m),
             fwd_valid: false,
             flipped: vec![false; m],
             cand: vec![(0, 0.0, 0.0, 0.0); m],
             ncand: 0,
             scan_rows: Vec::with_capacity(m),
-            c_scan: vec![0.0; m],
-            gcol: vec![0.0; m * m],
+            c_scan: zeros(m),
+            gcol: zeros(m * m),
             gvalid: vec![false; m],
-            cviol: vec![0.0; m],
-            mult: vec![0.0; m],
-            pi: vec![0.0; n * nx],
+            cviol: zeros(m),
+            mult: zeros(m),
+            pi: zeros(n * nx),
             warm: Vec::with_capacity(2 * m),
             repeat: Vec::with_capacity(m),
             exact: false,
@@ -372,6 +385,14 @@ impl ActiveSetSolver {
         }
         for t in 0..self.likely.len() {
             self.ensure_col(self.likely[t]);
+        }
+        if self.settings.gram_in_prepare {
+            for r in 0..self.cond.m() {
+                let b = self.rb(qp, r);
+                if b.lo.is_finite() || b.hi.is_finite() {
+                    self.ensure_col(r);
+                }
+            }
         }
     }
 

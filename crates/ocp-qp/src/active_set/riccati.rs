@@ -18,8 +18,8 @@
 //! sweeps (measured: tracking solves 1.03 -> 0.93 us).
 
 use super::condense::{dot, Vectors};
+use crate::mem::zeros;
 use crate::sized::Sz;
-use alloc::vec;
 use alloc::vec::Vec;
 
 /// The Riccati factorisation of an LQ problem with fixed matrices (row-major storage).
@@ -67,16 +67,16 @@ impl Riccati {
             n,
             nx,
             nu,
-            p_next: vec![0.0; n * nx * nx],
-            k: vec![0.0; n * nu * nx],
-            acl: vec![0.0; n * nx * nx],
-            acl_t: vec![0.0; n * nx * nx],
-            k_t: vec![0.0; n * nx * nu],
-            rinv_bt: vec![0.0; n * nu * nx],
-            r_inv: vec![0.0; n * nu * nu],
-            kk: vec![0.0; n * nu],
-            e: vec![0.0; n * nx],
-            tmp: vec![0.0; 2 * nu],
+            p_next: zeros(n * nx * nx),
+            k: zeros(n * nu * nx),
+            acl: zeros(n * nx * nx),
+            acl_t: zeros(n * nx * nx),
+            k_t: zeros(n * nx * nu),
+            rinv_bt: zeros(n * nu * nx),
+            r_inv: zeros(n * nu * nu),
+            kk: zeros(n * nu),
+            e: zeros(n * nx),
+            tmp: zeros(2 * nu),
         }
     }
 

@@ -3,6 +3,7 @@
 //! a row costs `O(len^2)`, removing row `p` or changing its `rho` refactors rows `p..` only.
 
 use super::condense::dot;
+use crate::mem::zeros;
 use alloc::vec;
 use alloc::vec::Vec;
 
@@ -55,13 +56,13 @@ impl WorkingSet {
             len: 0,
             stable: 0,
             row: vec![0; cap],
-            side: vec![0.0; cap],
+            side: zeros(cap),
             mode: vec![Mode::Hard; cap],
-            mu: vec![0.0; cap],
-            rho: vec![0.0; cap],
-            k: vec![0.0; cap * cap],
-            l: vec![0.0; cap * cap],
-            w: vec![0.0; cap],
+            mu: zeros(cap),
+            rho: zeros(cap),
+            k: zeros(cap * cap),
+            l: zeros(cap * cap),
+            w: zeros(cap),
         }
     }
 

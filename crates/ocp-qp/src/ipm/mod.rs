@@ -32,11 +32,11 @@ mod riccati;
 mod rows;
 
 use crate::error::OcpError;
+use crate::mem::zeros;
 use crate::problem::{OcpDims, OcpQp};
 use crate::settings::IpmSettings;
 use crate::sized::Sz;
 use crate::solution::{OcpQpSol, SolveInfo, SolveStatus};
-use alloc::vec;
 use alloc::vec::Vec;
 use riccati::{add_dynamics, dynamics_residual, hessian_times, Riccati};
 use rows::{Floors, Rows};
@@ -132,19 +132,19 @@ impl RiccatiIpm {
             settings,
             rows,
             kkt: Riccati::new(n, nx, nu),
-            y: vec![0.0; ylen],
-            dy: vec![0.0; ylen],
-            hyg: vec![0.0; ylen],
-            glam: vec![0.0; ylen],
-            res: vec![0.0; ylen],
-            grad: vec![0.0; ylen],
-            hdiag: vec![0.0; ylen],
-            pi: vec![0.0; n * nx],
-            pi_new: vec![0.0; n * nx],
-            e: vec![0.0; n * nx],
+            y: zeros(ylen),
+            dy: zeros(ylen),
+            hyg: zeros(ylen),
+            glam: zeros(ylen),
+            res: zeros(ylen),
+            grad: zeros(ylen),
+            hdiag: zeros(ylen),
+            pi: zeros(n * nx),
+            pi_new: zeros(n * nx),
+            e: zeros(n * nx),
             solved_once: false,
-            y_keep: vec![0.0; ylen],
-            pi_keep: vec![0.0; n * nx],
+            y_keep: zeros(ylen),
+            pi_keep: zeros(n * nx),
             rows_keep,
         })
     }

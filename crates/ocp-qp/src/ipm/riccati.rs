@@ -23,9 +23,9 @@
 //! same code with run-time lengths.
 
 use super::rows::Rows;
+use crate::mem::zeros;
 use crate::problem::{OcpQp, Stage};
 use crate::sized::Sz;
-use alloc::vec;
 use alloc::vec::Vec;
 
 #[inline(always)]
@@ -208,20 +208,20 @@ impl Riccati {
     pub fn new(n: usize, nx: usize, nu: usize) -> Self {
         let ny = nx + nu;
         Self {
-            l11: vec![0.0; n * nu * nu],
-            inv_d1: vec![0.0; n * nu],
-            kmat: vec![0.0; n * nu * nx],
-            pmat: vec![0.0; (n + 1) * nx * nx],
-            pvec: vec![0.0; (n + 1) * nx],
-            kff: vec![0.0; n * nu],
-            blk: vec![0.0; ny * ny],
-            d1: vec![0.0; nu],
-            col: vec![0.0; nu],
-            w: vec![0.0; nu * nx],
-            pb: vec![0.0; nx * nu],
-            pa: vec![0.0; nx * nx],
-            pe: vec![0.0; nx],
-            rbar: vec![0.0; nu],
+            l11: zeros(n * nu * nu),
+            inv_d1: zeros(n * nu),
+            kmat: zeros(n * nu * nx),
+            pmat: zeros((n + 1) * nx * nx),
+            pvec: zeros((n + 1) * nx),
+            kff: zeros(n * nu),
+            blk: zeros(ny * ny),
+            d1: zeros(nu),
+            col: zeros(nu),
+            w: zeros(nu * nx),
+            pb: zeros(nx * nu),
+            pa: zeros(nx * nx),
+            pe: zeros(nx),
+            rbar: zeros(nu),
         }
     }
 

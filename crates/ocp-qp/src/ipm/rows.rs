@@ -19,6 +19,7 @@
 //!
 //! and [`Rows::update`] takes the step.
 
+use crate::mem::zeros;
 use crate::problem::OcpQp;
 use alloc::vec;
 use alloc::vec::Vec;
@@ -733,7 +734,7 @@ impl Rows {
             off: vec![0; gcap],
             stage_off: vec![0; gcap],
             len: vec![0; gcap],
-            g: vec![0.0; glen],
+            g: zeros(glen),
         };
         Self {
             hard: Hard::new(BoxRows, n, 2 * (n * nu + n * nx)),
