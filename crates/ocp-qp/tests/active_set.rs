@@ -120,6 +120,21 @@ proptest! {
         compare(spec, seed)?;
     }
 
+    /// Every Gram column computed in `prepare` or each when its row first enters: the same
+    /// numbers, so the same iterations to the same solution, bit for bit.
+    #[test]
+    fn gram_columns_in_prepare_give_the_lazy_columns_solutions((spec, seed) in specs()) {
+        let qp = random_qp(spec, seed);
+        let eager_settings = ActiveSetSettings { gram_in_prepare: true, ..ActiveSetSettings::default() };
+        let mut eager = ActiveSetSolver::new(&qp.dims, eager_settings).unwrap();
+        let mut lazy = ActiveSetSolver::new(&qp.dims, ActiveSetSettings::default()).unwrap();
+        let (mut se, mut sl) = (OcpQpSol::new(&qp.dims), OcpQpSol::new(&qp.dims));
+        let (ie, il) = (eager.solve(&qp, &mut se).unwrap(), lazy.solve(&qp, &mut sl).unwrap());
+        prop_assert_eq!((ie.status, ie.iterations), (il.status, il.iterations));
+        prop_assert_eq!(&se.u, &sl.u);
+        prop_assert_eq!(&se.x, &sl.x);
+    }
+
     #[test]
     fn warm_restarts_after_vector_changes_match_cold_solves((spec, seed) in specs()) {
         let make = |d: &_| ActiveSetSolver::new(d, ActiveSetSettings::default()).unwrap();
