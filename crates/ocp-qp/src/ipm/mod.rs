@@ -57,6 +57,11 @@ pub struct RiccatiIpm {
     glam: Vec<f64>,
     res: Vec<f64>,
     grad: Vec<f64>,
+    /// The rows' parts of the Newton right-hand sides (see `Rows::residuals`): the
+    /// predictor's, and the corrector's less its centring term and that term's coefficient.
+    grad_p: Vec<f64>,
+    grad_c0: Vec<f64>,
+    grad_c1: Vec<f64>,
     hdiag: Vec<f64>,
     /// Dynamics multipliers `pi_k` (N nx), their Newton value and the dynamics defects.
     pi: Vec<f64>,
@@ -138,6 +143,9 @@ impl RiccatiIpm {
             glam: zeros(ylen),
             res: zeros(ylen),
             grad: zeros(ylen),
+            grad_p: zeros(ylen),
+            grad_c0: zeros(ylen),
+            grad_c1: zeros(ylen),
             hdiag: zeros(ylen),
             pi: zeros(n * nx),
             pi_new: zeros(n * nx),
@@ -373,9 +381,13 @@ impl RiccatiIpm {
             hessian_times(sz, st, k == n, &self.y[blk.clone()], &mut self.hyg[blk]);
         }
         self.glam.fill(0.0);
-        let rr = self
-            .rows
-            .residuals(&self.y, &mut self.glam, &mut self.hdiag);
+        let rr = self.rows.residuals(
+            &self.y,
+            &mut self.glam,
+            &mut self.hdiag,
+            &mut self.grad_p,
+            &mut self.grad_c1,
+        );
         for ((r, h), g) in self.res.iter_mut().zip(&self.hyg).zip(&self.glam) {
             *r = h + g;
         }
@@ -453,12 +465,19 @@ impl RiccatiIpm {
         qp: &OcpQp,
         centring: Option<f64>,
     ) {
-        for ((g, h), l) in self.grad.iter_mut().zip(&self.hyg).zip(&self.glam) {
-            *g = h + l;
-        }
+        let hg = self.hyg.iter().zip(&self.glam);
         match centring {
-            None => self.rows.predictor_rhs(&mut self.grad),
-            Some(target) => self.rows.corrector_rhs(target, &mut self.grad),
+            None => {
+                for ((g, (h, l)), p) in self.grad.iter_mut().zip(hg).zip(&self.grad_p) {
+                    *g = h + l + p;
+                }
+            }
+            Some(target) => {
+                let c = self.grad_c0.iter().zip(&self.grad_c1);
+                for ((g, (h, l)), (c0, c1)) in self.grad.iter_mut().zip(hg).zip(c) {
+                    *g = h + l + (c0 + target * c1);
+                }
+            }
         }
         self.kkt
             .solve(sz, qp, &self.grad, &self.e, &mut self.dy, &mut self.pi_new);
@@ -523,7 +542,7 @@ impl RiccatiIpm {
             }
             // Predictor (affine scaling).
             self.newton_step(sz, qp, None);
-            let (_, mu_aff) = self.rows.predictor_step(&self.dy);
+            let (_, mu_aff) = self.rows.predictor_step(&self.dy, &mut self.grad_c0);
             let sigma = if r.mu > 0.0 {
                 let ratio = mu_aff / r.mu;
                 (ratio * ratio * ratio).clamp(0.0, 1.0)
@@ -534,7 +553,7 @@ impl RiccatiIpm {
             // tolerance: pushing mu further only ill-conditions the Newton systems.
             let target = (sigma * r.mu).max(0.1 * s.tol_complementarity);
             self.newton_step(sz, qp, Some(target));
-            let alpha = (s.step_fraction * self.rows.corrector_step(&self.dy)).min(1.0);
+            let alpha = (s.step_fraction * self.rows.corrector_step(&self.dy, target)).min(1.0);
             if alpha.is_nan() || alpha <= 0.0 {
                 info.status = SolveStatus::NumericalError;
                 return info;

@@ -7,17 +7,21 @@
 //! (`a = +-e_j`: one entry of `y`), soft box rows (`a'y - s <= b` with a violation `s >= 0`,
 //! its multiplier `lam_s` and the cost `l1 s + 1/2 l2 s^2`; only state bounds are soft) and
 //! general rows (`+-[D C]` of a stage, always hard). Each Mehrotra iteration sweeps every
-//! group five times, each sweep fusing all the row work between two Riccati passes:
+//! group three times, each sweep fusing all the row work between two Riccati passes:
 //!
 //! 1. [`Rows::residuals`]: residuals, complementarity, `G' lam` and the Hessian weights
-//!    (`W = lam / t`; soft rows eliminate `s`: `W (l2 + W_s) / (l2 + W + W_s)`);
-//! 2. [`Rows::predictor_rhs`]: the affine-scaling right-hand side;
-//! 3. [`Rows::predictor_step`]: the affine steps, their step length and the complementarity
-//!    they reach (as a quadratic in the step length, so no further sweep);
-//! 4. [`Rows::corrector_rhs`]: Mehrotra's corrector right-hand side;
-//! 5. [`Rows::corrector_step`]: the final steps and their step length;
+//!    (`W = lam / t`; soft rows eliminate `s`: `W (l2 + W_s) / (l2 + W + W_s)`), and the
+//!    affine-scaling right-hand side;
+//! 2. [`Rows::predictor_step`]: the affine steps, their step length and the complementarity
+//!    they reach (as a quadratic in the step length, so no further sweep), and Mehrotra's
+//!    corrector right-hand side but for its centring term — the right-hand side is affine in
+//!    the centring target, whose coefficient sweep 1 collected, so it needs no sweep of its
+//!    own;
+//! 3. [`Rows::corrector_step`]: the final steps and their step length;
 //!
-//! and [`Rows::update`] takes the step.
+//! and [`Rows::update`] takes the step. (Five sweeps before, the two right-hand sides one
+//! each: fused, the solves of the paper's QP sequences take ~1.5 % less time, though 3.7 %
+//! more instructions — the sweeps add into three vectors instead of one.)
 
 use crate::mem::zeros;
 use crate::problem::OcpQp;
@@ -156,13 +160,12 @@ struct HardRow {
     /// Slack `t >= 0` and multiplier `lam >= 0`.
     t: f64,
     lam: f64,
-    /// Steps, and those of the predictor.
+    /// Steps (the corrector's).
     dt: f64,
     dlam: f64,
-    dt_a: f64,
-    dlam_a: f64,
     /// Residual `a'y + t - b`, `1/t`, `1/lam`, the weight `lam / t`, and the step's
-    /// right-hand side `(lam rp - rc) / t`.
+    /// right-hand side `(lam rp - rc) / t` (from sweep 2 until sweep 3, the corrector's less
+    /// its centring term `target / t`).
     rp: f64,
     inv_t: f64,
     inv_lam: f64,
@@ -216,8 +219,16 @@ impl<S: Shape> Hard<S> {
         }
     }
 
-    /// Sweep 1; returns (largest violation, complementarity sum).
-    fn residuals(&mut self, y: &[f64], glam: &mut [f64]) -> (f64, f64) {
+    /// Sweep 1; returns (largest violation, complementarity sum). Also adds the predictor's
+    /// right-hand side to `gp` (`vh = (lam rp - lam t) / t`) and the coefficient of the
+    /// corrector's centring target to `g1` (`1 / t`).
+    fn residuals(
+        &mut self,
+        y: &[f64],
+        glam: &mut [f64],
+        gp: &mut [f64],
+        g1: &mut [f64],
+    ) -> (f64, f64) {
         let (mut ri, mut comp) = (0.0f64, 0.0);
         for r in &mut self.rows {
             let ay = self.shape.dot(r.col, r.sign, y);
@@ -228,44 +239,46 @@ impl<S: Shape> Hard<S> {
             r.inv_t = 1.0 / r.t;
             r.inv_lam = 1.0 / r.lam;
             r.w = r.lam * r.inv_t;
+            r.vh = (r.lam * r.rp - r.lam * r.t) * r.inv_t;
+            self.shape.add(r.col, r.sign, r.vh, gp);
+            self.shape.add(r.col, r.sign, r.inv_t, g1);
         }
         (ri, comp)
     }
 
-    /// Sweeps 2 and 4: `rc` is `lam t` (predictor) or `lam t + dlam_a dt_a - target`.
-    fn rhs(&mut self, corrector: Option<f64>, grad: &mut [f64]) {
-        for r in &mut self.rows {
-            let mut rc = r.lam * r.t;
-            if let Some(target) = corrector {
-                rc += r.dlam_a * r.dt_a - target;
-            }
-            r.vh = (r.lam * r.rp - rc) * r.inv_t;
-            self.shape.add(r.col, r.sign, r.vh, grad);
-        }
-    }
-
-    /// Sweeps 3 and 5: the steps (into the predictor's fields for the predictor); returns the
-    /// largest rate (see [`step_from_rate`]) and the complementarity sums `[sum lam t,
-    /// sum (lam dt + t dlam), sum dlam dt]`.
-    fn steps(&mut self, dy: &[f64], predictor: bool, mut rate: f64) -> (f64, [f64; 3]) {
+    /// Sweep 2: the predictor's steps from `dy`; returns the largest rate (see
+    /// [`step_from_rate`]) and the complementarity sums `[sum lam t, sum (lam dt + t dlam),
+    /// sum dlam dt]`. Leaves in `vh` the corrector's right-hand side less its centring term
+    /// (`rc = lam t + dlam dt`) and adds it to `g0`.
+    fn predictor_steps(&mut self, dy: &[f64], mut rate: f64, g0: &mut [f64]) -> (f64, [f64; 3]) {
         let mut sums = [0.0; 3];
         for r in &mut self.rows {
             let ady = self.shape.dot(r.col, r.sign, dy);
             let dlam = r.w * ady + r.vh;
             let dt = -(ady + r.rp);
             rate = max(rate, max(-dt * r.inv_t, -dlam * r.inv_lam));
-            if predictor {
-                r.dt_a = dt;
-                r.dlam_a = dlam;
-                sums[0] += r.lam * r.t;
-                sums[1] += r.lam * dt + r.t * dlam;
-                sums[2] += dlam * dt;
-            } else {
-                r.dt = dt;
-                r.dlam = dlam;
-            }
+            sums[0] += r.lam * r.t;
+            sums[1] += r.lam * dt + r.t * dlam;
+            sums[2] += dlam * dt;
+            r.vh = (r.lam * r.rp - (r.lam * r.t + dlam * dt)) * r.inv_t;
+            self.shape.add(r.col, r.sign, r.vh, g0);
         }
         (rate, sums)
+    }
+
+    /// Sweep 3: the corrector's steps from `dy` with the centring `target`; returns the
+    /// largest rate.
+    fn corrector_steps(&mut self, dy: &[f64], target: f64, mut rate: f64) -> f64 {
+        for r in &mut self.rows {
+            let ady = self.shape.dot(r.col, r.sign, dy);
+            r.vh += target * r.inv_t;
+            let dlam = r.w * ady + r.vh;
+            let dt = -(ady + r.rp);
+            rate = max(rate, max(-dt * r.inv_t, -dlam * r.inv_lam));
+            r.dt = dt;
+            r.dlam = dlam;
+        }
+        rate
     }
 
     fn update(&mut self, alpha: f64) {
@@ -377,18 +390,15 @@ struct SoftRow {
     lam: f64,
     s: f64,
     lam_s: f64,
-    /// Steps, and those of the predictor.
+    /// Steps (the corrector's).
     dt: f64,
     dlam: f64,
     ds: f64,
     dlam_s: f64,
-    dt_a: f64,
-    dlam_a: f64,
-    ds_a: f64,
-    dlam_s_a: f64,
     /// Residuals `a'y - s + t - b` and `l1 + l2 s - lam - lam_s`; `1/t`, `1/s`, `1/lam`,
     /// `1/lam_s`, `W = lam/t`, `1 / (l2 + W + lam_s/s)`; the step's right-hand sides `vh`,
-    /// `nu` and `rc_s`.
+    /// `nu` and `rc_s` (from sweep 2 until sweep 3, the corrector's less their centring
+    /// terms).
     rp: f64,
     rs: f64,
     inv_t: f64,
@@ -457,8 +467,15 @@ impl Soft {
     }
 
     /// Sweep 1; returns (largest violation, largest `|rs|`, complementarity sum) and adds the
-    /// rows' Hessian weights to `hdiag`.
-    fn residuals(&mut self, y: &[f64], glam: &mut [f64], hdiag: &mut [f64]) -> (f64, f64, f64) {
+    /// rows' Hessian weights to `hdiag`, the predictor's right-hand side (`rc = lam t`,
+    /// `rc_s = lam_s s`) to `gp` and the coefficient of the corrector's centring target to
+    /// `g1`.
+    fn residuals(
+        &mut self,
+        y: &[f64],
+        [glam, gp, g1]: [&mut [f64]; 3],
+        hdiag: &mut [f64],
+    ) -> (f64, f64, f64) {
         let (mut ri, mut rsmax, mut comp) = (0.0f64, 0.0f64, 0.0);
         for r in &mut self.rows {
             let ay = r.sign * y[r.col];
@@ -476,53 +493,41 @@ impl Soft {
             let ws = r.lam_s * r.inv_s;
             r.inv_d = 1.0 / (r.l2 + r.w + ws);
             hdiag[r.col] += r.w * (r.l2 + ws) * r.inv_d;
+            r.set_rhs(r.lam * r.t, r.lam_s * r.s);
+            gp[r.col] += r.rhs_gradient();
+            let wd = r.w * r.inv_d;
+            g1[r.col] += (r.inv_t - wd * (r.inv_t + r.inv_s)) * r.sign;
         }
         (ri, rsmax, comp)
     }
 
-    /// Sweeps 2 and 4 (`corrector`: the centring target).
-    fn rhs(&mut self, corrector: Option<f64>, grad: &mut [f64]) {
-        for r in &mut self.rows {
-            let (mut rc, mut rc_s) = (r.lam * r.t, r.lam_s * r.s);
-            if let Some(target) = corrector {
-                rc += r.dlam_a * r.dt_a - target;
-                rc_s += r.dlam_s_a * r.ds_a - target;
-            }
-            r.vh = (r.lam * r.rp - rc) * r.inv_t;
-            r.nu = r.vh - rc_s * r.inv_s - r.rs;
-            r.rc_s = rc_s;
-            grad[r.col] += (r.vh - r.w * r.nu * r.inv_d) * r.sign;
-        }
-    }
-
-    /// Sweeps 3 and 5, as [`Hard::steps`] (the sums over both complementarity pairs).
-    fn steps(&mut self, dy: &[f64], predictor: bool, mut rate: f64) -> (f64, [f64; 3]) {
+    /// Sweep 2, as [`Hard::predictor_steps`] (the sums over both complementarity pairs).
+    fn predictor_steps(&mut self, dy: &[f64], mut rate: f64, g0: &mut [f64]) -> (f64, [f64; 3]) {
         let mut sums = [0.0; 3];
         for r in &mut self.rows {
-            let ady = r.sign * dy[r.col];
-            let ds = (r.w * ady + r.nu) * r.inv_d;
-            let dlam = r.w * (ady - ds) + r.vh;
-            let dt = -(ady - ds + r.rp);
-            let dlam_s = -(r.lam_s * ds + r.rc_s) * r.inv_s;
-            let hard = max(-dt * r.inv_t, -dlam * r.inv_lam);
-            let soft = max(-ds * r.inv_s, -dlam_s * r.inv_lam_s);
-            rate = max(rate, max(hard, soft));
-            if predictor {
-                r.dt_a = dt;
-                r.dlam_a = dlam;
-                r.ds_a = ds;
-                r.dlam_s_a = dlam_s;
-                sums[0] += r.lam * r.t + r.lam_s * r.s;
-                sums[1] += r.lam * dt + r.t * dlam + r.lam_s * ds + r.s * dlam_s;
-                sums[2] += dlam * dt + dlam_s * ds;
-            } else {
-                r.dt = dt;
-                r.dlam = dlam;
-                r.ds = ds;
-                r.dlam_s = dlam_s;
-            }
+            let (dt, dlam, ds, dlam_s) = r.steps(r.sign * dy[r.col]);
+            rate = max(rate, r.rate(dt, dlam, ds, dlam_s));
+            sums[0] += r.lam * r.t + r.lam_s * r.s;
+            sums[1] += r.lam * dt + r.t * dlam + r.lam_s * ds + r.s * dlam_s;
+            sums[2] += dlam * dt + dlam_s * ds;
+            r.set_rhs(r.lam * r.t + dlam * dt, r.lam_s * r.s + dlam_s * ds);
+            g0[r.col] += r.rhs_gradient();
         }
         (rate, sums)
+    }
+
+    /// Sweep 3, as [`Hard::corrector_steps`].
+    fn corrector_steps(&mut self, dy: &[f64], target: f64, mut rate: f64) -> f64 {
+        for r in &mut self.rows {
+            // The centring terms: `rc` and `rc_s` less `target`.
+            r.vh += target * r.inv_t;
+            r.nu += target * (r.inv_t + r.inv_s);
+            r.rc_s -= target;
+            let (dt, dlam, ds, dlam_s) = r.steps(r.sign * dy[r.col]);
+            rate = max(rate, r.rate(dt, dlam, ds, dlam_s));
+            (r.dt, r.dlam, r.ds, r.dlam_s) = (dt, dlam, ds, dlam_s);
+        }
+        rate
     }
 
     fn update(&mut self, alpha: f64) {
@@ -640,6 +645,39 @@ enum SoftRole {
 }
 
 impl SoftRow {
+    /// The step's right-hand sides for the complementarity targets `rc` (of `lam t`) and
+    /// `rc_s` (of `lam_s s`).
+    #[inline(always)]
+    fn set_rhs(&mut self, rc: f64, rc_s: f64) {
+        self.vh = (self.lam * self.rp - rc) * self.inv_t;
+        self.nu = self.vh - rc_s * self.inv_s - self.rs;
+        self.rc_s = rc_s;
+    }
+
+    /// The row's term of the Newton right-hand side, `(vh - W nu / d) a`'s entry.
+    #[inline(always)]
+    fn rhs_gradient(&self) -> f64 {
+        (self.vh - self.w * self.nu * self.inv_d) * self.sign
+    }
+
+    /// `(dt, dlam, ds, dlam_s)` for the primal step's `a'dy` (`ady`).
+    #[inline(always)]
+    fn steps(&self, ady: f64) -> (f64, f64, f64, f64) {
+        let ds = (self.w * ady + self.nu) * self.inv_d;
+        let dlam = self.w * (ady - ds) + self.vh;
+        let dt = -(ady - ds + self.rp);
+        let dlam_s = -(self.lam_s * ds + self.rc_s) * self.inv_s;
+        (dt, dlam, ds, dlam_s)
+    }
+
+    /// The largest rate at which a slack or multiplier falls to zero along the steps.
+    #[inline(always)]
+    fn rate(&self, dt: f64, dlam: f64, ds: f64, dlam_s: f64) -> f64 {
+        let hard = max(-dt * self.inv_t, -dlam * self.inv_lam);
+        let soft = max(-ds * self.inv_s, -dlam_s * self.inv_lam_s);
+        max(hard, soft)
+    }
+
     fn role(&self) -> SoftRole {
         if self.lam <= self.t {
             SoftRole::Inactive
@@ -831,15 +869,27 @@ impl Rows {
         self.general.shift();
     }
 
-    /// Sweep 1 at `y`: the rows' residuals; adds `G' lam` to `glam` and writes the box rows'
+    /// Sweep 1 at `y`: the rows' residuals; adds `G' lam` to `glam`, writes the box rows'
     /// Hessian weights into `hdiag` (the general rows keep theirs for
-    /// [`Rows::add_general_hessian`]).
-    pub fn residuals(&mut self, y: &[f64], glam: &mut [f64], hdiag: &mut [f64]) -> RowResiduals {
+    /// [`Rows::add_general_hessian`]), and writes the rows' part of the predictor's Newton
+    /// right-hand side into `gp` and the coefficient of the corrector's centring target into
+    /// `g1` (the corrector's right-hand side is `g0 + target g1`, `g0` from sweep 2: both
+    /// are affine in the target, so no sweep of their own).
+    pub fn residuals(
+        &mut self,
+        y: &[f64],
+        glam: &mut [f64],
+        hdiag: &mut [f64],
+        gp: &mut [f64],
+        g1: &mut [f64],
+    ) -> RowResiduals {
         hdiag.fill(0.0);
-        let (ri_h, comp_h) = self.hard.residuals(y, glam);
+        gp.fill(0.0);
+        g1.fill(0.0);
+        let (ri_h, comp_h) = self.hard.residuals(y, glam, gp, g1);
         self.hard.add_weights(hdiag);
-        let (ri_s, soft_stationarity, comp_s) = self.soft.residuals(y, glam, hdiag);
-        let (ri_g, comp_g) = self.general.residuals(y, glam);
+        let (ri_s, soft_stationarity, comp_s) = self.soft.residuals(y, [glam, gp, g1], hdiag);
+        let (ri_g, comp_g) = self.general.residuals(y, glam, gp, g1);
         RowResiduals {
             inequality: ri_h.max(ri_s).max(ri_g).max(0.0),
             soft_stationarity,
@@ -865,20 +915,14 @@ impl Rows {
         }
     }
 
-    /// Sweep 2: adds the predictor's (affine-scaling) part of the Newton right-hand side to
-    /// `grad`.
-    pub fn predictor_rhs(&mut self, grad: &mut [f64]) {
-        self.hard.rhs(None, grad);
-        self.soft.rhs(None, grad);
-        self.general.rhs(None, grad);
-    }
-
-    /// Sweep 3: the predictor's steps from the primal step `dy`; returns their step length
-    /// (capped at 1) and the mean complementarity after it.
-    pub fn predictor_step(&mut self, dy: &[f64]) -> (f64, f64) {
-        let (rate, s1) = self.hard.steps(dy, true, 0.0);
-        let (rate, s2) = self.soft.steps(dy, true, rate);
-        let (rate, s3) = self.general.steps(dy, true, rate);
+    /// Sweep 2: the predictor's steps from the primal step `dy`; returns their step length
+    /// (capped at 1) and the mean complementarity after it, and writes the rows' part of the
+    /// corrector's right-hand side less its centring term into `g0`.
+    pub fn predictor_step(&mut self, dy: &[f64], g0: &mut [f64]) -> (f64, f64) {
+        g0.fill(0.0);
+        let (rate, s1) = self.hard.predictor_steps(dy, 0.0, g0);
+        let (rate, s2) = self.soft.predictor_steps(dy, rate, g0);
+        let (rate, s3) = self.general.predictor_steps(dy, rate, g0);
         let alpha = step_from_rate(rate).min(1.0);
         let sum = |j: usize| s1[j] + s2[j] + s3[j];
         let comp = sum(0) + alpha * sum(1) + alpha * alpha * sum(2);
@@ -886,19 +930,12 @@ impl Rows {
         (alpha, if pairs > 0 { comp / pairs as f64 } else { 0.0 })
     }
 
-    /// Sweep 4: Mehrotra's corrector right-hand side with the centring `target`.
-    pub fn corrector_rhs(&mut self, target: f64, grad: &mut [f64]) {
-        self.hard.rhs(Some(target), grad);
-        self.soft.rhs(Some(target), grad);
-        self.general.rhs(Some(target), grad);
-    }
-
-    /// Sweep 5: the final steps from `dy`; returns the largest step keeping slacks and
-    /// multipliers non-negative (may exceed 1).
-    pub fn corrector_step(&mut self, dy: &[f64]) -> f64 {
-        let (rate, _) = self.hard.steps(dy, false, 0.0);
-        let (rate, _) = self.soft.steps(dy, false, rate);
-        step_from_rate(self.general.steps(dy, false, rate).0)
+    /// Sweep 3: the final steps from `dy` (the corrector's, with the centring `target`);
+    /// returns the largest step keeping slacks and multipliers non-negative (may exceed 1).
+    pub fn corrector_step(&mut self, dy: &[f64], target: f64) -> f64 {
+        let rate = self.hard.corrector_steps(dy, target, 0.0);
+        let rate = self.soft.corrector_steps(dy, target, rate);
+        step_from_rate(self.general.corrector_steps(dy, target, rate))
     }
 
     /// Takes the step `alpha`.
