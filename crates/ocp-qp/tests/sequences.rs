@@ -192,10 +192,11 @@ fn active_set_follows_both_sequences_exactly_and_its_capped_mode_never_lies() {
 }
 
 /// The warm start repairs a start that is no longer dual feasible one entry at a time (the
-/// first to turn invalid on the path from the last multipliers): on the saturating sequence the
-/// transitions then cost few iterations. Fixing every invalid entry at once (the earlier repair)
-/// took 999 iterations after the first QP, 34 at most; this one takes 798, 28 at most (766 and
-/// 24 when every entering row is the most violated at a fresh scan).
+/// first to turn invalid on the path from the last multipliers), and rows enter by their
+/// normalised violations: on the saturating sequence the transitions then cost few
+/// iterations. Fixing every invalid entry at once (the earlier repair) took 999 iterations
+/// after the first QP, 34 at most; the path repair 798, 28 at most with violations relative to
+/// `1 + |bound|`; with normalised violations 778, 18 at most.
 #[test]
 fn active_set_repairs_its_warm_start_without_losing_the_working_set() {
     use ocp_qp::{replay, ActiveSetSettings, ActiveSetSolver};
@@ -206,7 +207,7 @@ fn active_set_repairs_its_warm_start_without_losing_the_working_set() {
     let its: Vec<usize> = infos[1..].iter().map(|i| i.iterations).collect();
     let (sum, max) = (its.iter().sum::<usize>(), *its.iter().max().unwrap());
     eprintln!("saturating, after the first QP: {sum} iterations in all, {max} at most");
-    assert!(sum <= 880 && max <= 31, "{sum} iterations, {max} at most");
+    assert!(sum <= 820 && max <= 22, "{sum} iterations, {max} at most");
 }
 
 #[test]

@@ -21,14 +21,18 @@
 //!    solution's multipliers to the re-solved ones leaves (or, a soft row, changes mode; a
 //!    second change removes it, so the repair ends): a dual-feasible start, whatever the
 //!    previous set was, that keeps the rows a transition does not touch;
-//! 3. repeatedly adds the most violated row `p`: the multipliers of the working rows move along
+//! 3. repeatedly adds the violated row `p` of the largest normalised violation
+//!    `viol_p / sqrt(G_pp)` (its step alone raises the dual objective by `viol_p^2 / 2 G_pp`,
+//!    the most of any row: Goldfarb and Idnani's choice; on the paper's saturating sequence
+//!    the slowest warm solve took 28 steps with violations relative to `1 + |bound|`, 18 with
+//!    this, and 20 fewer steps in all): the multipliers of the working rows move along
 //!    `dmu = -K^-1 G_Wp` and `U` along `dU = -(w_p + sum_W dmu_t w_t)` (signed), with a ratio
 //!    test for the first event — `p` satisfied (added), a working multiplier reaching zero
 //!    (that row leaves), a soft row reaching its exact-penalty threshold `l1` (it turns elastic,
 //!    or with `l2 = 0` its multiplier stays at `l1`) or leaving it. A step costs `O(len^2)` on
 //!    the multipliers (the Cholesky factor of `K = S G_WW S + diag(rho)` is kept up to date by
 //!    `O(len^2)` appends, removals and rank-one mode changes, [`working_set`]). The other rows
-//!    the same scan found violated enter next, in the order of their violations, each if still
+//!    the same scan found violated enter next, in the same order, each if still
 //!    violated — its violation updated from the Gram entries of the working rows whose
 //!    multipliers moved (`O(len)`); then `U` is recomputed from the multipliers (`O(len nv)`),
 //!    the row values by a rollout, and the rows scanned again. (On the paper's saturating
@@ -36,7 +40,7 @@
 //!    but 3 % fewer instructions, and the cold first QP 20 % fewer.) A row's `w_i = H^-1 a_i`
 //!    (a Riccati solve) and Gram column `G e_i = A w_i` (a rollout) are computed once per
 //!    `prepare`, in `prepare` for the rows of the kept working set (for every row with
-//!    [`ActiveSetSettings::gram_in_prepare`]), else when the row first enters.
+//!    [`ActiveSetSettings::gram_in_prepare`]), else when a scan first finds the row violated.
 //!
 //! A row whose `a_p` lies in the span of the hard working rows (`K`'s pivot vanishes) moves the
 //! multipliers only; if none can decrease the QP is primal infeasible (Goldfarb-Idnani's test).
@@ -100,7 +104,7 @@ pub struct ActiveSetSettings {
     /// `O(m N nx (nx + nu))` more (on the paper's QP, 200 rows: ~55 us on this project's test
     /// machine). Off suits an MPC whose constraints are seldom active (the built-in scenarios:
     /// never), where those columns would go unused. A row whose column is missing (its bounds
-    /// were infinite at `prepare`) gets it when it first enters, either way.
+    /// were infinite at `prepare`) gets it when a scan first finds the row violated.
     pub gram_in_prepare: bool,
 }
 
@@ -182,7 +186,8 @@ enum Event {
 /// What one pass over every row found (see [`ActiveSetSolver::scan`]).
 #[derive(Debug, Clone, Copy, Default)]
 struct Scan {
-    /// The most violated row outside the working set (scaled violation above `tol_primal`),
+    /// The row outside the working set (violated by more than `tol_primal` relative to
+    /// `1 + |bound|`) of the largest normalised violation (see [`ActiveSetSolver::scan`]),
     /// its side and violation.
     enter: Option<(usize, f64, f64)>,
     /// The largest violation of a hard row (absolute, >= 0).
@@ -260,15 +265,15 @@ pub struct ActiveSetSolver {
     /// Rows whose mode a repair of this solve changed (a second change removes them instead).
     flipped: Vec<bool>,
     /// The rows the last scan found violated (outside the working set): row, side, violation
-    /// and scaled violation, the first `ncand` of a buffer of `m`; the working rows at that
+    /// and normalised violation `viol / sqrt(G_ii)`, the first `ncand` of a buffer of `m`; the working rows at that
     /// scan and their signed multipliers `s mu` (by row), from which a candidate's violation
     /// is updated after other rows entered (see [`Self::add_more`]).
     cand: Vec<(usize, f64, f64, f64)>,
     ncand: usize,
     scan_rows: Vec<usize>,
     c_scan: Vec<f64>,
-    /// Columns of the Gram matrix `G = A H^-1 A'` (m x m), computed in `prepare` or when a row
-    /// first enters the working set after it (with its `w_i`, one Riccati solve each) and
+    /// Columns of the Gram matrix `G = A H^-1 A'` (m x m), computed in `prepare` or when a scan
+    /// first finds the row violated after it (with its `w_i`, one Riccati solve each) and
     /// reused until the next.
     gcol: Vec<f64>,
     gvalid: Vec<bool>,
@@ -939,7 +944,8 @@ impl ActiveSetSolver {
     }
 
     /// One pass over the row values `v` against the bounds, read in place from `qp`: the
-    /// most violated row outside the working set, and the hard rows' residual. A row within
+    /// violated rows outside the working set ranked by their normalised violations
+    /// `viol / sqrt(G_ii)` (the first to enter is the largest), and the hard rows' residual. A row within
     /// its bounds costs two comparisons; only violated rows (and NaNs) take the slow branch.
     fn scan(&mut self, qp: &OcpQp) {
         match (self.dims.nx, self.dims.nu) {
@@ -975,7 +981,7 @@ impl ActiveSetSolver {
                 out.hard_hold &= viol <= SOLVED_VIOLATION * scale;
             }
             if self.member[i] == Member::Out && viol > tol * scale {
-                cand[ncand] = (i, side, viol, viol / scale);
+                cand[ncand] = (i, side, viol, 0.0);
                 ncand += 1;
             }
         };
@@ -1010,7 +1016,23 @@ impl ActiveSetSolver {
             }
             i += lo.len();
         }
-        // The most violated (scaled) candidate enters first.
+        // Each candidate's violation over its row's norm in the metric of `H^-1`,
+        // `sqrt(G_ii) = |a_i|_{H^-1}` (its Gram column is computed now if it is missing: it
+        // is needed when the row enters): a row's step alone raises the dual objective by
+        // `viol^2 / (2 G_ii)`, so the largest normalised violation is the greatest gain —
+        // Goldfarb and Idnani's normalised choice. (A row with `G_ii = 0`, which no input
+        // moves, comes first: it is infeasible or capped at once.)
+        for c in 0..ncand {
+            let (i, _, viol, _) = self.cand[c];
+            self.ensure_col(i);
+            let g = self.g(i, i);
+            self.cand[c].3 = if g > 0.0 {
+                viol / libm::sqrt(g)
+            } else {
+                f64::INFINITY
+            };
+        }
+        // The largest normalised violation enters first.
         out.enter = self.cand[..ncand]
             .iter()
             .fold(None, |b: Option<(usize, f64, f64, f64)>, &c| match b {
@@ -1112,12 +1134,12 @@ impl ActiveSetSolver {
         }
     }
 
-    /// After the most violated row entered, the other rows the last scan found violated
-    /// enter in the order of their scaled violations, each if still violated: its violation
+    /// After the first row entered, the other rows the last scan found violated enter in
+    /// the order of their normalised violations, each if still violated: its violation
     /// now is the scanned one less the change of the multipliers since the scan times its
     /// Gram entries (`O(len)` per row), so a run of entering rows costs no primal point,
     /// rollout or scan in between. Any violated row may enter next (each increases the dual
-    /// objective); the most violated is only the usual choice. Stops when a row turns capped
+    /// objective); the order is only the usual choice. Stops when a row turns capped
     /// (capped rows' violations need the primal point).
     fn add_more(&mut self, qp: &OcpQp, iters: &mut usize) -> Result<(), SolveStatus> {
         self.cand[..self.ncand].sort_unstable_by(|a, b| b.3.total_cmp(&a.3));
