@@ -265,9 +265,9 @@ pub struct ActiveSetSolver {
     /// Rows whose mode a repair of this solve changed (a second change removes them instead).
     flipped: Vec<bool>,
     /// The rows the last scan found violated (outside the working set): row, side, violation
-    /// and normalised violation `viol / sqrt(G_ii)`, the first `ncand` of a buffer of `m`; the working rows at that
-    /// scan and their signed multipliers `s mu` (by row), from which a candidate's violation
-    /// is updated after other rows entered (see [`Self::add_more`]).
+    /// and normalised violation `viol / sqrt(G_ii)`, the first `ncand` of a buffer of `m`;
+    /// the working rows at that scan and their signed multipliers `s mu` (by row), from which
+    /// a candidate's violation is updated after other rows entered (see [`Self::add_more`]).
     cand: Vec<(usize, f64, f64, f64)>,
     ncand: usize,
     scan_rows: Vec<usize>,
@@ -945,8 +945,9 @@ impl ActiveSetSolver {
 
     /// One pass over the row values `v` against the bounds, read in place from `qp`: the
     /// violated rows outside the working set ranked by their normalised violations
-    /// `viol / sqrt(G_ii)` (the first to enter is the largest), and the hard rows' residual. A row within
-    /// its bounds costs two comparisons; only violated rows (and NaNs) take the slow branch.
+    /// `viol / sqrt(G_ii)` (the first to enter is the largest), and the hard rows' residual.
+    /// A row within its bounds costs two comparisons; only violated rows (and NaNs) take the
+    /// slow branch.
     fn scan(&mut self, qp: &OcpQp) {
         match (self.dims.nx, self.dims.nu) {
             (4, 2) => self.scan_sized::<4, 2>(qp),

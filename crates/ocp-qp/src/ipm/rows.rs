@@ -173,6 +173,20 @@ struct HardRow {
     vh: f64,
 }
 
+impl HardRow {
+    /// `(dt, dlam)` for the primal step's `a'dy` (`ady`).
+    #[inline(always)]
+    fn steps(&self, ady: f64) -> (f64, f64) {
+        (-(ady + self.rp), self.w * ady + self.vh)
+    }
+
+    /// The largest rate at which the slack or the multiplier falls to zero along the steps.
+    #[inline(always)]
+    fn rate(&self, dt: f64, dlam: f64) -> f64 {
+        max(-dt * self.inv_t, -dlam * self.inv_lam)
+    }
+}
+
 /// A group of hard rows (box or general).
 #[derive(Debug, Clone)]
 struct Hard<S> {
@@ -253,10 +267,8 @@ impl<S: Shape> Hard<S> {
     fn predictor_steps(&mut self, dy: &[f64], mut rate: f64, g0: &mut [f64]) -> (f64, [f64; 3]) {
         let mut sums = [0.0; 3];
         for r in &mut self.rows {
-            let ady = self.shape.dot(r.col, r.sign, dy);
-            let dlam = r.w * ady + r.vh;
-            let dt = -(ady + r.rp);
-            rate = max(rate, max(-dt * r.inv_t, -dlam * r.inv_lam));
+            let (dt, dlam) = r.steps(self.shape.dot(r.col, r.sign, dy));
+            rate = max(rate, r.rate(dt, dlam));
             sums[0] += r.lam * r.t;
             sums[1] += r.lam * dt + r.t * dlam;
             sums[2] += dlam * dt;
@@ -270,13 +282,11 @@ impl<S: Shape> Hard<S> {
     /// largest rate.
     fn corrector_steps(&mut self, dy: &[f64], target: f64, mut rate: f64) -> f64 {
         for r in &mut self.rows {
-            let ady = self.shape.dot(r.col, r.sign, dy);
+            // The centring term: `rc` less `target`.
             r.vh += target * r.inv_t;
-            let dlam = r.w * ady + r.vh;
-            let dt = -(ady + r.rp);
-            rate = max(rate, max(-dt * r.inv_t, -dlam * r.inv_lam));
-            r.dt = dt;
-            r.dlam = dlam;
+            let (dt, dlam) = r.steps(self.shape.dot(r.col, r.sign, dy));
+            rate = max(rate, r.rate(dt, dlam));
+            (r.dt, r.dlam) = (dt, dlam);
         }
         rate
     }
@@ -473,7 +483,9 @@ impl Soft {
     fn residuals(
         &mut self,
         y: &[f64],
-        [glam, gp, g1]: [&mut [f64]; 3],
+        glam: &mut [f64],
+        gp: &mut [f64],
+        g1: &mut [f64],
         hdiag: &mut [f64],
     ) -> (f64, f64, f64) {
         let (mut ri, mut rsmax, mut comp) = (0.0f64, 0.0f64, 0.0);
@@ -888,7 +900,7 @@ impl Rows {
         g1.fill(0.0);
         let (ri_h, comp_h) = self.hard.residuals(y, glam, gp, g1);
         self.hard.add_weights(hdiag);
-        let (ri_s, soft_stationarity, comp_s) = self.soft.residuals(y, [glam, gp, g1], hdiag);
+        let (ri_s, soft_stationarity, comp_s) = self.soft.residuals(y, glam, gp, g1, hdiag);
         let (ri_g, comp_g) = self.general.residuals(y, glam, gp, g1);
         RowResiduals {
             inequality: ri_h.max(ri_s).max(ri_g).max(0.0),
