@@ -133,6 +133,7 @@ pub fn mpc_settings(s: &Scenario) -> MpcSettings {
         },
         active_set: ocp_qp::ActiveSetSettings {
             max_iterations: cap(base.active_set.max_iterations),
+            gram_in_prepare: s.mpc.gram_in_prepare,
             ..base.active_set
         },
         horizon: s.mpc.horizon,

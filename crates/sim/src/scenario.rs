@@ -35,6 +35,7 @@
 //! along_prediction = false       # re-linearise at every stage of the last plan
 //! solver = "active-set"          # active-set | riccati | clarabel
 //! max_iterations = 1000          # QP iteration cap (bounded-time mode; capped = fallback)
+//! gram_in_prepare = false        # active set: every row's Gram column in the prepare phase
 //! ```
 
 use serde::Deserialize;
@@ -187,6 +188,10 @@ pub struct MpcSpec {
     /// The QP solver's iteration cap, 1..=100000 (default: the solver's own). A capped solve
     /// is a failed one: the MPC applies its documented fallback and counts it.
     pub max_iterations: Option<usize>,
+    /// The active set computes every row's Gram column in the MPC's prepare phase instead of
+    /// when a row is first met (default false; see `ocp_qp::ActiveSetSettings::gram_in_prepare`):
+    /// a costlier prepare for a feedback step that never runs a Riccati solve for a row.
+    pub gram_in_prepare: bool,
 }
 
 impl Default for MpcSpec {
@@ -198,6 +203,7 @@ impl Default for MpcSpec {
             along_prediction: false,
             solver: SolverSpec::ActiveSet,
             max_iterations: None,
+            gram_in_prepare: false,
         }
     }
 }

@@ -244,3 +244,26 @@ fn solver_choice_and_bounded_time_mode_from_a_scenario() {
     assert_eq!(runs[0].fallbacks, 0);
     assert!(runs[2].fallbacks > 0 && runs[2].fallbacks == runs[2].qp_failures);
 }
+
+/// `gram_in_prepare` reaches the MPC's active set and changes where the work is done, not the
+/// closed loop: the same trace, sample for sample.
+#[test]
+fn gram_columns_in_the_prepare_phase_from_a_scenario() {
+    let text = BUILTINS[0].1.replace("duration = 5.0", "duration = 1.0");
+    let mut runs = Vec::new();
+    for eager in [false, true] {
+        let mut s = Scenario::from_toml(
+            &format!("{text}\n[mpc]\ngram_in_prepare = {eager}\n"),
+            "gram.toml",
+        )
+        .unwrap();
+        s.controllers = vec![sim::scenario::ControllerKind::Mpc];
+        assert_eq!(sim::mpc_settings(&s).active_set.gram_in_prepare, eager);
+        runs.push(run_scenario(&s).unwrap());
+    }
+    let (lazy, eager) = (&runs[0].runs[0], &runs[1].runs[0]);
+    assert!(lazy.trace.u.len() > 100);
+    assert_eq!(lazy.trace.u, eager.trace.u);
+    assert_eq!(lazy.trace.x, eager.trace.x);
+    assert_eq!(lazy.metrics.fallbacks, 0);
+}
