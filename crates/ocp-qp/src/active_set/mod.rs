@@ -422,8 +422,10 @@ impl ActiveSetSolver {
         self.ensure_col(r);
         let m = self.cond.m();
         let col = &self.gcol[r * m..(r + 1) * m];
-        let rho = self.rb(qp, r).rho(mode);
-        let ok = self.ws.push(r, side, mode, mu, rho, |q| col[q], None);
+        let b = self.rb(qp, r);
+        let ok = self
+            .ws
+            .push(r, side, mode, mu, b.rho(mode), b.l1, |q| col[q], None);
         if ok {
             self.member[r] = Member::Working;
         }
@@ -598,17 +600,6 @@ impl ActiveSetSolver {
             hi: hi[j],
             l1,
             l2,
-        }
-    }
-
-    /// Row `i`'s exact-penalty threshold `l1` alone (infinite for a hard row; only state
-    /// bounds can be soft): the bounds are not read.
-    #[inline(always)]
-    fn l1(&self, qp: &OcpQp, i: usize) -> f64 {
-        let RowInfo { kind, k, j, .. } = self.cond.rows[i];
-        match kind {
-            RowKind::State => qp.stages[k].soft[j].map_or(f64::INFINITY, |p| p.l1),
-            RowKind::Input | RowKind::General => f64::INFINITY,
         }
     }
 
@@ -1234,27 +1225,13 @@ impl ActiveSetSolver {
                 step = (bp.l1 - mu_p).max(0.0);
                 event = Event::EnteringAtL1;
             }
-            for t in 0..len {
-                let (mu, dm) = (self.ws.mu[t], self.dmu[t]);
-                // The threshold only where it matters (a hard row's is infinite).
-                let l1 = || self.l1(qp, self.ws.row[t]);
-                let cand = match self.ws.mode[t] {
-                    Mode::Hard if dm < 0.0 => Some((mu / -dm, Event::Leave(t))),
-                    Mode::Hard if dm > 0.0 => {
-                        let l1 = l1();
-                        l1.is_finite()
-                            .then(|| ((l1 - mu) / dm, Event::ToPenalty(t)))
-                    }
-                    Mode::Elastic if dm < 0.0 => Some(((mu - l1()) / -dm, Event::ToHard(t))),
-                    _ => None,
+            if let Some((t, st)) = self.ws.first_to_block(&self.dmu[..len], step) {
+                step = st;
+                event = match (self.ws.mode[t], self.dmu[t] < 0.0) {
+                    (Mode::Hard, true) => Event::Leave(t),
+                    (Mode::Hard, false) => Event::ToPenalty(t),
+                    (Mode::Elastic, _) => Event::ToHard(t),
                 };
-                if let Some((st, e)) = cand {
-                    let st = st.max(0.0);
-                    if st < step {
-                        step = st;
-                        event = e;
-                    }
-                }
             }
             for c in 0..self.capped.len() {
                 // The capped row's violation changes by s_c a_c'dU.
@@ -1294,7 +1271,7 @@ impl ActiveSetSolver {
                     let lrow = &self.col[..len];
                     if !self
                         .ws
-                        .push(p, sp, mode_p, mu_p, rho, |q| gram[q], Some(lrow))
+                        .push(p, sp, mode_p, mu_p, rho, bp.l1, |q| gram[q], Some(lrow))
                     {
                         return Err(SolveStatus::NumericalError);
                     }

@@ -40,6 +40,8 @@ pub(crate) struct WorkingSet {
     pub mu: Vec<f64>,
     /// Diagonal term `rho` (`1 / l2` for elastic entries, else 0).
     rho: Vec<f64>,
+    /// Exact-penalty threshold `l1` of each entry's row (infinite for a hard row).
+    l1: Vec<f64>,
     /// `K` (lower triangle, row-major with stride `cap`).
     k: Vec<f64>,
     /// Its Cholesky factor.
@@ -60,6 +62,7 @@ impl WorkingSet {
             mode: vec![Mode::Hard; cap],
             mu: zeros(cap),
             rho: zeros(cap),
+            l1: zeros(cap),
             k: zeros(cap * cap),
             l: zeros(cap * cap),
             w: zeros(cap),
@@ -77,8 +80,8 @@ impl WorkingSet {
         self.stable = 0;
     }
 
-    /// Appends an entry; `gram(row_t)` gives `G(row_t, row)` for the rows already in and for
-    /// `row` itself. Its row of the factor is solved for, or taken as `lrow` when the caller
+    /// Appends an entry (its row's threshold `l1`: infinite for a hard row); `gram(row_t)`
+    /// gives `G(row_t, row)` for the rows already in and for `row` itself. Its row of the factor is solved for, or taken as `lrow` when the caller
     /// knows it already (`lrow = L^-1 k` for the entry's column `k` of `K`: the dual step of
     /// the row about to enter; `O(len)` instead of a forward solve with a division per entry).
     /// Returns `false` (and leaves the set unchanged) if the row is linearly dependent on the
@@ -91,6 +94,7 @@ impl WorkingSet {
         mode: Mode,
         mu: f64,
         rho: f64,
+        l1: f64,
         gram: impl Fn(usize) -> f64,
         lrow: Option<&[f64]>,
     ) -> bool {
@@ -109,6 +113,7 @@ impl WorkingSet {
         self.mode[p] = mode;
         self.mu[p] = mu;
         self.rho[p] = rho;
+        self.l1[p] = l1;
         self.len += 1;
         let ok = match lrow {
             Some(l) => {
@@ -145,6 +150,7 @@ impl WorkingSet {
             self.mode[i] = self.mode[i + 1];
             self.mu[i] = self.mu[i + 1];
             self.rho[i] = self.rho[i + 1];
+            self.l1[i] = self.l1[i + 1];
         }
         self.len = m;
         for k in p..m {
@@ -238,6 +244,30 @@ impl WorkingSet {
         }
         self.l[i * c + i] = libm::sqrt(d);
         true
+    }
+
+    /// The ratio test over the working multipliers moving along `dmu` (one per entry): the
+    /// first entry to reach its threshold — zero or `l1` for a hard entry (as it falls or
+    /// rises), `l1` for an elastic one (as it falls) — before `step`, and the step at which it
+    /// does. Thresholds are picked by selects, not branches on the mode or sign (the modes
+    /// of a working set mix, and the signs of `dmu` vary from step to step: branches on them
+    /// mispredict), and a step is compared by a product, so only an entry that blocks
+    /// earlier divides.
+    pub fn first_to_block(&self, dmu: &[f64], mut step: f64) -> Option<(usize, f64)> {
+        let len = dmu.len();
+        let (mu, l1, mode) = (&self.mu[..len], &self.l1[..len], &self.mode[..len]);
+        let mut first = None;
+        for t in 0..len {
+            let (dm, elastic) = (dmu[t], mode[t] == Mode::Elastic);
+            let lo = if elastic { l1[t] } else { 0.0 };
+            let hi = if elastic { f64::INFINITY } else { l1[t] };
+            let gap = if dm < 0.0 { mu[t] - lo } else { hi - mu[t] }.max(0.0);
+            if gap < step * dm.abs() {
+                step = gap / dm.abs();
+                first = Some(t);
+            }
+        }
+        first.map(|t| (t, step))
     }
 
     /// Solves `L y = b` in place (first `len` entries).
@@ -340,14 +370,59 @@ mod tests {
     #[test]
     fn push_remove_and_modes_keep_the_factor() {
         let mut ws = WorkingSet::new(4);
-        assert!(ws.push(0, 1.0, Mode::Hard, 0.0, 0.0, |r| g(r, 0), None));
-        assert!(ws.push(1, -1.0, Mode::Hard, 0.0, 0.0, |r| g(r, 1), None));
+        assert!(ws.push(
+            0,
+            1.0,
+            Mode::Hard,
+            0.0,
+            0.0,
+            f64::INFINITY,
+            |r| g(r, 0),
+            None
+        ));
+        assert!(ws.push(
+            1,
+            -1.0,
+            Mode::Hard,
+            0.0,
+            0.0,
+            f64::INFINITY,
+            |r| g(r, 1),
+            None
+        ));
         // Dependent on the two hard rows: refused.
-        assert!(!ws.push(2, 1.0, Mode::Hard, 0.0, 0.0, |r| g(r, 2), None));
+        assert!(!ws.push(
+            2,
+            1.0,
+            Mode::Hard,
+            0.0,
+            0.0,
+            f64::INFINITY,
+            |r| g(r, 2),
+            None
+        ));
         assert_eq!(ws.len, 2);
         // With a regularising rho it is accepted.
-        assert!(ws.push(2, 1.0, Mode::Elastic, 0.0, 0.5, |r| g(r, 2), None));
-        assert!(ws.push(3, 1.0, Mode::Hard, 0.0, 0.0, |r| g(r, 3), None));
+        assert!(ws.push(
+            2,
+            1.0,
+            Mode::Elastic,
+            0.0,
+            0.5,
+            f64::INFINITY,
+            |r| g(r, 2),
+            None
+        ));
+        assert!(ws.push(
+            3,
+            1.0,
+            Mode::Hard,
+            0.0,
+            0.0,
+            f64::INFINITY,
+            |r| g(r, 3),
+            None
+        ));
         let check = |ws: &WorkingSet| {
             let n = ws.len;
             let kmat = |a: usize, b: usize| {
@@ -379,16 +454,52 @@ mod tests {
     #[test]
     fn push_with_a_known_row_builds_the_factor_push_builds() {
         let mut by_push = WorkingSet::new(4);
-        assert!(by_push.push(0, 1.0, Mode::Hard, 0.0, 0.0, |r| g(r, 0), None));
-        assert!(by_push.push(3, -1.0, Mode::Hard, 0.0, 0.0, |r| g(r, 3), None));
+        assert!(by_push.push(
+            0,
+            1.0,
+            Mode::Hard,
+            0.0,
+            0.0,
+            f64::INFINITY,
+            |r| g(r, 0),
+            None
+        ));
+        assert!(by_push.push(
+            3,
+            -1.0,
+            Mode::Hard,
+            0.0,
+            0.0,
+            f64::INFINITY,
+            |r| g(r, 3),
+            None
+        ));
         let mut solved = by_push.clone();
         // Row 1 on side +1: its column of K is side * side_t * G(row_t, 1).
         let mut lrow: Vec<f64> = (0..2)
             .map(|t| solved.side[t] * g(solved.row[t], 1))
             .collect();
         solved.forward(&mut lrow);
-        assert!(by_push.push(1, 1.0, Mode::Hard, 0.0, 0.0, |r| g(r, 1), None));
-        assert!(solved.push(1, 1.0, Mode::Hard, 0.0, 0.0, |r| g(r, 1), Some(&lrow)));
+        assert!(by_push.push(
+            1,
+            1.0,
+            Mode::Hard,
+            0.0,
+            0.0,
+            f64::INFINITY,
+            |r| g(r, 1),
+            None
+        ));
+        assert!(solved.push(
+            1,
+            1.0,
+            Mode::Hard,
+            0.0,
+            0.0,
+            f64::INFINITY,
+            |r| g(r, 1),
+            Some(&lrow)
+        ));
         assert_eq!(solved.len, 3);
         for i in 0..3 {
             for j in 0..=i {
@@ -402,8 +513,26 @@ mod tests {
             .map(|t| solved.side[t] * g(solved.row[t], 2))
             .collect();
         solved.forward(&mut lrow);
-        assert!(!solved.push(2, 1.0, Mode::Hard, 0.0, 0.0, |r| g(r, 2), Some(&lrow)));
-        assert!(!solved.push(2, 1.0, Mode::Hard, 0.0, 0.5, |r| g(r, 2), Some(&lrow[..2])));
+        assert!(!solved.push(
+            2,
+            1.0,
+            Mode::Hard,
+            0.0,
+            0.0,
+            f64::INFINITY,
+            |r| g(r, 2),
+            Some(&lrow)
+        ));
+        assert!(!solved.push(
+            2,
+            1.0,
+            Mode::Hard,
+            0.0,
+            0.5,
+            f64::INFINITY,
+            |r| g(r, 2),
+            Some(&lrow[..2])
+        ));
         assert_eq!(solved.len, 3);
     }
 
@@ -411,7 +540,16 @@ mod tests {
     fn a_forward_solve_resumes_after_the_unchanged_entries() {
         let mut ws = WorkingSet::new(4);
         for (r, side) in [(0, 1.0), (1, -1.0), (3, 1.0)] {
-            assert!(ws.push(r, side, Mode::Hard, 0.0, 0.0, |q| g(q, r), None));
+            assert!(ws.push(
+                r,
+                side,
+                Mode::Hard,
+                0.0,
+                0.0,
+                f64::INFINITY,
+                |q| g(q, r),
+                None
+            ));
         }
         ws.stable = ws.len;
         // Entries stay stable until changed; each change lowers the mark to its entry.
@@ -451,7 +589,16 @@ mod tests {
         for len in 1..=7 {
             let mut ws = WorkingSet::new(8);
             for r in 0..len {
-                assert!(ws.push(r, 1.0, Mode::Hard, 0.0, 0.0, |q| gram(q, r), None));
+                assert!(ws.push(
+                    r,
+                    1.0,
+                    Mode::Hard,
+                    0.0,
+                    0.0,
+                    f64::INFINITY,
+                    |q| gram(q, r),
+                    None
+                ));
             }
             let b: Vec<f64> = (0..len).map(|i| 1.0 - 0.3 * i as f64).collect();
             // The plain row-by-row solves.
@@ -478,6 +625,59 @@ mod tests {
             ws.backward(&mut z);
             for (a, e) in z.iter().zip(&y) {
                 assert!((a - e).abs() < 1e-14, "len {len}: {a} vs {e}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_ratio_test_finds_the_first_threshold_of_each_mode() {
+        // Four entries of a diagonal K: hard with no l1, hard soft (l1 = 2), elastic (l1 = 1),
+        // hard soft (l1 = 5).
+        let mut ws = WorkingSet::new(4);
+        let diag = |i: usize, j: usize| if i == j { 1.0 } else { 0.0 };
+        for (r, mode, l1) in [
+            (0, Mode::Hard, f64::INFINITY),
+            (1, Mode::Hard, 2.0),
+            (2, Mode::Elastic, 1.0),
+            (3, Mode::Hard, 5.0),
+        ] {
+            assert!(ws.push(r, 1.0, mode, 0.0, 0.0, l1, |q| diag(q, r), None));
+        }
+        ws.mu[..4].copy_from_slice(&[1.0, 1.5, 3.0, 4.0]);
+        // The plain rule: a hard entry stops at 0 falling or at l1 rising, an elastic one at
+        // l1 falling; the smallest step wins.
+        let plain = |ws: &WorkingSet, dmu: &[f64], cap: f64| {
+            let mut best: Option<(usize, f64)> = None;
+            for t in 0..4 {
+                let (mu, dm) = (ws.mu[t], dmu[t]);
+                let st = match ws.mode[t] {
+                    Mode::Hard if dm < 0.0 => mu / -dm,
+                    Mode::Hard if dm > 0.0 => (ws.l1[t] - mu) / dm,
+                    Mode::Elastic if dm < 0.0 => (mu - ws.l1[t]) / -dm,
+                    _ => f64::INFINITY,
+                };
+                if st < best.map_or(cap, |b| b.1) {
+                    best = Some((t, st));
+                }
+            }
+            best
+        };
+        for dmu in [
+            [-1.0, 0.0, 0.0, 0.0],
+            [0.1, 1.0, 0.0, 0.0],
+            [0.0, 0.0, -1.0, 0.0],
+            [0.0, 0.0, 1.0, 3.0],
+            [5.0, 0.0, 0.0, 0.0],
+            [-0.2, 0.4, -0.5, 0.1],
+            [0.0, 0.0, 0.0, 0.0],
+        ] {
+            for cap in [f64::INFINITY, 1.0, 0.1] {
+                let got = ws.first_to_block(&dmu, cap);
+                let want = plain(&ws, &dmu, cap);
+                assert_eq!(got.map(|g| g.0), want.map(|w| w.0), "{dmu:?} cap {cap}");
+                if let (Some(g), Some(w)) = (got, want) {
+                    assert!((g.1 - w.1).abs() < 1e-15, "{dmu:?}: {} vs {}", g.1, w.1);
+                }
             }
         }
     }
