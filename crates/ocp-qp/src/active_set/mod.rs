@@ -1143,15 +1143,23 @@ impl ActiveSetSolver {
             if self.member[q] != Member::Out {
                 continue;
             }
-            // v_q = v*_q - sum_r s_r mu_r G[q, r]: the change since the scan.
+            // v_q = v*_q - sum_r s_r mu_r G[r, q] (G is symmetric: column q, whose entries
+            // lie together): the change since the scan.
+            debug_assert!(self.gvalid[q], "the scan computed every candidate's column");
+            let m = self.cond.m();
+            let gq = &self.gcol[q * m..(q + 1) * m];
+            let len = self.ws.len;
             let mut dv = 0.0;
-            for t in 0..self.ws.len {
-                let r = self.ws.row[t];
-                dv -= (self.ws.side[t] * self.ws.mu[t] - self.c_scan[r]) * self.g(q, r);
+            for ((&r, s), mu) in self.ws.row[..len]
+                .iter()
+                .zip(&self.ws.side[..len])
+                .zip(&self.ws.mu[..len])
+            {
+                dv -= (s * mu - self.c_scan[r]) * gq[r];
             }
             for &r in &self.scan_rows {
                 if self.member[r] != Member::Working {
-                    dv += self.c_scan[r] * self.g(q, r);
+                    dv += self.c_scan[r] * gq[r];
                 }
             }
             let viol = viol_scan + sq * dv;
@@ -1193,8 +1201,14 @@ impl ActiveSetSolver {
             *iters += 1;
             let len = self.ws.len;
             if !direction {
-                for t in 0..len {
-                    self.col[t] = sp * self.ws.side[t] * self.g(self.ws.row[t], p);
+                let m = self.cond.m();
+                let gp = &self.gcol[p * m..(p + 1) * m];
+                for ((c, &r), s) in self.col[..len]
+                    .iter_mut()
+                    .zip(&self.ws.row[..len])
+                    .zip(&self.ws.side[..len])
+                {
+                    *c = sp * s * gp[r];
                 }
                 self.ws.forward(&mut self.col);
                 z_hard = gpp - condense::dot(&self.col[..len], &self.col[..len]);
@@ -1254,8 +1268,8 @@ impl ActiveSetSolver {
                 return Err(SolveStatus::PrimalInfeasible);
             }
             // Take the step.
-            for t in 0..len {
-                self.ws.mu[t] += step * self.dmu[t];
+            for (mu, dm) in self.ws.mu[..len].iter_mut().zip(&self.dmu[..len]) {
+                *mu += step * dm;
             }
             mu_p += step;
             viol_p -= step * z_hard;
