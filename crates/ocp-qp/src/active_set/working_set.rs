@@ -278,71 +278,86 @@ impl WorkingSet {
     /// [`forward`](Self::forward) with `b[..from]` solved already (rows before `from`).
     pub fn forward_from(&self, b: &mut [f64], from: usize) {
         let c = self.cap;
+        let l = &self.l;
         let mut i = from;
-        // Two rows at a time: their products with the solved part share its loads, and the
-        // second row waits for the first only through one entry.
-        while i + 1 < self.len {
-            let (d0, d1) = dot2(
-                &self.l[i * c..i * c + i],
-                &self.l[(i + 1) * c..(i + 1) * c + i],
-                &b[..i],
-            );
+        // Four rows at a time: their products with the solved part share its loads, and the
+        // block's own 4 x 4 triangle is solved after them — one wait for the solved part per
+        // four rows instead of per row.
+        while i + 3 < self.len {
+            let row = |r: usize| &l[r * c..r * c + i];
+            let d = dot4([row(i), row(i + 1), row(i + 2), row(i + 3)], &b[..i]);
             // The reciprocals do not wait for `b`: the divisions leave the serial chain.
-            let (inv0, inv1) = (1.0 / self.l[i * c + i], 1.0 / self.l[(i + 1) * c + i + 1]);
-            let b0 = (b[i] - d0) * inv0;
-            b[i] = b0;
-            b[i + 1] = (b[i + 1] - d1 - self.l[(i + 1) * c + i] * b0) * inv1;
-            i += 2;
+            let inv = [0, 1, 2, 3].map(|t| 1.0 / l[(i + t) * c + i + t]);
+            let at = |r: usize, j: usize| l[(i + r) * c + i + j];
+            let b0 = (b[i] - d[0]) * inv[0];
+            let b1 = (b[i + 1] - d[1] - at(1, 0) * b0) * inv[1];
+            let b2 = (b[i + 2] - d[2] - at(2, 0) * b0 - at(2, 1) * b1) * inv[2];
+            let b3 = (b[i + 3] - d[3] - at(3, 0) * b0 - at(3, 1) * b1 - at(3, 2) * b2) * inv[3];
+            b[i..i + 4].copy_from_slice(&[b0, b1, b2, b3]);
+            i += 4;
         }
-        if i < self.len {
-            b[i] = (b[i] - dot(&self.l[i * c..i * c + i], &b[..i])) * (1.0 / self.l[i * c + i]);
+        while i < self.len {
+            b[i] = (b[i] - dot(&l[i * c..i * c + i], &b[..i])) * (1.0 / l[i * c + i]);
+            i += 1;
         }
     }
 
     /// Solves `L' y = b` in place (first `len` entries).
     pub fn backward(&self, b: &mut [f64]) {
         let c = self.cap;
+        let l = &self.l;
         let mut i = self.len;
-        // Two rows at a time (`hi = i - 1`, `lo = i - 2`): one pass over `b[..lo]` for both.
-        while i >= 2 {
-            let (hi, lo) = (i - 1, i - 2);
-            let (inv_hi, inv_lo) = (1.0 / self.l[hi * c + hi], 1.0 / self.l[lo * c + lo]);
-            let bh = b[hi] * inv_hi;
-            b[hi] = bh;
-            let bl = (b[lo] - self.l[hi * c + lo] * bh) * inv_lo;
-            b[lo] = bl;
-            let (rh, rl) = (&self.l[hi * c..hi * c + lo], &self.l[lo * c..lo * c + lo]);
-            for ((bt, h), l) in b[..lo].iter_mut().zip(rh).zip(rl) {
-                *bt -= h * bh + l * bl;
+        // Four rows at a time (`lo = i - 4 .. i`): the block's triangle first, then one pass
+        // over `b[..lo]` for all four.
+        while i >= 4 {
+            let lo = i - 4;
+            let inv = [0, 1, 2, 3].map(|t| 1.0 / l[(lo + t) * c + lo + t]);
+            let at = |r: usize, j: usize| l[(lo + r) * c + lo + j];
+            let x3 = b[lo + 3] * inv[3];
+            let x2 = (b[lo + 2] - at(3, 2) * x3) * inv[2];
+            let x1 = (b[lo + 1] - at(3, 1) * x3 - at(2, 1) * x2) * inv[1];
+            let x0 = (b[lo] - at(3, 0) * x3 - at(2, 0) * x2 - at(1, 0) * x1) * inv[0];
+            b[lo..i].copy_from_slice(&[x0, x1, x2, x3]);
+            let row = |r: usize| &l[(lo + r) * c..(lo + r) * c + lo];
+            let (r0, r1, r2, r3) = (row(0), row(1), row(2), row(3));
+            for j in 0..lo {
+                b[j] -= (r0[j] * x0 + r1[j] * x1) + (r2[j] * x2 + r3[j] * x3);
             }
-            i -= 2;
+            i = lo;
         }
-        if i == 1 {
-            b[0] *= 1.0 / self.l[0];
+        while i > 0 {
+            i -= 1;
+            let x = b[i] * (1.0 / l[i * c + i]);
+            b[i] = x;
+            for (bt, h) in b[..i].iter_mut().zip(&l[i * c..i * c + i]) {
+                *bt -= h * x;
+            }
         }
     }
 }
 
-/// `(a' v, b' v)` of two rows over the same `v` (equal lengths), with two partial sums each.
+/// `(r_t' v)` for four rows over the same `v` (each at least as long), two partial sums each.
 #[inline]
-fn dot2(a: &[f64], b: &[f64], v: &[f64]) -> (f64, f64) {
+fn dot4(r: [&[f64]; 4], v: &[f64]) -> [f64; 4] {
     let n = v.len();
-    let (a, b) = (&a[..n], &b[..n]);
-    let (mut sa, mut sb) = ([0.0; 2], [0.0; 2]);
-    let (ca, cb, cv) = (a.chunks_exact(2), b.chunks_exact(2), v.chunks_exact(2));
-    let (ra, rb, rv) = (ca.remainder(), cb.remainder(), cv.remainder());
-    for ((x, y), z) in ca.zip(cb).zip(cv) {
-        for l in 0..2 {
-            sa[l] += x[l] * z[l];
-            sb[l] += y[l] * z[l];
+    let r = r.map(|x| &x[..n]);
+    let mut s = [[0.0; 2]; 4];
+    let mut j = 0;
+    while j + 1 < n {
+        let (v0, v1) = (v[j], v[j + 1]);
+        for t in 0..4 {
+            s[t][0] += r[t][j] * v0;
+            s[t][1] += r[t][j + 1] * v1;
+        }
+        j += 2;
+    }
+    let mut d = s.map(|p| p[0] + p[1]);
+    if j < n {
+        for t in 0..4 {
+            d[t] += r[t][j] * v[j];
         }
     }
-    let (mut da, mut db) = (sa[0] + sa[1], sb[0] + sb[1]);
-    if let (Some(x), Some(y), Some(z)) = (ra.first(), rb.first(), rv.first()) {
-        da += x * z;
-        db += y * z;
-    }
-    (da, db)
+    d
 }
 
 #[cfg(test)]
@@ -576,8 +591,8 @@ mod tests {
 
     #[test]
     fn blocked_triangular_solves_match_the_plain_ones() {
-        // Seven rows of a diagonally dominant Gram matrix: odd and even lengths, resumed at odd
-        // and even entries.
+        // Up to eleven rows of a diagonally dominant Gram matrix: every length modulo the block
+        // size, resumed at every entry.
         let gram = |i: usize, j: usize| {
             let v = ((i * 7 + j * 7 + i * j) % 11) as f64 / 11.0;
             if i == j {
@@ -586,8 +601,8 @@ mod tests {
                 v
             }
         };
-        for len in 1..=7 {
-            let mut ws = WorkingSet::new(8);
+        for len in 1..=11 {
+            let mut ws = WorkingSet::new(12);
             for r in 0..len {
                 assert!(ws.push(
                     r,
