@@ -280,3 +280,40 @@ fn gram_columns_in_prepare_change_no_solution() {
         assert_eq!(se.u, sl.u, "QP {k}");
     }
 }
+
+/// The kept working set's thresholds are the new QP's: with every soft bound's `l1` changed
+/// between two solves (its `l2`, hence the factor, kept), the warm solve equals a cold one.
+#[test]
+fn a_changed_exact_penalty_reaches_the_kept_working_set() {
+    use ocp_qp::{ActiveSetSettings, ActiveSetSolver};
+    let qps = closed_loop(Kind::Saturating, 20, 40, 2026);
+    let mut warm = ActiveSetSolver::new(&qps[0].dims, ActiveSetSettings::default()).unwrap();
+    let cold_settings = ActiveSetSettings {
+        warm_start: false,
+        ..ActiveSetSettings::default()
+    };
+    let mut cold = ActiveSetSolver::new(&qps[0].dims, cold_settings).unwrap();
+    let (mut sw, mut sc) = (OcpQpSol::new(&qps[0].dims), OcpQpSol::new(&qps[0].dims));
+    let mut elastic_seen = false;
+    for (k, qp) in qps.iter().enumerate() {
+        warm.solve(qp, &mut sw).unwrap();
+        let mut changed = qp.clone();
+        for st in &mut changed.stages {
+            for p in st.soft.iter_mut().flatten() {
+                p.l1 *= if k % 2 == 0 { 0.05 } else { 20.0 };
+            }
+        }
+        let (iw, ic) = (
+            warm.solve(&changed, &mut sw).unwrap(),
+            cold.solve(&changed, &mut sc).unwrap(),
+        );
+        assert_eq!(
+            (iw.status, ic.status),
+            (SolveStatus::Solved, SolveStatus::Solved)
+        );
+        let du = (&sw.u[0] - &sc.u[0]).amax();
+        assert!(du < 1e-9, "QP {k}: warm differs from cold by {du:e}");
+        elastic_seen |= sc.x.iter().flatten().any(|v| v.abs() > 1.6);
+    }
+    assert!(elastic_seen, "some soft bound must be violated");
+}

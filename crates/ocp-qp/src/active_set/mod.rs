@@ -733,12 +733,11 @@ impl ActiveSetSolver {
         // (tau, -how far beyond it the solved multiplier lies), and whether it crosses zero.
         let mut first: Option<(usize, f64, f64, bool)> = None;
         for t in 0..len {
-            let b = self.rb(qp, self.ws.row[t]);
-            let mu = self.ws.mu[t];
+            let (mu, l1) = (self.ws.mu[t], self.ws.l1(t));
             let threshold = match self.ws.mode[t] {
                 Mode::Hard if mu < -tol => 0.0,
-                Mode::Hard if b.soft() && mu > b.l1 + tol => b.l1,
-                Mode::Elastic if mu < b.l1 - tol => b.l1,
+                Mode::Hard if l1.is_finite() && mu > l1 + tol => l1,
+                Mode::Elastic if mu < l1 - tol => l1,
                 _ => continue,
             };
             let mu0 = self.mu0[t];
@@ -846,7 +845,10 @@ impl ActiveSetSolver {
         if self.ws_is_warm && self.factored_start_valid(qp) {
             self.member.fill(Member::Out);
             for t in 0..self.ws.len {
-                self.member[self.ws.row[t]] = Member::Working;
+                let r = self.ws.row[t];
+                self.member[r] = Member::Working;
+                // The thresholds are this QP's (they do not enter the factor).
+                self.ws.set_l1(t, self.rb(qp, r).l1);
             }
             for &(r, _) in &self.capped {
                 self.member[r] = Member::Capped;

@@ -74,6 +74,16 @@ impl WorkingSet {
         self.rho[t]
     }
 
+    /// The threshold `l1` of entry `t`'s row (infinite for a hard row).
+    pub fn l1(&self, t: usize) -> f64 {
+        self.l1[t]
+    }
+
+    /// Sets entry `t`'s threshold (a new QP's; it does not enter the factor).
+    pub fn set_l1(&mut self, t: usize, l1: f64) {
+        self.l1[t] = l1;
+    }
+
     /// Empties the set.
     pub fn clear(&mut self) {
         self.len = 0;
