@@ -48,6 +48,8 @@ pub(crate) struct WorkingSet {
     l: Vec<f64>,
     /// Scratch of the rank-one update (cap).
     w: Vec<f64>,
+    /// The update's rotations `(cos, sin, 1 / cos)`, one per factor row (cap).
+    rot: Vec<(f64, f64, f64)>,
 }
 
 impl WorkingSet {
@@ -66,6 +68,7 @@ impl WorkingSet {
             k: zeros(cap * cap),
             l: zeros(cap * cap),
             w: zeros(cap),
+            rot: vec![(1.0, 0.0, 1.0); cap],
         }
     }
 
@@ -145,36 +148,23 @@ impl WorkingSet {
         self.stable = self.stable.min(p);
         let c = self.cap;
         let m = self.len - 1;
+        // Rows after `p` move up one place without their column `p`, kept in `w` for the
+        // update.
         for i in p..m {
-            self.w[i] = self.l[(i + 1) * c + p];
-            for j in 0..p {
-                self.k[i * c + j] = self.k[(i + 1) * c + j];
-                self.l[i * c + j] = self.l[(i + 1) * c + j];
+            let src = (i + 1) * c;
+            self.w[i] = self.l[src + p];
+            for a in [&mut self.k, &mut self.l] {
+                a.copy_within(src..src + p, i * c);
+                a.copy_within(src + p + 1..src + i + 2, i * c + p);
             }
-            for j in p..=i {
-                self.k[i * c + j] = self.k[(i + 1) * c + j + 1];
-                self.l[i * c + j] = self.l[(i + 1) * c + j + 1];
-            }
-            self.row[i] = self.row[i + 1];
-            self.side[i] = self.side[i + 1];
-            self.mode[i] = self.mode[i + 1];
-            self.mu[i] = self.mu[i + 1];
-            self.rho[i] = self.rho[i + 1];
-            self.l1[i] = self.l1[i + 1];
+        }
+        self.row.copy_within(p + 1..=m, p);
+        self.mode.copy_within(p + 1..=m, p);
+        for a in [&mut self.side, &mut self.mu, &mut self.rho, &mut self.l1] {
+            a.copy_within(p + 1..=m, p);
         }
         self.len = m;
-        for k in p..m {
-            let (lkk, wk) = (self.l[k * c + k], self.w[k]);
-            let r = libm::hypot(lkk, wk);
-            let (cs, sn) = (r / lkk, wk / lkk);
-            let inv_cs = lkk / r;
-            self.l[k * c + k] = r;
-            for i in k + 1..m {
-                let lik = (self.l[i * c + k] + sn * self.w[i]) * inv_cs;
-                self.l[i * c + k] = lik;
-                self.w[i] = cs * self.w[i] - sn * lik;
-            }
-        }
+        self.fold_in(p, m, 1.0, false);
         (p..m).all(|k| self.l[k * c + k] > 0.0 && self.l[k * c + k].is_finite())
     }
 
@@ -208,21 +198,38 @@ impl WorkingSet {
         let sign = if delta >= 0.0 { 1.0 } else { -1.0 };
         self.w[..self.len].fill(0.0);
         self.w[p] = libm::sqrt(delta.abs());
-        for k in p..self.len {
-            let (lkk, wk) = (self.l[k * c + k], self.w[k]);
-            let r2 = lkk * lkk + sign * wk * wk;
-            if r2.is_nan() || r2 <= PUSH_PIVOT * self.k[k * c + k].abs() {
-                return false;
+        self.fold_in(p, self.len, sign, true)
+    }
+
+    /// Folds `sign w w'` (`w` zero before `p`) into the factor rows `p..end` by rotations,
+    /// row by row: row `i` applies the rotations of the rows before it, then makes its own
+    /// from its diagonal and what the rotations left of `w_i` — every access along a row
+    /// (the column-by-column order walks down the columns of a row-major factor). With
+    /// `check`, `false` if a pivot's square falls to `PUSH_PIVOT` of its diagonal in `K` (or
+    /// is NaN): the rows from that one on are then left partly updated.
+    fn fold_in(&mut self, p: usize, end: usize, sign: f64, check: bool) -> bool {
+        let c = self.cap;
+        for i in p..end {
+            let row = &mut self.l[i * c..i * c + i + 1];
+            let (done, own) = self.rot.split_at_mut(i);
+            let mut wi = self.w[i];
+            for (lik, &(cs, sn, inv_cs)) in row[p..i].iter_mut().zip(&done[p..]) {
+                let l = (*lik + sign * sn * wi) * inv_cs;
+                *lik = l;
+                wi = cs * wi - sn * l;
             }
-            let r = libm::sqrt(r2);
-            let (cs, sn) = (r / lkk, wk / lkk);
-            let inv_cs = lkk / r;
-            self.l[k * c + k] = r;
-            for i in k + 1..self.len {
-                let lik = (self.l[i * c + k] + sign * sn * self.w[i]) * inv_cs;
-                self.l[i * c + k] = lik;
-                self.w[i] = cs * self.w[i] - sn * lik;
-            }
+            let lii = row[i];
+            let r = if check {
+                let r2 = lii * lii + sign * wi * wi;
+                if r2.is_nan() || r2 <= PUSH_PIVOT * self.k[i * c + i].abs() {
+                    return false;
+                }
+                libm::sqrt(r2)
+            } else {
+                libm::hypot(lii, wi)
+            };
+            own[0] = (r / lii, wi / lii, lii / r);
+            row[i] = r;
         }
         true
     }
