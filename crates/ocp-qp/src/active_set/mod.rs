@@ -814,10 +814,13 @@ impl ActiveSetSolver {
     }
 
     /// Whether the factored working set left by the last solve is still a valid start under
-    /// the bounds of this one (finite bounds, the same `rho`, capped rows still capped-able).
-    fn factored_start_valid(&self, qp: &OcpQp) -> bool {
+    /// the bounds of this one (finite bounds, the same `rho`, capped rows still capped-able);
+    /// its entries take this QP's thresholds `l1` on the way (they do not enter the factor; if
+    /// the start is not valid, the set is rebuilt anyway).
+    fn kept_start_fits(&mut self, qp: &OcpQp) -> bool {
         (0..self.ws.len).all(|t| {
             let b = self.rb(qp, self.ws.row[t]);
+            self.ws.set_l1(t, b.l1);
             b.bound(self.ws.side[t]).is_finite() && b.rho(self.ws.mode[t]) == self.ws.rho(t)
         }) && self.capped.iter().all(|&(r, s)| {
             let b = self.rb(qp, r);
@@ -842,13 +845,10 @@ impl ActiveSetSolver {
     /// same and it was not shifted), the factor is kept: the start costs one solve with it,
     /// not a refactorisation.
     fn start_from_warm(&mut self, qp: &OcpQp) {
-        if self.ws_is_warm && self.factored_start_valid(qp) {
+        if self.ws_is_warm && self.kept_start_fits(qp) {
             self.member.fill(Member::Out);
             for t in 0..self.ws.len {
-                let r = self.ws.row[t];
-                self.member[r] = Member::Working;
-                // The thresholds are this QP's (they do not enter the factor).
-                self.ws.set_l1(t, self.rb(qp, r).l1);
+                self.member[self.ws.row[t]] = Member::Working;
             }
             for &(r, _) in &self.capped {
                 self.member[r] = Member::Capped;
