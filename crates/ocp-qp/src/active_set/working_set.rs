@@ -336,9 +336,9 @@ impl WorkingSet {
             let x0 = (b[lo] - at(3, 0) * x3 - at(2, 0) * x2 - at(1, 0) * x1) * inv[0];
             b[lo..i].copy_from_slice(&[x0, x1, x2, x3]);
             let row = |r: usize| &l[(lo + r) * c..(lo + r) * c + lo];
-            let (r0, r1, r2, r3) = (row(0), row(1), row(2), row(3));
-            for j in 0..lo {
-                b[j] -= (r0[j] * x0 + r1[j] * x1) + (r2[j] * x2 + r3[j] * x3);
+            let rows = row(0).iter().zip(row(1)).zip(row(2).iter().zip(row(3)));
+            for (bj, ((r0, r1), (r2, r3))) in b[..lo].iter_mut().zip(rows) {
+                *bj -= (r0 * x0 + r1 * x1) + (r2 * x2 + r3 * x3);
             }
             i = lo;
         }
@@ -357,24 +357,25 @@ impl WorkingSet {
 #[inline]
 fn dot4(r: [&[f64]; 4], v: &[f64]) -> [f64; 4] {
     let n = v.len();
-    let r = r.map(|x| &x[..n]);
+    let [a, b, c, d] = r.map(|x| x[..n].chunks_exact(2));
     let mut s = [[0.0; 2]; 4];
-    let mut j = 0;
-    while j + 1 < n {
-        let (v0, v1) = (v[j], v[j + 1]);
-        for t in 0..4 {
-            s[t][0] += r[t][j] * v0;
-            s[t][1] += r[t][j + 1] * v1;
-        }
-        j += 2;
-    }
-    let mut d = s.map(|p| p[0] + p[1]);
-    if j < n {
-        for t in 0..4 {
-            d[t] += r[t][j] * v[j];
+    let (vc, a, b, c, d) = (v.chunks_exact(2), a, b, c, d);
+    let tail = vc.remainder().first().copied();
+    for ((vj, (aj, bj)), (cj, dj)) in vc.zip(a.zip(b)).zip(c.zip(d)) {
+        for l in 0..2 {
+            s[0][l] += aj[l] * vj[l];
+            s[1][l] += bj[l] * vj[l];
+            s[2][l] += cj[l] * vj[l];
+            s[3][l] += dj[l] * vj[l];
         }
     }
-    d
+    let mut out = s.map(|p| p[0] + p[1]);
+    if let Some(vt) = tail {
+        for (o, x) in out.iter_mut().zip(r) {
+            *o += x[n - 1] * vt;
+        }
+    }
+    out
 }
 
 #[cfg(test)]
