@@ -13,9 +13,11 @@
 //! ```
 //! (`p = q + A'h + S_bar'k` with `S_bar' = -K'R_bar`: `S_bar'k = K'(r + B'h)`.) The vector
 //! pass reads the products it needs ready-made and transposed — `(A + B K)'`, `K'` and
-//! `R_bar^-1 B'` — so every product is a dot of contiguous rows, and `p` does not wait for
-//! `k`: the serial chain through the stages is one matrix-vector product long, in both
-//! sweeps (measured: tracking solves 1.03 -> 0.93 us).
+//! `R_bar^-1 B'` — so every backward product is a dot of contiguous rows, and every forward
+//! one a sum of contiguous columns (the rows of the same transposes), and `p` does not wait
+//! for `k`: the serial chain through the stages is one matrix-vector product long, in both
+//! sweeps (measured: tracking solves 1.03 -> 0.93 us with dots in both, 0.83-0.86 with columns
+//! forward; columns backward put more of `p`'s update on the chain: 0.94).
 
 use super::condense::{dot, Vectors};
 use crate::mem::zeros;
@@ -30,10 +32,11 @@ pub(crate) struct Riccati {
     nu: usize,
     /// `P_{k+1}` for k = 0..N-1 (N nx^2).
     p_next: Vec<f64>,
-    /// Gains `K_k` (N nu nx).
+    /// The gain `K_k` and the closed loop `A_k + B_k K_k` of the stage being factored
+    /// (scratch: the solves read their transposes).
     k: Vec<f64>,
-    /// The closed loop `A_k + B_k K_k` (N nx^2) and its transpose.
     acl: Vec<f64>,
+    /// `(A_k + B_k K_k)'` (N nx^2).
     acl_t: Vec<f64>,
     /// `K_k'` (N nx nu).
     k_t: Vec<f64>,
@@ -68,8 +71,8 @@ impl Riccati {
             nx,
             nu,
             p_next: zeros(n * nx * nx),
-            k: zeros(n * nu * nx),
-            acl: zeros(n * nx * nx),
+            k: zeros(nu * nx),
+            acl: zeros(nx * nx),
             acl_t: zeros(n * nx * nx),
             k_t: zeros(n * nx * nu),
             rinv_bt: zeros(n * nu * nx),
@@ -131,7 +134,7 @@ impl Riccati {
                 }
             }
             // K = -R_bar^-1 S_bar.
-            let kg = &mut self.k[k * nu * nx..(k + 1) * nu * nx];
+            let kg = &mut self.k[..];
             for i in 0..nu {
                 for j in 0..nx {
                     kg[i * nx + j] = -(0..nu)
@@ -140,7 +143,7 @@ impl Riccati {
                 }
             }
             // The vector pass's products: (A + B K)', K', R_bar^-1 B'.
-            let acl = &mut self.acl[k * nx * nx..(k + 1) * nx * nx];
+            let acl = &mut self.acl[..];
             let acl_t = &mut self.acl_t[k * nx * nx..(k + 1) * nx * nx];
             let k_t = &mut self.k_t[k * nx * nu..(k + 1) * nx * nu];
             let rinv_bt = &mut self.rinv_bt[k * nu * nx..(k + 1) * nu * nx];
@@ -266,26 +269,39 @@ impl Riccati {
         }
         x[..nx].copy_from_slice(&v.x0);
         // x+ = A x + B (K x + k) + c = (A + B K) x + e: the chain is one product per stage.
+        // The forward products as sums of columns (`M x = sum_j x_j M e_j`, the columns the
+        // rows of the stored transposes): short vector updates instead of dots ending in a
+        // horizontal sum (tracking solves 0.91 -> 0.83 us; the backward pass keeps its dots,
+        // whose chain through `p` is shorter that way).
         let forward = self
-            .k
-            .chunks_exact(nu * nx)
+            .k_t
+            .chunks_exact(nx * nu)
             .zip(self.kk.chunks_exact(nu))
-            .zip(self.acl.chunks_exact(nx * nx))
+            .zip(self.acl_t.chunks_exact(nx * nx))
             .zip(self.e.chunks_exact(nx))
             .zip(u.chunks_exact_mut(nu))
             .take(n);
         let mut rest = &mut x[..];
-        for ((((kg, kk), acl), e), uk) in forward {
+        for ((((k_t, kk), acl_t), e), uk) in forward {
             let (cur, tail) = core::mem::take(&mut rest).split_at_mut(nx);
             let next = &mut tail[..nx];
-            for i in 0..nu {
-                uk[i] = dot(&kg[i * nx..(i + 1) * nx], cur) + kk[i];
-            }
-            for i in 0..nx {
-                next[i] = dot(&acl[i * nx..(i + 1) * nx], cur) + e[i];
+            uk.copy_from_slice(kk);
+            next.copy_from_slice(e);
+            for (j, &xj) in cur.iter().enumerate() {
+                axpy_small(uk, xj, &k_t[j * nu..(j + 1) * nu]);
+                axpy_small(next, xj, &acl_t[j * nx..(j + 1) * nx]);
             }
             rest = tail;
         }
+    }
+}
+
+/// `y += a x` over a stage's few entries (equal lengths, known at compile time where the
+/// stage sizes are, so the loop unrolls).
+#[inline(always)]
+fn axpy_small(y: &mut [f64], a: f64, x: &[f64]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += a * xi;
     }
 }
 
