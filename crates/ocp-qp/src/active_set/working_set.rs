@@ -382,6 +382,11 @@ fn dot4(r: [&[f64]; 4], v: &[f64]) -> [f64; 4] {
 mod tests {
     use super::*;
 
+    /// Pushes a hard entry with multiplier 0 (its factor row solved for).
+    fn hard(ws: &mut WorkingSet, row: usize, side: f64, gram: impl Fn(usize) -> f64) -> bool {
+        ws.push(row, side, Mode::Hard, 0.0, 0.0, f64::INFINITY, gram, None)
+    }
+
     /// Gram of a few vectors in R^3 (the third dependent on the first two).
     fn g(i: usize, j: usize) -> f64 {
         let v = [
@@ -403,37 +408,10 @@ mod tests {
     #[test]
     fn push_remove_and_modes_keep_the_factor() {
         let mut ws = WorkingSet::new(4);
-        assert!(ws.push(
-            0,
-            1.0,
-            Mode::Hard,
-            0.0,
-            0.0,
-            f64::INFINITY,
-            |r| g(r, 0),
-            None
-        ));
-        assert!(ws.push(
-            1,
-            -1.0,
-            Mode::Hard,
-            0.0,
-            0.0,
-            f64::INFINITY,
-            |r| g(r, 1),
-            None
-        ));
+        assert!(hard(&mut ws, 0, 1.0, |r| g(r, 0)));
+        assert!(hard(&mut ws, 1, -1.0, |r| g(r, 1)));
         // Dependent on the two hard rows: refused.
-        assert!(!ws.push(
-            2,
-            1.0,
-            Mode::Hard,
-            0.0,
-            0.0,
-            f64::INFINITY,
-            |r| g(r, 2),
-            None
-        ));
+        assert!(!hard(&mut ws, 2, 1.0, |r| g(r, 2)));
         assert_eq!(ws.len, 2);
         // With a regularising rho it is accepted.
         assert!(ws.push(
@@ -446,16 +424,7 @@ mod tests {
             |r| g(r, 2),
             None
         ));
-        assert!(ws.push(
-            3,
-            1.0,
-            Mode::Hard,
-            0.0,
-            0.0,
-            f64::INFINITY,
-            |r| g(r, 3),
-            None
-        ));
+        assert!(hard(&mut ws, 3, 1.0, |r| g(r, 3)));
         let check = |ws: &WorkingSet| {
             let n = ws.len;
             let kmat = |a: usize, b: usize| {
@@ -487,42 +456,15 @@ mod tests {
     #[test]
     fn push_with_a_known_row_builds_the_factor_push_builds() {
         let mut by_push = WorkingSet::new(4);
-        assert!(by_push.push(
-            0,
-            1.0,
-            Mode::Hard,
-            0.0,
-            0.0,
-            f64::INFINITY,
-            |r| g(r, 0),
-            None
-        ));
-        assert!(by_push.push(
-            3,
-            -1.0,
-            Mode::Hard,
-            0.0,
-            0.0,
-            f64::INFINITY,
-            |r| g(r, 3),
-            None
-        ));
+        assert!(hard(&mut by_push, 0, 1.0, |r| g(r, 0)));
+        assert!(hard(&mut by_push, 3, -1.0, |r| g(r, 3)));
         let mut solved = by_push.clone();
         // Row 1 on side +1: its column of K is side * side_t * G(row_t, 1).
         let mut lrow: Vec<f64> = (0..2)
             .map(|t| solved.side[t] * g(solved.row[t], 1))
             .collect();
         solved.forward(&mut lrow);
-        assert!(by_push.push(
-            1,
-            1.0,
-            Mode::Hard,
-            0.0,
-            0.0,
-            f64::INFINITY,
-            |r| g(r, 1),
-            None
-        ));
+        assert!(hard(&mut by_push, 1, 1.0, |r| g(r, 1)));
         assert!(solved.push(
             1,
             1.0,
@@ -573,16 +515,7 @@ mod tests {
     fn a_forward_solve_resumes_after_the_unchanged_entries() {
         let mut ws = WorkingSet::new(4);
         for (r, side) in [(0, 1.0), (1, -1.0), (3, 1.0)] {
-            assert!(ws.push(
-                r,
-                side,
-                Mode::Hard,
-                0.0,
-                0.0,
-                f64::INFINITY,
-                |q| g(q, r),
-                None
-            ));
+            assert!(hard(&mut ws, r, side, |q| g(q, r)));
         }
         ws.stable = ws.len;
         // Entries stay stable until changed; each change lowers the mark to its entry.
@@ -622,16 +555,7 @@ mod tests {
         for len in 1..=11 {
             let mut ws = WorkingSet::new(12);
             for r in 0..len {
-                assert!(ws.push(
-                    r,
-                    1.0,
-                    Mode::Hard,
-                    0.0,
-                    0.0,
-                    f64::INFINITY,
-                    |q| gram(q, r),
-                    None
-                ));
+                assert!(hard(&mut ws, r, 1.0, |q| gram(q, r)));
             }
             let b: Vec<f64> = (0..len).map(|i| 1.0 - 0.3 * i as f64).collect();
             // The plain row-by-row solves.
