@@ -414,14 +414,13 @@ impl ActiveSetSolver {
     /// `G_ij` (column `j` must be available).
     #[inline]
     fn g(&self, i: usize, j: usize) -> f64 {
-        self.gcol[j * self.cond.m() + i]
+        gram_col(&self.gcol, self.cond.m(), j)[i]
     }
 
     /// Appends row `r` to the working set (computing its Gram column first).
     fn push(&mut self, qp: &OcpQp, r: usize, side: f64, mode: Mode, mu: f64) -> bool {
         self.ensure_col(r);
-        let m = self.cond.m();
-        let col = &self.gcol[r * m..(r + 1) * m];
+        let col = gram_col(&self.gcol, self.cond.m(), r);
         let b = self.rb(qp, r);
         let ok = self
             .ws
@@ -1148,8 +1147,7 @@ impl ActiveSetSolver {
             // v_q = v*_q - sum_r s_r mu_r G[r, q] (G is symmetric: column q, whose entries
             // lie together): the change since the scan.
             debug_assert!(self.gvalid[q], "the scan computed every candidate's column");
-            let m = self.cond.m();
-            let gq = &self.gcol[q * m..(q + 1) * m];
+            let gq = gram_col(&self.gcol, self.cond.m(), q);
             let len = self.ws.len;
             let mut dv = 0.0;
             for ((&r, s), mu) in self.ws.row[..len]
@@ -1203,8 +1201,7 @@ impl ActiveSetSolver {
             *iters += 1;
             let len = self.ws.len;
             if !direction {
-                let m = self.cond.m();
-                let gp = &self.gcol[p * m..(p + 1) * m];
+                let gp = gram_col(&self.gcol, self.cond.m(), p);
                 for ((c, &r), s) in self.col[..len]
                     .iter_mut()
                     .zip(&self.ws.row[..len])
@@ -1281,8 +1278,7 @@ impl ActiveSetSolver {
             let ok = match event {
                 Event::Full => {
                     // The new row of the factor is the forward-solved `col` of this step.
-                    let m = self.cond.m();
-                    let gram = &self.gcol[p * m..(p + 1) * m];
+                    let gram = gram_col(&self.gcol, self.cond.m(), p);
                     let rho = bp.rho(mode_p);
                     let lrow = &self.col[..len];
                     if !self
@@ -1386,6 +1382,12 @@ impl ActiveSetSolver {
         }
         info.objective = qp.objective(&sol.x, &sol.u);
     }
+}
+
+/// Column `j` of the Gram matrix kept in `gcol` (`m` entries per column; `j` computed).
+#[inline]
+fn gram_col(gcol: &[f64], m: usize, j: usize) -> &[f64] {
+    &gcol[j * m..(j + 1) * m]
 }
 
 /// Copies the flat trajectory into `sol` (compile-time lengths when `NX, NU > 0`).

@@ -268,11 +268,9 @@ impl Riccati {
             }
         }
         x[..nx].copy_from_slice(&v.x0);
-        // x+ = A x + B (K x + k) + c = (A + B K) x + e: the chain is one product per stage.
-        // The forward products as sums of columns (`M x = sum_j x_j M e_j`, the columns the
-        // rows of the stored transposes): short vector updates instead of dots ending in a
-        // horizontal sum (tracking solves 0.91 -> 0.83 us; the backward pass keeps its dots,
-        // whose chain through `p` is shorter that way).
+        // x+ = A x + B (K x + k) + c = (A + B K) x + e: the chain is one product per stage,
+        // each a sum of columns (`M x = sum_j x_j M e_j`, the columns the rows of the stored
+        // transposes; see the module docs).
         let forward = self
             .k_t
             .chunks_exact(nx * nu)

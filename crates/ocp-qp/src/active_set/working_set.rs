@@ -94,8 +94,8 @@ impl WorkingSet {
     }
 
     /// Appends an entry (its row's threshold `l1`: infinite for a hard row); `gram(row_t)`
-    /// gives `G(row_t, row)` for the rows already in and for `row` itself. Its row of the factor is solved for, or taken as `lrow` when the caller
-    /// knows it already (`lrow = L^-1 k` for the entry's column `k` of `K`: the dual step of
+    /// gives `G(row_t, row)` for the rows already in and for `row` itself. Its row of the
+    /// factor is solved for, or taken as `lrow` when the caller knows it already (`lrow = L^-1 k` for the entry's column `k` of `K`: the dual step of
     /// the row about to enter; `O(len)` instead of a forward solve with a division per entry).
     /// Returns `false` (and leaves the set unchanged) if the row is linearly dependent on the
     /// hard entries (its pivot vanishes), `lrow` has the wrong length, or there is no room.
@@ -358,9 +358,9 @@ impl WorkingSet {
 fn dot4(r: [&[f64]; 4], v: &[f64]) -> [f64; 4] {
     let n = v.len();
     let [a, b, c, d] = r.map(|x| x[..n].chunks_exact(2));
-    let mut s = [[0.0; 2]; 4];
-    let (vc, a, b, c, d) = (v.chunks_exact(2), a, b, c, d);
+    let vc = v.chunks_exact(2);
     let tail = vc.remainder().first().copied();
+    let mut s = [[0.0; 2]; 4];
     for ((vj, (aj, bj)), (cj, dj)) in vc.zip(a.zip(b)).zip(c.zip(d)) {
         for l in 0..2 {
             s[0][l] += aj[l] * vj[l];
