@@ -174,6 +174,12 @@ struct HardRow {
 }
 
 impl HardRow {
+    /// The step's right-hand side for the complementarity target `rc` (of `lam t`).
+    #[inline(always)]
+    fn set_rhs(&mut self, rc: f64) {
+        self.vh = (self.lam * self.rp - rc) * self.inv_t;
+    }
+
     /// `(dt, dlam)` for the primal step's `a'dy` (`ady`).
     #[inline(always)]
     fn steps(&self, ady: f64) -> (f64, f64) {
@@ -253,7 +259,7 @@ impl<S: Shape> Hard<S> {
             r.inv_t = 1.0 / r.t;
             r.inv_lam = 1.0 / r.lam;
             r.w = r.lam * r.inv_t;
-            r.vh = (r.lam * r.rp - r.lam * r.t) * r.inv_t;
+            r.set_rhs(r.lam * r.t);
             self.shape.add(r.col, r.sign, r.vh, gp);
             self.shape.add(r.col, r.sign, r.inv_t, g1);
         }
@@ -272,7 +278,7 @@ impl<S: Shape> Hard<S> {
             sums[0] += r.lam * r.t;
             sums[1] += r.lam * dt + r.t * dlam;
             sums[2] += dlam * dt;
-            r.vh = (r.lam * r.rp - (r.lam * r.t + dlam * dt)) * r.inv_t;
+            r.set_rhs(r.lam * r.t + dlam * dt);
             self.shape.add(r.col, r.sign, r.vh, g0);
         }
         (rate, sums)
