@@ -108,8 +108,9 @@ fn contenders(dims: &ocp_qp::OcpDims) -> Vec<(&'static str, Box<dyn OcpSolver>, 
 /// Solves every QP with each solver and prints the per-solve statistics side by side.
 fn report(name: &str, qps: &[OcpQp]) {
     let dims = &qps[0].dims;
+    let labels: Vec<&str> = contenders(dims).into_iter().map(|(l, _, _)| l).collect();
     // rounds[solver] = (times, iterations) of each round.
-    let mut rounds: Vec<Vec<(Vec<f64>, Vec<f64>)>> = vec![Vec::new(); contenders(dims).len()];
+    let mut rounds: Vec<Vec<(Vec<f64>, Vec<f64>)>> = vec![Vec::new(); labels.len()];
     // The fastest `prepare` of each solver over the rounds (matrix work, once per sequence:
     // the matrices never change here; the IPM and Clarabel have none).
     let mut t_prep = vec![f64::INFINITY; rounds.len()];
@@ -122,7 +123,7 @@ fn report(name: &str, qps: &[OcpQp]) {
         }
     }
     let mut best = Vec::new();
-    for (((label, _, _), runs), prep) in contenders(dims).iter().zip(rounds).zip(&t_prep) {
+    for ((label, runs), prep) in labels.iter().zip(rounds).zip(&t_prep) {
         let medians: Vec<f64> = runs
             .iter()
             .map(|(t, _)| percentiles(t.clone())[0])
@@ -150,7 +151,13 @@ fn report(name: &str, qps: &[OcpQp]) {
         );
         best.push(p[0]);
     }
-    let (a, r, c) = (best[0], best[2], best[4]);
+    // The best median of the solver under a label (as `contenders` names them).
+    let of = |l: &str| best[labels.iter().position(|x| *x == l).unwrap()];
+    let (a, r, c) = (
+        of("active-set (warm)"),
+        of("riccati-ipm (cold)"),
+        of("clarabel"),
+    );
     eprintln!(
         "{name}: ratio of medians clarabel / active-set {:.0}x, riccati / active-set {:.0}x, clarabel / riccati {:.1}x",
         c / a,
