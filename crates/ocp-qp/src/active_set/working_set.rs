@@ -46,6 +46,9 @@ pub(crate) struct WorkingSet {
     k: Vec<f64>,
     /// Its Cholesky factor.
     l: Vec<f64>,
+    /// The reciprocals of the factor's diagonal (the triangular solves multiply by them: no
+    /// division waits in their serial chains).
+    inv_diag: Vec<f64>,
     /// Scratch of the rank-one update (cap).
     w: Vec<f64>,
     /// The update's rotations `(cos, sin, 1 / cos)`, one per factor row (cap).
@@ -67,6 +70,7 @@ impl WorkingSet {
             l1: zeros(cap),
             k: zeros(cap * cap),
             l: zeros(cap * cap),
+            inv_diag: zeros(cap),
             w: zeros(cap),
             rot: vec![(1.0, 0.0, 1.0); cap],
         }
@@ -160,7 +164,13 @@ impl WorkingSet {
         }
         self.row.copy_within(p + 1..=m, p);
         self.mode.copy_within(p + 1..=m, p);
-        for a in [&mut self.side, &mut self.mu, &mut self.rho, &mut self.l1] {
+        for a in [
+            &mut self.side,
+            &mut self.mu,
+            &mut self.rho,
+            &mut self.l1,
+            &mut self.inv_diag,
+        ] {
             a.copy_within(p + 1..=m, p);
         }
         self.len = m;
@@ -218,7 +228,7 @@ impl WorkingSet {
                 *lik = l;
                 wi = cs * wi - sn * l;
             }
-            let lii = row[i];
+            let (lii, inv_lii) = (row[i], self.inv_diag[i]);
             let r = if check {
                 let r2 = lii * lii + sign * wi * wi;
                 if r2.is_nan() || r2 <= PUSH_PIVOT * self.k[i * c + i].abs() {
@@ -228,8 +238,10 @@ impl WorkingSet {
             } else {
                 libm::hypot(lii, wi)
             };
-            own[0] = (r / lii, wi / lii, lii / r);
+            let inv_r = 1.0 / r;
+            own[0] = (r * inv_lii, wi * inv_lii, lii * inv_r);
             row[i] = r;
+            self.inv_diag[i] = inv_r;
         }
         true
     }
@@ -242,7 +254,7 @@ impl WorkingSet {
             for j in 0..i {
                 let s =
                     self.k[i * c + j] - dot(&self.l[i * c..i * c + j], &self.l[j * c..j * c + j]);
-                self.l[i * c + j] = s / self.l[j * c + j];
+                self.l[i * c + j] = s * self.inv_diag[j];
             }
             if !self.set_pivot(i, rel) {
                 return false;
@@ -259,7 +271,9 @@ impl WorkingSet {
         if d.is_nan() || d <= 0.0 || d <= rel * self.k[i * c + i].abs() {
             return false;
         }
-        self.l[i * c + i] = libm::sqrt(d);
+        let l = libm::sqrt(d);
+        self.l[i * c + i] = l;
+        self.inv_diag[i] = 1.0 / l;
         true
     }
 
@@ -303,8 +317,7 @@ impl WorkingSet {
         while i + 3 < self.len {
             let row = |r: usize| &l[r * c..r * c + i];
             let d = dot4([row(i), row(i + 1), row(i + 2), row(i + 3)], &b[..i]);
-            // The reciprocals do not wait for `b`: the divisions leave the serial chain.
-            let inv = [0, 1, 2, 3].map(|t| 1.0 / l[(i + t) * c + i + t]);
+            let inv = &self.inv_diag[i..i + 4];
             let at = |r: usize, j: usize| l[(i + r) * c + i + j];
             let b0 = (b[i] - d[0]) * inv[0];
             let b1 = (b[i + 1] - d[1] - at(1, 0) * b0) * inv[1];
@@ -314,7 +327,7 @@ impl WorkingSet {
             i += 4;
         }
         while i < self.len {
-            b[i] = (b[i] - dot(&l[i * c..i * c + i], &b[..i])) * (1.0 / l[i * c + i]);
+            b[i] = (b[i] - dot(&l[i * c..i * c + i], &b[..i])) * self.inv_diag[i];
             i += 1;
         }
     }
@@ -328,7 +341,7 @@ impl WorkingSet {
         // over `b[..lo]` for all four.
         while i >= 4 {
             let lo = i - 4;
-            let inv = [0, 1, 2, 3].map(|t| 1.0 / l[(lo + t) * c + lo + t]);
+            let inv = &self.inv_diag[lo..i];
             let at = |r: usize, j: usize| l[(lo + r) * c + lo + j];
             let x3 = b[lo + 3] * inv[3];
             let x2 = (b[lo + 2] - at(3, 2) * x3) * inv[2];
@@ -344,7 +357,7 @@ impl WorkingSet {
         }
         while i > 0 {
             i -= 1;
-            let x = b[i] * (1.0 / l[i * c + i]);
+            let x = b[i] * self.inv_diag[i];
             b[i] = x;
             for (bt, h) in b[..i].iter_mut().zip(&l[i * c..i * c + i]) {
                 *bt -= h * x;
@@ -353,26 +366,34 @@ impl WorkingSet {
     }
 }
 
-/// `(r_t' v)` for four rows over the same `v` (each at least as long), two partial sums each.
+/// `(r_t' v)` for four rows over the same `v` (each at least as long), two two-lane partial
+/// sums each. Written with `wide`'s two-lane vectors (SSE2 on x86-64, plain pairs elsewhere):
+/// left to itself, the compiler packed pairs of rows instead of pairs of columns and
+/// shuffled every product into place (~20 instructions per 8 multiply-adds, now 13; the cold
+/// first QP of the paper's saturating sequence ~5 % faster).
 #[inline]
 fn dot4(r: [&[f64]; 4], v: &[f64]) -> [f64; 4] {
+    use wide::f64x2;
     let n = v.len();
-    let [a, b, c, d] = r.map(|x| x[..n].chunks_exact(2));
-    let vc = v.chunks_exact(2);
-    let tail = vc.remainder().first().copied();
-    let mut s = [[0.0; 2]; 4];
-    for ((vj, (aj, bj)), (cj, dj)) in vc.zip(a.zip(b)).zip(c.zip(d)) {
-        for l in 0..2 {
-            s[0][l] += aj[l] * vj[l];
-            s[1][l] += bj[l] * vj[l];
-            s[2][l] += cj[l] * vj[l];
-            s[3][l] += dj[l] * vj[l];
+    let m = n - n % 4;
+    let pair = |x: &[f64], j: usize| f64x2::from([x[j], x[j + 1]]);
+    let [a, b, c, d] = r.map(|x| &x[..n]);
+    let mut s = [[f64x2::ZERO; 2]; 4];
+    let mut j = 0;
+    while j < m {
+        for h in 0..2 {
+            let vj = pair(v, j + 2 * h);
+            s[0][h] += pair(a, j + 2 * h) * vj;
+            s[1][h] += pair(b, j + 2 * h) * vj;
+            s[2][h] += pair(c, j + 2 * h) * vj;
+            s[3][h] += pair(d, j + 2 * h) * vj;
         }
+        j += 4;
     }
-    let mut out = s.map(|p| p[0] + p[1]);
-    if let Some(vt) = tail {
+    let mut out = s.map(|p| (p[0] + p[1]).reduce_add());
+    for j in m..n {
         for (o, x) in out.iter_mut().zip(r) {
-            *o += x[n - 1] * vt;
+            *o += x[j] * v[j];
         }
     }
     out
