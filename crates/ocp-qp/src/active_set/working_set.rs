@@ -49,6 +49,11 @@ pub(crate) struct WorkingSet {
     /// The reciprocals of the factor's diagonal (the triangular solves multiply by them: no
     /// division waits in their serial chains).
     inv_diag: Vec<f64>,
+    /// The inverses of the factor's complete 4 x 4 diagonal blocks (rows `4q..4q + 4`, 16
+    /// entries each, row-major, lower triangle): a block of a triangular solve is then one
+    /// small matrix-vector product, whose four results do not wait for each other (the
+    /// substitution chain through a block was the solves' critical path).
+    binv: Vec<f64>,
     /// Scratch of the rank-one update (cap).
     w: Vec<f64>,
     /// The update's rotations `(cos, sin, 1 / cos)`, one per factor row (cap).
@@ -71,6 +76,7 @@ impl WorkingSet {
             k: zeros(cap * cap),
             l: zeros(cap * cap),
             inv_diag: zeros(cap),
+            binv: zeros(16 * (cap / 4 + 1)),
             w: zeros(cap),
             rot: vec![(1.0, 0.0, 1.0); cap],
         }
@@ -135,7 +141,7 @@ impl WorkingSet {
         let ok = match lrow {
             Some(l) => {
                 self.l[p * c..p * c + p].copy_from_slice(l);
-                self.set_pivot(p, PUSH_PIVOT)
+                self.set_pivot(p, PUSH_PIVOT) && self.refresh_blocks(p)
             }
             None => self.factor_from(p, PUSH_PIVOT),
         };
@@ -243,7 +249,7 @@ impl WorkingSet {
             row[i] = r;
             self.inv_diag[i] = inv_r;
         }
-        true
+        self.refresh_blocks(p)
     }
 
     /// Row-wise Cholesky of rows `p..len` (rows before `p` are unchanged). `false` if a
@@ -259,6 +265,28 @@ impl WorkingSet {
             if !self.set_pivot(i, rel) {
                 return false;
             }
+        }
+        self.refresh_blocks(p)
+    }
+
+    /// Recomputes the inverses of the complete diagonal blocks from the one holding row `p`
+    /// on (`O(len - p)`); returns `true` (for chaining after the updates).
+    fn refresh_blocks(&mut self, p: usize) -> bool {
+        let c = self.cap;
+        for q in p / 4..self.len / 4 {
+            let o = 4 * q;
+            let at = |r: usize, j: usize| self.l[(o + r) * c + o + j];
+            let d = &self.inv_diag[o..o + 4];
+            // Column by column: `B_ij = -d_i sum_{j <= k < i} L_ik B_kj`.
+            let mut b = [0.0; 16];
+            for j in 0..4 {
+                b[5 * j] = d[j];
+                for r in j + 1..4 {
+                    let s: f64 = (j..r).map(|k| at(r, k) * b[4 * k + j]).sum();
+                    b[4 * r + j] = -d[r] * s;
+                }
+            }
+            self.binv[16 * q..16 * q + 16].copy_from_slice(&b);
         }
         true
     }
@@ -310,24 +338,36 @@ impl WorkingSet {
     pub fn forward_from(&self, b: &mut [f64], from: usize) {
         let c = self.cap;
         let l = &self.l;
+        let len = self.len;
+        let row1 = |b: &mut [f64], i: usize| {
+            b[i] = (b[i] - dot(&l[i * c..i * c + i], &b[..i])) * self.inv_diag[i];
+        };
         let mut i = from;
+        while i < len && !i.is_multiple_of(4) {
+            row1(b, i);
+            i += 1;
+        }
         // Four rows at a time: their products with the solved part share its loads, and the
-        // block's own 4 x 4 triangle is solved after them — one wait for the solved part per
-        // four rows instead of per row.
-        while i + 3 < self.len {
+        // block's own triangle is its inverse times what is left.
+        while i + 4 <= len {
             let row = |r: usize| &l[r * c..r * c + i];
             let d = dot4([row(i), row(i + 1), row(i + 2), row(i + 3)], &b[..i]);
-            let inv = &self.inv_diag[i..i + 4];
-            let at = |r: usize, j: usize| l[(i + r) * c + i + j];
-            let b0 = (b[i] - d[0]) * inv[0];
-            let b1 = (b[i + 1] - d[1] - at(1, 0) * b0) * inv[1];
-            let b2 = (b[i + 2] - d[2] - at(2, 0) * b0 - at(2, 1) * b1) * inv[2];
-            let b3 = (b[i + 3] - d[3] - at(3, 0) * b0 - at(3, 1) * b1 - at(3, 2) * b2) * inv[3];
-            b[i..i + 4].copy_from_slice(&[b0, b1, b2, b3]);
+            let r = [
+                b[i] - d[0],
+                b[i + 1] - d[1],
+                b[i + 2] - d[2],
+                b[i + 3] - d[3],
+            ];
+            let m = &self.binv[4 * i..4 * i + 16];
+            let y0 = m[0] * r[0];
+            let y1 = m[4] * r[0] + m[5] * r[1];
+            let y2 = (m[8] * r[0] + m[9] * r[1]) + m[10] * r[2];
+            let y3 = (m[12] * r[0] + m[13] * r[1]) + (m[14] * r[2] + m[15] * r[3]);
+            b[i..i + 4].copy_from_slice(&[y0, y1, y2, y3]);
             i += 4;
         }
-        while i < self.len {
-            b[i] = (b[i] - dot(&l[i * c..i * c + i], &b[..i])) * self.inv_diag[i];
+        while i < len {
+            row1(b, i);
             i += 1;
         }
     }
@@ -337,31 +377,40 @@ impl WorkingSet {
         let c = self.cap;
         let l = &self.l;
         let mut i = self.len;
-        // Four rows at a time (`lo = i - 4 .. i`): the block's triangle first, then one pass
-        // over `b[..lo]` for all four.
-        while i >= 4 {
-            let lo = i - 4;
-            let inv = &self.inv_diag[lo..i];
-            let at = |r: usize, j: usize| l[(lo + r) * c + lo + j];
-            let x3 = b[lo + 3] * inv[3];
-            let x2 = (b[lo + 2] - at(3, 2) * x3) * inv[2];
-            let x1 = (b[lo + 1] - at(3, 1) * x3 - at(2, 1) * x2) * inv[1];
-            let x0 = (b[lo] - at(3, 0) * x3 - at(2, 0) * x2 - at(1, 0) * x1) * inv[0];
-            b[lo..i].copy_from_slice(&[x0, x1, x2, x3]);
-            let row = |r: usize| &l[(lo + r) * c..(lo + r) * c + lo];
-            let rows = row(0).iter().zip(row(1)).zip(row(2).iter().zip(row(3)));
-            for (bj, ((r0, r1), (r2, r3))) in b[..lo].iter_mut().zip(rows) {
-                *bj -= (r0 * x0 + r1 * x1) + (r2 * x2 + r3 * x3);
-            }
-            i = lo;
-        }
-        while i > 0 {
+        // The rows after the last complete block one at a time.
+        while !i.is_multiple_of(4) {
             i -= 1;
             let x = b[i] * self.inv_diag[i];
             b[i] = x;
             for (bt, h) in b[..i].iter_mut().zip(&l[i * c..i * c + i]) {
                 *bt -= h * x;
             }
+        }
+        // Four rows at a time (`lo = i - 4 .. i`): the block's transposed inverse times its
+        // part of `b`, then one pass over `b[..lo]` for all four — the next block's four
+        // entries first, so that its solve need not wait for the rest of the pass.
+        while i >= 4 {
+            let lo = i - 4;
+            let m = &self.binv[4 * lo..4 * lo + 16];
+            let v = [b[lo], b[lo + 1], b[lo + 2], b[lo + 3]];
+            let x0 = (m[0] * v[0] + m[4] * v[1]) + (m[8] * v[2] + m[12] * v[3]);
+            let x1 = (m[5] * v[1] + m[9] * v[2]) + m[13] * v[3];
+            let x2 = m[10] * v[2] + m[14] * v[3];
+            let x3 = m[15] * v[3];
+            b[lo..i].copy_from_slice(&[x0, x1, x2, x3]);
+            let row = |r: usize| &l[(lo + r) * c..(lo + r) * c + lo];
+            let (r0, r1, r2, r3) = (row(0), row(1), row(2), row(3));
+            let split = lo.saturating_sub(4);
+            for range in [split..lo, 0..split] {
+                let rows = r0[range.clone()]
+                    .iter()
+                    .zip(&r1[range.clone()])
+                    .zip(r2[range.clone()].iter().zip(&r3[range.clone()]));
+                for (bj, ((a0, a1), (a2, a3))) in b[range].iter_mut().zip(rows) {
+                    *bj -= (a0 * x0 + a1 * x1) + (a2 * x2 + a3 * x3);
+                }
+            }
+            i = lo;
         }
     }
 }
@@ -564,7 +613,8 @@ mod tests {
     #[test]
     fn blocked_triangular_solves_match_the_plain_ones() {
         // Up to eleven rows of a diagonally dominant Gram matrix: every length modulo the block
-        // size, resumed at every entry.
+        // size, resumed at every entry; then after a removal and a mode change (which must
+        // refresh the blocks' inverses from the entry changed on).
         let gram = |i: usize, j: usize| {
             let v = ((i * 7 + j * 7 + i * j) % 11) as f64 / 11.0;
             if i == j {
@@ -573,11 +623,8 @@ mod tests {
                 v
             }
         };
-        for len in 1..=11 {
-            let mut ws = WorkingSet::new(12);
-            for r in 0..len {
-                assert!(hard(&mut ws, r, 1.0, |q| gram(q, r)));
-            }
+        let check = |ws: &WorkingSet, what: &str| {
+            let len = ws.len;
             let b: Vec<f64> = (0..len).map(|i| 1.0 - 0.3 * i as f64).collect();
             // The plain row-by-row solves.
             let c = ws.cap;
@@ -596,13 +643,29 @@ mod tests {
                 z[..from].copy_from_slice(&fwd[..from]);
                 ws.forward_from(&mut z, from);
                 for (a, e) in z.iter().zip(&fwd) {
-                    assert!((a - e).abs() < 1e-14, "len {len} from {from}: {a} vs {e}");
+                    assert!(
+                        (a - e).abs() < 1e-14,
+                        "{what}, len {len} from {from}: {a} vs {e}"
+                    );
                 }
             }
             let mut z = fwd.clone();
             ws.backward(&mut z);
             for (a, e) in z.iter().zip(&y) {
-                assert!((a - e).abs() < 1e-14, "len {len}: {a} vs {e}");
+                assert!((a - e).abs() < 1e-14, "{what}, len {len}: {a} vs {e}");
+            }
+        };
+        for len in 1..=11 {
+            let mut ws = WorkingSet::new(12);
+            for r in 0..len {
+                assert!(hard(&mut ws, r, 1.0, |q| gram(q, r)));
+            }
+            check(&ws, "pushed");
+            if len >= 3 {
+                assert!(ws.remove(1));
+                check(&ws, "after a removal");
+                assert!(ws.set_mode(1, Mode::Elastic, 0.5));
+                check(&ws, "after a mode change");
             }
         }
     }
