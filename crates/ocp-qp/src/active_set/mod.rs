@@ -40,7 +40,8 @@
 //!    but 3 % fewer instructions, and the cold first QP 20 % fewer.) A row's `w_i = H^-1 a_i`
 //!    (a Riccati solve) and Gram column `G e_i = A w_i` (a rollout) are computed once per
 //!    `prepare`, in `prepare` for the rows of the kept working set (for every row with
-//!    [`ActiveSetSettings::gram_in_prepare`]), else when a scan first finds the row violated.
+//!    [`ActiveSetSettings::gram_in_prepare`], and before a solver's first solve), else when a
+//!    scan first finds the row violated.
 //!
 //! A row whose `a_p` lies in the span of the hard working rows (`K`'s pivot vanishes) moves the
 //! multipliers only; if none can decrease the QP is primal infeasible (Goldfarb-Idnani's test).
@@ -105,6 +106,13 @@ pub struct ActiveSetSettings {
     /// machine). Off suits an MPC whose constraints are seldom active (the built-in scenarios:
     /// never), where those columns would go unused. A row whose column is missing (its bounds
     /// were infinite at `prepare`) gets it when a scan first finds the row violated.
+    ///
+    /// Either way, a solver's `prepare`s before its first solve compute every column: that
+    /// solve starts cold, with no working set to go by, and a cold start on a QP with active
+    /// constraints meets most rows (the paper's saturating QP: 78 of 120 enter). This is the
+    /// preparation phase's work moved out of the first feedback step, once per solver: on that
+    /// QP the first solve takes ~80 us instead of ~118 us, its `prepare` ~90 us instead of
+    /// ~20 us.
     pub gram_in_prepare: bool,
 }
 
@@ -297,6 +305,8 @@ pub struct ActiveSetSolver {
     ws_is_warm: bool,
     /// Rows prepared ahead (scratch of `condense`).
     likely: Vec<usize>,
+    /// No solve has run yet (see [`ActiveSetSettings::gram_in_prepare`]).
+    before_first_solve: bool,
 }
 
 impl ActiveSetSolver {
@@ -344,6 +354,7 @@ impl ActiveSetSolver {
             scan_fresh: false,
             ws_is_warm: false,
             likely: Vec::with_capacity(2 * m),
+            before_first_solve: true,
             cond,
         })
     }
@@ -391,7 +402,7 @@ impl ActiveSetSolver {
         for t in 0..self.likely.len() {
             self.ensure_col(self.likely[t]);
         }
-        if self.settings.gram_in_prepare {
+        if self.settings.gram_in_prepare || self.before_first_solve {
             for r in 0..self.cond.m() {
                 let b = self.rb(qp, r);
                 if b.lo.is_finite() || b.hi.is_finite() {
@@ -518,6 +529,7 @@ impl ActiveSetSolver {
         if !sol.fits(&self.dims) {
             return Err(OcpError::DimsMismatch);
         }
+        self.before_first_solve = false;
         let mut info = SolveInfo {
             status: SolveStatus::NumericalError,
             iterations: 0,
@@ -1430,5 +1442,53 @@ fn axpy(y: &mut [f64], a: f64, x: &[f64]) {
     }
     for (yi, xi) in yc.into_remainder().iter_mut().zip(xc.remainder()) {
         *yi += a * xi;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{DMatrix, DVector};
+
+    /// A double integrator (N = 4) with bounded inputs and states; `scale` changes its
+    /// dynamics (a re-linearisation).
+    fn qp(scale: f64) -> OcpQp {
+        let dims = OcpDims::new(4, 2, 1).unwrap();
+        let mut qp = OcpQp::new(dims).unwrap();
+        qp.x0 = DVector::from_vec(vec![1.0, 0.0]);
+        for (k, st) in qp.stages.iter_mut().enumerate() {
+            st.q_mat = DMatrix::identity(2, 2);
+            if k < 4 {
+                st.a = DMatrix::from_row_slice(2, 2, &[1.0, 0.1 * scale, 0.0, 1.0]);
+                st.b = DMatrix::from_row_slice(2, 1, &[0.0, 0.1]);
+                st.r_mat = DMatrix::identity(1, 1);
+                st.lbu.fill(-1.0);
+                st.ubu.fill(1.0);
+            }
+            st.lbx.fill(-5.0);
+            st.ubx.fill(5.0);
+        }
+        qp
+    }
+
+    /// The prepares before a solver's first solve compute every row's Gram column; later
+    /// ones only those of the likely rows (none here: nothing is active).
+    #[test]
+    fn only_the_first_solve_has_every_gram_column_prepared() {
+        let mut s = ActiveSetSolver::new(&qp(1.0).dims, ActiveSetSettings::default()).unwrap();
+        let mut sol = OcpQpSol::new(&qp(1.0).dims);
+        s.prepare(&qp(1.0)).unwrap();
+        assert!(s.gvalid.iter().all(|&v| v), "before the first solve");
+        let info = s.solve(&qp(1.0), &mut sol).unwrap();
+        assert_eq!((info.status, s.active_rows()), (SolveStatus::Solved, 0));
+        s.prepare(&qp(1.01)).unwrap();
+        assert!(s.gvalid.iter().all(|&v| !v), "after it");
+        let eager = ActiveSetSettings {
+            gram_in_prepare: true,
+            ..ActiveSetSettings::default()
+        };
+        s.set_settings(eager).unwrap();
+        s.prepare(&qp(1.02)).unwrap();
+        assert!(s.gvalid.iter().all(|&v| v), "with gram_in_prepare");
     }
 }
