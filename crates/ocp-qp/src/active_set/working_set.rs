@@ -42,6 +42,10 @@ pub(crate) struct WorkingSet {
     rho: Vec<f64>,
     /// Exact-penalty threshold `l1` of each entry's row (infinite for a hard row).
     l1: Vec<f64>,
+    /// The range each entry's multiplier may move in before it blocks a step (`[0, l1]`
+    /// held hard, `[l1, inf)` elastic), kept with the mode for the ratio test.
+    lo: Vec<f64>,
+    hi: Vec<f64>,
     /// `K` (lower triangle, row-major with stride `cap`).
     k: Vec<f64>,
     /// Its Cholesky factor.
@@ -73,6 +77,8 @@ impl WorkingSet {
             mu: zeros(cap),
             rho: zeros(cap),
             l1: zeros(cap),
+            lo: zeros(cap),
+            hi: zeros(cap),
             k: zeros(cap * cap),
             l: zeros(cap * cap),
             inv_diag: zeros(cap),
@@ -95,6 +101,15 @@ impl WorkingSet {
     /// Sets entry `t`'s threshold (a new QP's; it does not enter the factor).
     pub fn set_l1(&mut self, t: usize, l1: f64) {
         self.l1[t] = l1;
+        self.set_range(t);
+    }
+
+    /// Entry `t`'s range of [`first_to_block`](Self::first_to_block) from its mode and `l1`.
+    fn set_range(&mut self, t: usize) {
+        (self.lo[t], self.hi[t]) = match self.mode[t] {
+            Mode::Hard => (0.0, self.l1[t]),
+            Mode::Elastic => (self.l1[t], f64::INFINITY),
+        };
     }
 
     /// Empties the set.
@@ -137,6 +152,7 @@ impl WorkingSet {
         self.mu[p] = mu;
         self.rho[p] = rho;
         self.l1[p] = l1;
+        self.set_range(p);
         self.len += 1;
         let ok = match lrow {
             Some(l) => {
@@ -175,6 +191,8 @@ impl WorkingSet {
             &mut self.mu,
             &mut self.rho,
             &mut self.l1,
+            &mut self.lo,
+            &mut self.hi,
             &mut self.inv_diag,
         ] {
             a.copy_within(p + 1..=m, p);
@@ -198,6 +216,7 @@ impl WorkingSet {
         self.k[p * c + p] += old_rho - self.rho[p];
         self.rho[p] = old_rho;
         self.mode[p] = old_mode;
+        self.set_range(p);
         let restored = self.factor_from(p, 0.0);
         debug_assert!(restored);
         false
@@ -211,6 +230,7 @@ impl WorkingSet {
         self.k[p * c + p] += delta;
         self.rho[p] = rho;
         self.mode[p] = mode;
+        self.set_range(p);
         let sign = if delta >= 0.0 { 1.0 } else { -1.0 };
         self.w[..self.len].fill(0.0);
         self.w[p] = libm::sqrt(delta.abs());
@@ -308,25 +328,56 @@ impl WorkingSet {
     /// The ratio test over the working multipliers moving along `dmu` (one per entry): the
     /// first entry to reach its threshold — zero or `l1` for a hard entry (as it falls or
     /// rises), `l1` for an elastic one (as it falls) — before `step`, and the step at which it
-    /// does. Thresholds are picked by selects, not branches on the mode or sign (the modes
-    /// of a working set mix, and the signs of `dmu` vary from step to step: branches on them
-    /// mispredict), and a step is compared by a product, so only an entry that blocks
-    /// earlier divides.
-    pub fn first_to_block(&self, dmu: &[f64], mut step: f64) -> Option<(usize, f64)> {
+    /// does (ties: the first entry). Two entries at a time on two-lane vectors, with every
+    /// choice a select: the thresholds (`lo`, `hi`, kept per entry) by the sign of `dmu`,
+    /// the best step and its entry per lane — no branch on the modes, which mix, or on the
+    /// signs, which change from step to step (the compiler made both selects of the scalar
+    /// loop into branches; the cold first QP of the paper's saturating sequence ~4 % faster).
+    pub fn first_to_block(&self, dmu: &[f64], step: f64) -> Option<(usize, f64)> {
+        use wide::f64x2;
         let len = dmu.len();
-        let (mu, l1, mode) = (&self.mu[..len], &self.l1[..len], &self.mode[..len]);
-        let mut first = None;
-        for t in 0..len {
-            let (dm, elastic) = (dmu[t], mode[t] == Mode::Elastic);
-            let lo = if elastic { l1[t] } else { 0.0 };
-            let hi = if elastic { f64::INFINITY } else { l1[t] };
-            let gap = if dm < 0.0 { mu[t] - lo } else { hi - mu[t] }.max(0.0);
-            if gap < step * dm.abs() {
-                step = gap / dm.abs();
-                first = Some(t);
+        let (mu, lo, hi) = (&self.mu[..len], &self.lo[..len], &self.hi[..len]);
+        let pair = |x: &[f64], t: usize| f64x2::from([x[t], x[t + 1]]);
+        let (zero, two) = (f64x2::ZERO, f64x2::splat(2.0));
+        let (mut best, mut arg, mut idx) = (
+            f64x2::splat(step),
+            f64x2::splat(-1.0),
+            f64x2::from([0.0, 1.0]),
+        );
+        let mut t = 0;
+        while t + 2 <= len {
+            let (dm, m) = (pair(dmu, t), pair(mu, t));
+            let gap = dm
+                .simd_lt(zero)
+                .select(m - pair(lo, t), pair(hi, t) - m)
+                .fast_max(zero);
+            let r = gap / dm.abs();
+            let better = r.simd_lt(best);
+            best = better.select(r, best);
+            arg = better.select(idx, arg);
+            idx += two;
+            t += 2;
+        }
+        let ([b0, b1], [a0, a1]) = (best.to_array(), arg.to_array());
+        let (mut step, mut first) = if b1 < b0 || (b1 == b0 && a1 >= 0.0 && (a0 < 0.0 || a1 < a0)) {
+            (b1, a1)
+        } else {
+            (b0, a0)
+        };
+        if t < len {
+            let dm = dmu[t];
+            let gap = if dm < 0.0 {
+                mu[t] - lo[t]
+            } else {
+                hi[t] - mu[t]
+            }
+            .max(0.0);
+            let r = gap / dm.abs();
+            if r < step {
+                (step, first) = (r, t as f64);
             }
         }
-        first.map(|t| (t, step))
+        (first >= 0.0).then_some((first as usize, step))
     }
 
     /// Solves `L y = b` in place (first `len` entries).
@@ -672,24 +723,26 @@ mod tests {
 
     #[test]
     fn the_ratio_test_finds_the_first_threshold_of_each_mode() {
-        // Four entries of a diagonal K: hard with no l1, hard soft (l1 = 2), elastic (l1 = 1),
-        // hard soft (l1 = 5).
-        let mut ws = WorkingSet::new(4);
+        // Five entries of a diagonal K: hard with no l1, hard soft (l1 = 2), elastic (l1 = 1),
+        // hard soft (l1 = 5), hard soft (l1 = 3) — an odd count, so the last entry is not part
+        // of a pair.
+        let mut ws = WorkingSet::new(5);
         let diag = |i: usize, j: usize| if i == j { 1.0 } else { 0.0 };
         for (r, mode, l1) in [
             (0, Mode::Hard, f64::INFINITY),
             (1, Mode::Hard, 2.0),
             (2, Mode::Elastic, 1.0),
             (3, Mode::Hard, 5.0),
+            (4, Mode::Hard, 3.0),
         ] {
             assert!(ws.push(r, 1.0, mode, 0.0, 0.0, l1, |q| diag(q, r), None));
         }
-        ws.mu[..4].copy_from_slice(&[1.0, 1.5, 3.0, 4.0]);
+        ws.mu[..5].copy_from_slice(&[1.0, 1.5, 3.0, 4.0, 0.5]);
         // The plain rule: a hard entry stops at 0 falling or at l1 rising, an elastic one at
         // l1 falling; the smallest step wins.
         let plain = |ws: &WorkingSet, dmu: &[f64], cap: f64| {
             let mut best: Option<(usize, f64)> = None;
-            for t in 0..4 {
+            for t in 0..5 {
                 let (mu, dm) = (ws.mu[t], dmu[t]);
                 let st = match ws.mode[t] {
                     Mode::Hard if dm < 0.0 => mu / -dm,
@@ -703,14 +756,19 @@ mod tests {
             }
             best
         };
+        // Ties (entries 0 and 2 both block at step 1, then entries 1 and 2) go to the first.
         for dmu in [
-            [-1.0, 0.0, 0.0, 0.0],
-            [0.1, 1.0, 0.0, 0.0],
-            [0.0, 0.0, -1.0, 0.0],
-            [0.0, 0.0, 1.0, 3.0],
-            [5.0, 0.0, 0.0, 0.0],
-            [-0.2, 0.4, -0.5, 0.1],
-            [0.0, 0.0, 0.0, 0.0],
+            [-1.0, 0.0, 0.0, 0.0, 0.0],
+            [0.1, 1.0, 0.0, 0.0, 0.0],
+            [0.0, 0.0, -1.0, 0.0, 0.0],
+            [0.0, 0.0, 1.0, 3.0, 0.0],
+            [5.0, 0.0, 0.0, 0.0, 0.0],
+            [-0.2, 0.4, -0.5, 0.1, 0.0],
+            [-0.2, 0.4, -0.5, 0.1, -1.0],
+            [0.0, 0.0, 0.0, 0.0, 10.0],
+            [-1.0, 0.0, -2.0, 0.0, 0.0],
+            [0.0, 0.5, -2.0, 0.0, 0.0],
+            [0.0, 0.0, 0.0, 0.0, 0.0],
         ] {
             for cap in [f64::INFINITY, 1.0, 0.1] {
                 let got = ws.first_to_block(&dmu, cap);
