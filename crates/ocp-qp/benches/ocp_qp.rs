@@ -19,7 +19,7 @@ mod sequence;
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use ocp_qp::clarabel_backend::ClarabelBackend;
 use ocp_qp::{
-    replay, ActiveSetSettings, ActiveSetSolver, IpmSettings, OcpQp, OcpQpSol, OcpSolver,
+    replay, ActiveSetSettings, ActiveSetSolver, IpmSettings, OcpDims, OcpQp, OcpQpSol, OcpSolver,
     RiccatiIpm, SolveStatus,
 };
 use sequence::{closed_loop, Kind};
@@ -63,43 +63,55 @@ fn run(solver: &mut dyn OcpSolver, qps: &[OcpQp], shift: bool) -> (Vec<f64>, Vec
 /// solver alike instead of whichever happened to run in it.
 const ROUNDS: usize = 5;
 
-/// The solvers of the report, built fresh for each round.
-fn contenders(dims: &ocp_qp::OcpDims) -> Vec<(&'static str, Box<dyn OcpSolver>, bool)> {
-    let warm_ipm = IpmSettings {
-        warm_start: true,
-        ..IpmSettings::realtime()
-    };
-    let eager = ActiveSetSettings {
-        gram_in_prepare: true,
-        ..realtime_active_set()
-    };
-    vec![
+/// A solver of the report: its label, how to build it, and whether the MPC shifts between
+/// its solves.
+type Contender = (&'static str, fn(&OcpDims) -> Box<dyn OcpSolver>, bool);
+
+/// The solvers of the report. Each is built fresh for each round, just before its run (as an
+/// application builds its solver and then solves): built together, the solvers made after
+/// one would evict its fresh memory before its first, cold solve.
+fn contenders() -> [Contender; 5] {
+    [
         (
             "active-set (warm)",
-            Box::new(ActiveSetSolver::new(dims, realtime_active_set()).unwrap()),
+            |d| Box::new(ActiveSetSolver::new(d, realtime_active_set()).unwrap()),
             true,
         ),
         (
             "active-set (Gram prep.)",
-            Box::new(ActiveSetSolver::new(dims, eager).unwrap()),
+            |d| {
+                let eager = ActiveSetSettings {
+                    gram_in_prepare: true,
+                    ..realtime_active_set()
+                };
+                Box::new(ActiveSetSolver::new(d, eager).unwrap())
+            },
             true,
         ),
         (
             "riccati-ipm (cold)",
-            Box::new(RiccatiIpm::new(dims, IpmSettings::realtime()).unwrap()),
+            |d| Box::new(RiccatiIpm::new(d, IpmSettings::realtime()).unwrap()),
             false,
         ),
         (
             "riccati-ipm (shifted)",
-            Box::new(RiccatiIpm::new(dims, warm_ipm).unwrap()),
+            |d| {
+                let warm_ipm = IpmSettings {
+                    warm_start: true,
+                    ..IpmSettings::realtime()
+                };
+                Box::new(RiccatiIpm::new(d, warm_ipm).unwrap())
+            },
             true,
         ),
         (
             "clarabel",
-            Box::new(ClarabelBackend {
-                tolerance: 1e-6,
-                ..Default::default()
-            }),
+            |_| {
+                Box::new(ClarabelBackend {
+                    tolerance: 1e-6,
+                    ..Default::default()
+                })
+            },
             false,
         ),
     ]
@@ -108,14 +120,15 @@ fn contenders(dims: &ocp_qp::OcpDims) -> Vec<(&'static str, Box<dyn OcpSolver>, 
 /// Solves every QP with each solver and prints the per-solve statistics side by side.
 fn report(name: &str, qps: &[OcpQp]) {
     let dims = &qps[0].dims;
-    let labels: Vec<&str> = contenders(dims).into_iter().map(|(l, _, _)| l).collect();
+    let labels: Vec<&str> = contenders().iter().map(|(l, _, _)| *l).collect();
     // rounds[solver] = (times, iterations) of each round.
     let mut rounds: Vec<Vec<(Vec<f64>, Vec<f64>)>> = vec![Vec::new(); labels.len()];
     // The fastest `prepare` of each solver over the rounds (matrix work, once per sequence:
     // the matrices never change here; the IPM and Clarabel have none).
     let mut t_prep = vec![f64::INFINITY; rounds.len()];
     for _ in 0..ROUNDS {
-        for (s, (_, mut solver, shift)) in contenders(dims).into_iter().enumerate() {
+        for (s, (_, build, shift)) in contenders().into_iter().enumerate() {
+            let mut solver = build(dims);
             let start = Instant::now();
             solver.prepare(&qps[0]).unwrap();
             t_prep[s] = t_prep[s].min(start.elapsed().as_secs_f64() * 1e6);
