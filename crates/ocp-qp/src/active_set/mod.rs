@@ -98,10 +98,10 @@ pub struct ActiveSetSettings {
     pub shift_working_set: bool,
     /// Whether `prepare` computes the Gram column (and `w_i`, one Riccati solve) of every row
     /// with a finite bound, or only those of the rows the kept working set makes likely
-    /// (default false). On, a solve never runs a Riccati solve for a row it meets: the cold
-    /// first QP of the paper's saturating sequence (76 working rows at its solution) takes
-    /// about a quarter less time, and so does any solve just after a re-linearisation that
-    /// brings new rows in, so the solve time depends less on what changed; `prepare` then costs
+    /// (default false). On, a solve never runs a Riccati solve for a row it meets: a solve
+    /// just after a re-linearisation that brings many rows in takes up to a third less time
+    /// (the cold first QP of the paper's saturating sequence, 76 working rows at its solution:
+    /// ~118 against ~80 us), so the solve time depends less on what changed; `prepare` then costs
     /// `O(m N nx (nx + nu))` more (on the paper's QP, 200 rows: ~55 us on this project's test
     /// machine). Off suits an MPC whose constraints are seldom active (the built-in scenarios:
     /// never), where those columns would go unused. A row whose column is missing (its bounds
