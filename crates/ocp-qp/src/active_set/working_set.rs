@@ -780,4 +780,84 @@ mod tests {
             }
         }
     }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig {
+            cases: 96,
+            rng_seed: proptest::test_runner::RngSeed::Fixed(7),
+            failure_persistence: None,
+            ..Default::default()
+        })]
+        /// Random pushes, removals and mode changes on the Gram matrix of random vectors: after
+        /// each, the triangular solves (with their diagonal reciprocals and block inverses,
+        /// resumed part-way too) solve `K y = b` for the set as it stands.
+        #[test]
+        fn random_updates_keep_the_solves_exact(
+            vecs in proptest::collection::vec(proptest::collection::vec(-1.0f64..1.0, 6), 14),
+            ops in proptest::collection::vec((0u8..3, 0usize..14, proptest::bool::ANY), 1..80),
+        ) {
+            let gram = |i: usize, j: usize| {
+                let d: f64 = vecs[i].iter().zip(&vecs[j]).map(|(a, b)| a * b).sum();
+                d + if i == j { 0.05 } else { 0.0 }
+            };
+            let mut ws = WorkingSet::new(14);
+            let mut member = [false; 14];
+            for (op, r, flag) in ops {
+                match op {
+                    0 if !member[r] => {
+                        let (mode, rho) = if flag { (Mode::Elastic, 0.3) } else { (Mode::Hard, 0.0) };
+                        let side = if r % 3 == 0 { -1.0 } else { 1.0 };
+                        // Half the pushes bring their factor row, as `add` does: the forward
+                        // solve of the entry's column of `K`.
+                        let mut lrow: Vec<f64> = (0..ws.len)
+                            .map(|t| side * ws.side[t] * gram(ws.row[t], r))
+                            .collect();
+                        ws.forward(&mut lrow);
+                        let known = (r % 2 == 0).then_some(&lrow[..]);
+                        if ws.push(r, side, mode, 0.0, rho, 1.0, |q| gram(q, r), known) {
+                            member[r] = true;
+                        }
+                    }
+                    1 if ws.len > 0 => {
+                        let t = r % ws.len;
+                        member[ws.row[t]] = false;
+                        proptest::prop_assert!(ws.remove(t));
+                    }
+                    2 if ws.len > 0 => {
+                        let t = r % ws.len;
+                        let (mode, rho) = match ws.mode[t] {
+                            Mode::Hard => (Mode::Elastic, 0.3),
+                            Mode::Elastic => (Mode::Hard, 0.0),
+                        };
+                        // A downdate may fail (the set is then as it was).
+                        ws.set_mode(t, mode, rho);
+                    }
+                    _ => continue,
+                }
+                let n = ws.len;
+                let k = |a: usize, b: usize| {
+                    ws.side[a] * ws.side[b] * gram(ws.row[a], ws.row[b])
+                        + if a == b { ws.rho[a] } else { 0.0 }
+                };
+                let b: Vec<f64> = (0..n).map(|i| 1.0 + 0.1 * i as f64).collect();
+                let mut y = b.clone();
+                ws.forward(&mut y);
+                let fwd = y.clone();
+                for from in [n / 2, n.saturating_sub(1)] {
+                    let mut z = b.clone();
+                    z[..from].copy_from_slice(&fwd[..from]);
+                    ws.forward_from(&mut z, from);
+                    for (a, e) in z.iter().zip(&fwd) {
+                        proptest::prop_assert!((a - e).abs() <= 1e-9 * (1.0 + e.abs()));
+                    }
+                }
+                ws.backward(&mut y);
+                let scale = 1.0 + y.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                for a in 0..n {
+                    let r: f64 = (0..n).map(|c| k(a, c) * y[c]).sum::<f64>() - b[a];
+                    proptest::prop_assert!(r.abs() <= 1e-9 * scale, "len {n}, row {a}: residual {r:e}");
+                }
+            }
+        }
+    }
 }
