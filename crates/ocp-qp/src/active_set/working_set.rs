@@ -438,8 +438,8 @@ impl WorkingSet {
             }
         }
         // Four rows at a time (`lo = i - 4 .. i`): the block's transposed inverse times its
-        // part of `b`, then one pass over `b[..lo]` for all four — the next block's four
-        // entries first, so that its solve need not wait for the rest of the pass.
+        // part of `b`, then one pass over `b[..lo]` for all four. (Updating the next block's
+        // four entries first, in a pass of their own, was no faster.)
         while i >= 4 {
             let lo = i - 4;
             let m = &self.binv[4 * lo..4 * lo + 16];
@@ -450,16 +450,9 @@ impl WorkingSet {
             let x3 = m[15] * v[3];
             b[lo..i].copy_from_slice(&[x0, x1, x2, x3]);
             let row = |r: usize| &l[(lo + r) * c..(lo + r) * c + lo];
-            let (r0, r1, r2, r3) = (row(0), row(1), row(2), row(3));
-            let split = lo.saturating_sub(4);
-            for range in [split..lo, 0..split] {
-                let rows = r0[range.clone()]
-                    .iter()
-                    .zip(&r1[range.clone()])
-                    .zip(r2[range.clone()].iter().zip(&r3[range.clone()]));
-                for (bj, ((a0, a1), (a2, a3))) in b[range].iter_mut().zip(rows) {
-                    *bj -= (a0 * x0 + a1 * x1) + (a2 * x2 + a3 * x3);
-                }
+            let rows = row(0).iter().zip(row(1)).zip(row(2).iter().zip(row(3)));
+            for (bj, ((a0, a1), (a2, a3))) in b[..lo].iter_mut().zip(rows) {
+                *bj -= (a0 * x0 + a1 * x1) + (a2 * x2 + a3 * x3);
             }
             i = lo;
         }
