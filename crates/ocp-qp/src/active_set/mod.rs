@@ -111,8 +111,8 @@ pub struct ActiveSetSettings {
     /// solve starts cold, with no working set to go by, and a cold start on a QP with active
     /// constraints meets most rows (the paper's saturating QP: 78 of 120 enter). This is the
     /// preparation phase's work moved out of the first feedback step, once per solver: on that
-    /// QP the first solve takes ~80 us instead of ~118 us, its `prepare` ~90 us instead of
-    /// ~20 us.
+    /// QP the first solve takes ~80 us instead of ~118 us, its `prepare` ~70-90 us instead
+    /// of ~20 us.
     pub gram_in_prepare: bool,
 }
 
