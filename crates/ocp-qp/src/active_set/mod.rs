@@ -102,7 +102,7 @@ pub struct ActiveSetSettings {
     /// just after a re-linearisation that brings many rows in takes up to a third less time
     /// (the cold first QP of the paper's saturating sequence, 76 working rows at its solution:
     /// ~118 against ~80 us), so the solve time depends less on what changed; `prepare` then costs
-    /// `O(m N nx (nx + nu))` more (on the paper's QP, 200 rows: ~55 us on this project's test
+    /// `O(m N nx (nx + nu))` more (on the paper's QP, 120 rows: ~65 us on this project's test
     /// machine). Off suits an MPC whose constraints are seldom active (the built-in scenarios:
     /// never), where those columns would go unused. A row whose column is missing (its bounds
     /// were infinite at `prepare`) gets it when a scan first finds the row violated.
