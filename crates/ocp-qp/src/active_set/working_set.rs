@@ -40,10 +40,10 @@ pub(crate) struct WorkingSet {
     pub mu: Vec<f64>,
     /// Diagonal term `rho` (`1 / l2` for elastic entries, else 0).
     rho: Vec<f64>,
-    /// Exact-penalty threshold `l1` of each entry's row (infinite for a hard row).
-    l1: Vec<f64>,
-    /// The range each entry's multiplier may move in before it blocks a step (`[0, l1]`
-    /// held hard, `[l1, inf)` elastic), kept with the mode for the ratio test.
+    /// The range each entry's multiplier may move in before it blocks a step: `[0, l1]` held
+    /// hard, `[l1, inf)` elastic, with `l1` the exact-penalty threshold of the entry's row
+    /// (infinite for a hard row). The ratio test reads the two bounds; `l1` is the one the
+    /// mode names.
     lo: Vec<f64>,
     hi: Vec<f64>,
     /// `K` (lower triangle, row-major with stride `cap`).
@@ -76,7 +76,6 @@ impl WorkingSet {
             mode: vec![Mode::Hard; cap],
             mu: zeros(cap),
             rho: zeros(cap),
-            l1: zeros(cap),
             lo: zeros(cap),
             hi: zeros(cap),
             k: zeros(cap * cap),
@@ -95,20 +94,22 @@ impl WorkingSet {
 
     /// The threshold `l1` of entry `t`'s row (infinite for a hard row).
     pub fn l1(&self, t: usize) -> f64 {
-        self.l1[t]
+        match self.mode[t] {
+            Mode::Hard => self.hi[t],
+            Mode::Elastic => self.lo[t],
+        }
     }
 
     /// Sets entry `t`'s threshold (a new QP's; it does not enter the factor).
     pub fn set_l1(&mut self, t: usize, l1: f64) {
-        self.l1[t] = l1;
-        self.set_range(t);
+        self.set_range(t, l1);
     }
 
     /// Entry `t`'s range of [`first_to_block`](Self::first_to_block) from its mode and `l1`.
-    fn set_range(&mut self, t: usize) {
+    fn set_range(&mut self, t: usize, l1: f64) {
         (self.lo[t], self.hi[t]) = match self.mode[t] {
-            Mode::Hard => (0.0, self.l1[t]),
-            Mode::Elastic => (self.l1[t], f64::INFINITY),
+            Mode::Hard => (0.0, l1),
+            Mode::Elastic => (l1, f64::INFINITY),
         };
     }
 
@@ -151,13 +152,16 @@ impl WorkingSet {
         self.mode[p] = mode;
         self.mu[p] = mu;
         self.rho[p] = rho;
-        self.l1[p] = l1;
-        self.set_range(p);
+        self.set_range(p, l1);
         self.len += 1;
         let ok = match lrow {
             Some(l) => {
                 self.l[p * c..p * c + p].copy_from_slice(l);
-                self.set_pivot(p, PUSH_PIVOT) && self.refresh_blocks(p)
+                let ok = self.set_pivot(p, PUSH_PIVOT);
+                if ok {
+                    self.refresh_blocks(p);
+                }
+                ok
             }
             None => self.factor_from(p, PUSH_PIVOT),
         };
@@ -190,7 +194,6 @@ impl WorkingSet {
             &mut self.side,
             &mut self.mu,
             &mut self.rho,
-            &mut self.l1,
             &mut self.lo,
             &mut self.hi,
             &mut self.inv_diag,
@@ -215,8 +218,9 @@ impl WorkingSet {
         let c = self.cap;
         self.k[p * c + p] += old_rho - self.rho[p];
         self.rho[p] = old_rho;
+        let l1 = self.l1(p);
         self.mode[p] = old_mode;
-        self.set_range(p);
+        self.set_range(p, l1);
         let restored = self.factor_from(p, 0.0);
         debug_assert!(restored);
         false
@@ -229,8 +233,9 @@ impl WorkingSet {
         let delta = rho - self.rho[p];
         self.k[p * c + p] += delta;
         self.rho[p] = rho;
+        let l1 = self.l1(p);
         self.mode[p] = mode;
-        self.set_range(p);
+        self.set_range(p, l1);
         let sign = if delta >= 0.0 { 1.0 } else { -1.0 };
         self.w[..self.len].fill(0.0);
         self.w[p] = libm::sqrt(delta.abs());
@@ -269,7 +274,8 @@ impl WorkingSet {
             row[i] = r;
             self.inv_diag[i] = inv_r;
         }
-        self.refresh_blocks(p)
+        self.refresh_blocks(p);
+        true
     }
 
     /// Row-wise Cholesky of rows `p..len` (rows before `p` are unchanged). `false` if a
@@ -286,12 +292,13 @@ impl WorkingSet {
                 return false;
             }
         }
-        self.refresh_blocks(p)
+        self.refresh_blocks(p);
+        true
     }
 
     /// Recomputes the inverses of the complete diagonal blocks from the one holding row `p`
-    /// on (`O(len - p)`); returns `true` (for chaining after the updates).
-    fn refresh_blocks(&mut self, p: usize) -> bool {
+    /// on (`O(len - p)`).
+    fn refresh_blocks(&mut self, p: usize) {
         let c = self.cap;
         for q in p / 4..self.len / 4 {
             let o = 4 * q;
@@ -308,7 +315,6 @@ impl WorkingSet {
             }
             self.binv[16 * q..16 * q + 16].copy_from_slice(&b);
         }
-        true
     }
 
     /// The diagonal of factor row `i` from its off-diagonal part; `false` if the squared
@@ -739,8 +745,8 @@ mod tests {
                 let (mu, dm) = (ws.mu[t], dmu[t]);
                 let st = match ws.mode[t] {
                     Mode::Hard if dm < 0.0 => mu / -dm,
-                    Mode::Hard if dm > 0.0 => (ws.l1[t] - mu) / dm,
-                    Mode::Elastic if dm < 0.0 => (mu - ws.l1[t]) / -dm,
+                    Mode::Hard if dm > 0.0 => (ws.l1(t) - mu) / dm,
+                    Mode::Elastic if dm < 0.0 => (mu - ws.l1(t)) / -dm,
                     _ => f64::INFINITY,
                 };
                 if st < best.map_or(cap, |b| b.1) {
