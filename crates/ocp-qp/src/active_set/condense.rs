@@ -228,7 +228,7 @@ impl Condensed {
     /// The unconstrained minimiser `U* = -H^-1 g` (inputs `u`, states `x`) and its general
     /// rows' values, by the cached Riccati recursion.
     pub fn unconstrained(&mut self, v: &Vectors, u: &mut [f64], x: &mut [f64], vals: &mut [f64]) {
-        self.riccati.solve(&self.st, v, u, x);
+        self.riccati.solve(v, u, x);
         self.general_values(u, x, vals);
     }
 
@@ -287,7 +287,6 @@ impl Condensed {
         }
         // The row's terms sit at its stage k (`unit` is zero elsewhere, its `c` too).
         self.riccati.solve_from(
-            &self.st,
             &self.unit,
             k,
             &mut self.w[r * nv..(r + 1) * nv],

@@ -12,37 +12,34 @@
 //! forward:           u = K x + k,  x+ = (A + B K) x + e,    e = B k + c
 //! ```
 //! (`p = q + A'h + S_bar'k` with `S_bar' = -K'R_bar`: `S_bar'k = K'(r + B'h)`.) The vector
-//! pass reads the products it needs ready-made and transposed — `(A + B K)'`, `K'` and
-//! `R_bar^-1 B'` — so every backward product is a dot of contiguous rows, and every forward
-//! one a sum of contiguous columns (the rows of the same transposes), and `p` does not wait
-//! for `k`: the serial chain through the stages is one matrix-vector product long, in both
-//! sweeps (measured: tracking solves 1.03 -> 0.93 us with dots in both, 0.83-0.86 with columns
-//! forward; columns backward put more of `p`'s update on the chain: 0.94).
+//! pass reads the products it needs ready-made — `P+`, `R_bar^-1`, `R_bar^-1 B'`, `K'`,
+//! `(A + B K)'`, `B` backward, `K`, `A + B K` forward — each stored by columns in one block
+//! per stage, so every product is a sum of contiguous columns kept in two-lane registers
+//! (packed arithmetic, no horizontal sums, one stream of loads; the serial chain through the
+//! stages is one matrix-vector product long in both sweeps). The solve is bound by its
+//! instruction count, not by that chain or by arithmetic (a build for the host's AVX2 and FMA
+//! runs no faster): with dots of rows backward it took 340 instructions per stage, with this
+//! layout 275 (tracking solves on the 2-core EPYC test machine 1.16 -> 1.09-1.15 us).
 
-use super::condense::{dot, Vectors};
+use super::condense::Vectors;
 use crate::mem::zeros;
 use crate::sized::Sz;
 use alloc::vec::Vec;
 
-/// The Riccati factorisation of an LQ problem with fixed matrices (row-major storage).
+/// The Riccati factorisation of an LQ problem with fixed matrices.
 #[derive(Debug, Clone)]
 pub(crate) struct Riccati {
     n: usize,
     nx: usize,
     nu: usize,
-    /// `P_{k+1}` for k = 0..N-1 (N nx^2).
-    p_next: Vec<f64>,
+    /// Per stage, one block of [`Block::len`] entries: every matrix the vector pass reads,
+    /// column by column (see [`Block`]).
+    blocks: Vec<f64>,
     /// The gain `K_k` and the closed loop `A_k + B_k K_k` of the stage being factored
-    /// (scratch: the solves read their transposes).
+    /// (scratch, row-major).
     k: Vec<f64>,
     acl: Vec<f64>,
-    /// `(A_k + B_k K_k)'` (N nx^2).
-    acl_t: Vec<f64>,
-    /// `K_k'` (N nx nu).
-    k_t: Vec<f64>,
-    /// `R_bar_k^-1 B_k'` (N nu nx).
-    rinv_bt: Vec<f64>,
-    /// `R_bar_k^-1` (N nu^2).
+    /// `R_bar_k^-1` of the stage being factored (scratch, row-major).
     r_inv: Vec<f64>,
     /// Feed-forward terms `k_k` of the vector pass (N nu) and their effect on the next state,
     /// `e_k = B_k k_k + c_k` (N nx).
@@ -50,6 +47,39 @@ pub(crate) struct Riccati {
     e: Vec<f64>,
     /// Scratch (2 nu).
     tmp: Vec<f64>,
+}
+
+/// Where the matrices of one stage sit in its block of [`Riccati::blocks`], each stored by
+/// columns: a product `M v` is then a sum of contiguous columns `v_j M e_j`, packed arithmetic
+/// over the rows with no horizontal sums, and one block per stage is one stream of loads.
+#[derive(Debug, Clone, Copy)]
+struct Block {
+    nx: usize,
+    nu: usize,
+}
+
+impl Block {
+    /// Entries per stage: `3 nx^2 + nu^2 + 4 nx nu`.
+    #[inline(always)]
+    fn len(self) -> usize {
+        3 * self.nx * self.nx + self.nu * self.nu + 4 * self.nx * self.nu
+    }
+
+    /// The block's matrices: `P_{k+1}`, `R_bar^-1`, `R_bar^-1 B'`, `K'`, `(A + B K)'`, `B`
+    /// (the backward sweep's) and `K`, `A + B K` (the forward sweep's), each by columns.
+    #[inline(always)]
+    #[allow(clippy::type_complexity)]
+    fn split(self, blk: &[f64]) -> [&[f64]; 8] {
+        let (nx, nu) = (self.nx, self.nu);
+        let (p, rest) = blk.split_at(nx * nx);
+        let (ri, rest) = rest.split_at(nu * nu);
+        let (rbt, rest) = rest.split_at(nu * nx);
+        let (kt, rest) = rest.split_at(nx * nu);
+        let (aclt, rest) = rest.split_at(nx * nx);
+        let (b, rest) = rest.split_at(nx * nu);
+        let (k, acl) = rest.split_at(nu * nx);
+        [p, ri, rbt, kt, aclt, b, k, &acl[..nx * nx]]
+    }
 }
 
 /// The stage matrices the recursion reads (row-major copies of the QP's, kept by the
@@ -70,13 +100,10 @@ impl Riccati {
             n,
             nx,
             nu,
-            p_next: zeros(n * nx * nx),
+            blocks: zeros(n * Block { nx, nu }.len()),
             k: zeros(nu * nx),
             acl: zeros(nx * nx),
-            acl_t: zeros(n * nx * nx),
-            k_t: zeros(n * nx * nu),
-            rinv_bt: zeros(n * nu * nx),
-            r_inv: zeros(n * nu * nu),
+            r_inv: zeros(nu * nu),
             kk: zeros(n * nu),
             e: zeros(n * nx),
             tmp: zeros(2 * nu),
@@ -97,7 +124,6 @@ impl Riccati {
         for k in (0..n).rev() {
             let a = &m.a[k * nx * nx..(k + 1) * nx * nx];
             let b = &m.b[k * nx * nu..(k + 1) * nx * nu];
-            self.p_next[k * nx * nx..(k + 1) * nx * nx].copy_from_slice(p);
             // bp = B'P (nu x nx), pa = P A (nx x nx).
             for i in 0..nu {
                 for j in 0..nx {
@@ -123,7 +149,7 @@ impl Riccati {
             if !small_cholesky(rb, chol, nu) {
                 return false;
             }
-            let ri = &mut self.r_inv[k * nu * nu..(k + 1) * nu * nu];
+            let ri = &mut self.r_inv[..];
             for c in 0..nu {
                 let col = &mut self.tmp[..nu];
                 col.fill(0.0);
@@ -142,30 +168,36 @@ impl Riccati {
                         .sum::<f64>();
                 }
             }
-            // The vector pass's products: (A + B K)', K', R_bar^-1 B'.
             let acl = &mut self.acl[..];
-            let acl_t = &mut self.acl_t[k * nx * nx..(k + 1) * nx * nx];
-            let k_t = &mut self.k_t[k * nx * nu..(k + 1) * nx * nu];
-            let rinv_bt = &mut self.rinv_bt[k * nu * nx..(k + 1) * nu * nx];
             for i in 0..nx {
                 for j in 0..nx {
                     acl[i * nx + j] = a[i * nx + j]
                         + (0..nu).map(|l| b[i * nu + l] * kg[l * nx + j]).sum::<f64>();
                 }
-                for l in 0..nu {
-                    k_t[i * nu + l] = kg[l * nx + i];
-                }
             }
-            for i in 0..nx {
-                for j in 0..nx {
-                    acl_t[i * nx + j] = acl[j * nx + i];
+            // The vector pass's matrices, by columns (`P` still holds `P_{k+1}`).
+            let lay = Block { nx, nu };
+            let blk = &mut self.blocks[k * lay.len()..(k + 1) * lay.len()];
+            let mut at = 0;
+            let mut put = |rows: usize, cols: usize, entry: &dyn Fn(usize, usize) -> f64| {
+                for j in 0..cols {
+                    for i in 0..rows {
+                        blk[at + i + j * rows] = entry(i, j);
+                    }
                 }
-            }
-            for i in 0..nu {
-                for j in 0..nx {
-                    rinv_bt[i * nx + j] = (0..nu).map(|l| ri[i * nu + l] * b[j * nu + l]).sum();
-                }
-            }
+                at += rows * cols;
+            };
+            put(nx, nx, &|i, j| p[i * nx + j]);
+            put(nu, nu, &|i, j| ri[i * nu + j]);
+            // R_bar^-1 B' (nu x nx).
+            put(nu, nx, &|i, j| {
+                (0..nu).map(|l| ri[i * nu + l] * b[j * nu + l]).sum()
+            });
+            put(nx, nu, &|i, j| kg[j * nx + i]);
+            put(nx, nx, &|i, j| acl[j * nx + i]);
+            put(nx, nu, &|i, j| b[i * nu + j]);
+            put(nu, nx, &|i, j| kg[i * nx + j]);
+            put(nx, nx, &|i, j| acl[i * nx + j]);
             // P = Q + A'P A + S_bar'K (symmetrised).
             let q = &m.q[k * nx * nx..(k + 1) * nx * nx];
             for i in 0..nx {
@@ -188,32 +220,24 @@ impl Riccati {
 
     /// The unconstrained minimiser: inputs `u` (N nu) and states `x` ((N+1) nx) for the
     /// vectors `v`.
-    pub fn solve(&mut self, m: &StageMatrices, v: &Vectors, u: &mut [f64], x: &mut [f64]) {
-        self.solve_from(m, v, self.n, u, x);
+    pub fn solve(&mut self, v: &Vectors, u: &mut [f64], x: &mut [f64]) {
+        self.solve_from(v, self.n, u, x);
     }
 
     /// [`solve`](Self::solve) for vectors that vanish after stage `last` (`q_k`, `r_k` zero for
     /// `k > last`, every `c_k` zero): the costates are zero there, so the backward pass starts
     /// at stage `last` (a row's `w_i = H^-1 a_i`, whose terms sit at the row's stage: half the
     /// backward pass on average).
-    pub fn solve_from(
-        &mut self,
-        m: &StageMatrices,
-        v: &Vectors,
-        last: usize,
-        u: &mut [f64],
-        x: &mut [f64],
-    ) {
+    pub fn solve_from(&mut self, v: &Vectors, last: usize, u: &mut [f64], x: &mut [f64]) {
         match (self.nx, self.nu) {
-            (4, 2) => self.solve_sized::<4, 2>(m, v, last, u, x),
-            _ => self.solve_sized::<0, 0>(m, v, last, u, x),
+            (4, 2) => self.solve_sized::<4, 2>(v, last, u, x),
+            _ => self.solve_sized::<0, 0>(v, last, u, x),
         }
     }
 
     /// `solve` with compile-time loop lengths when `NX, NU > 0` (0: read at run time).
     fn solve_sized<const NX: usize, const NU: usize>(
         &mut self,
-        m: &StageMatrices,
         v: &Vectors,
         last: usize,
         u: &mut [f64],
@@ -225,9 +249,10 @@ impl Riccati {
         let first_zero = (last + 1).min(n);
         self.kk[first_zero * nu..].fill(0.0);
         self.e[first_zero * nx..].fill(0.0);
-        // The costate p lives in x[N] (the last state is written only by the forward sweep)
-        // and h in x[0] (written last, from x0). Stages are walked by zipped chunk iterators:
-        // with the sizes known at compile time no index is checked inside a stage.
+        // The costate p lives in x[N] and h in x[0] (the last state is written only by the
+        // forward sweep, x[0] last, from x0). Each stage's matrices are one block, by columns:
+        // every product is a sum of columns (packed arithmetic, no horizontal sums).
+        let lay = Block { nx, nu };
         let (head, tail) = x.split_at_mut(n * nx);
         let p = &mut tail[..nx];
         let h = &mut head[..nx];
@@ -237,59 +262,85 @@ impl Riccati {
             p.fill(0.0);
         }
         let backward = self
-            .p_next
-            .chunks_exact(nx * nx)
-            .zip(self.acl_t.chunks_exact(nx * nx))
-            .zip(self.k_t.chunks_exact(nx * nu))
-            .zip(self.rinv_bt.chunks_exact(nu * nx))
-            .zip(self.r_inv.chunks_exact(nu * nu))
-            .zip(self.kk.chunks_exact_mut(nu))
-            .zip(self.e.chunks_exact_mut(nx))
-            .zip(m.b.chunks_exact(nx * nu))
-            .zip(v.c.chunks_exact(nx))
-            .zip(v.q.chunks_exact(nx))
+            .blocks
+            .chunks_exact(lay.len())
+            .zip(
+                self.kk
+                    .chunks_exact_mut(nu)
+                    .zip(self.e.chunks_exact_mut(nx)),
+            )
+            .zip(v.c.chunks_exact(nx).zip(v.q.chunks_exact(nx)))
             .zip(v.r.chunks_exact(nu))
             .take(first_zero)
             .rev();
-        for ((((((((((pn, acl_t), k_t), rinv_bt), ri), kk), e), b), c), q), r) in backward {
-            for i in 0..nx {
-                h[i] = dot(&pn[i * nx..(i + 1) * nx], c) + p[i];
+        for (((blk, (kk, e)), (c, q)), r) in backward {
+            let [pn, ri, rbt, kt, aclt, b, _, _] = lay.split(blk);
+            // h = P+ c + p+ (the product first: it does not wait for p+).
+            h.fill(0.0);
+            add_columns(h, pn, c);
+            for (hi, pi) in h.iter_mut().zip(p.iter()) {
+                *hi += pi;
             }
-            for i in 0..nu {
-                kk[i] = -dot(&ri[i * nu..(i + 1) * nu], r) - dot(&rinv_bt[i * nx..(i + 1) * nx], h);
+            // k = -R_bar^-1 (r + B'h) = -(R_bar^-1 r + (R_bar^-1 B') h).
+            kk.fill(0.0);
+            add_columns(kk, ri, r);
+            add_columns(kk, rbt, h);
+            for v in kk.iter_mut() {
+                *v = -*v;
             }
-            for i in 0..nx {
-                p[i] = q[i]
-                    + dot(&k_t[i * nu..(i + 1) * nu], r)
-                    + dot(&acl_t[i * nx..(i + 1) * nx], h);
-            }
-            for i in 0..nx {
-                e[i] = dot(&b[i * nu..(i + 1) * nu], kk) + c[i];
-            }
+            // p = q + K'r + (A + B K)'h.
+            p.copy_from_slice(q);
+            add_columns(p, kt, r);
+            add_columns(p, aclt, h);
+            // e = B k + c.
+            e.copy_from_slice(c);
+            add_columns(e, b, kk);
         }
         x[..nx].copy_from_slice(&v.x0);
-        // x+ = A x + B (K x + k) + c = (A + B K) x + e: the chain is one product per stage,
-        // each a sum of columns (`M x = sum_j x_j M e_j`, the columns the rows of the stored
-        // transposes; see the module docs).
+        // u = K x + k, x+ = (A + B K) x + e: the chain is one product per stage.
         let forward = self
-            .k_t
-            .chunks_exact(nx * nu)
-            .zip(self.kk.chunks_exact(nu))
-            .zip(self.acl_t.chunks_exact(nx * nx))
-            .zip(self.e.chunks_exact(nx))
+            .blocks
+            .chunks_exact(lay.len())
+            .zip(self.kk.chunks_exact(nu).zip(self.e.chunks_exact(nx)))
             .zip(u.chunks_exact_mut(nu))
             .take(n);
         let mut rest = &mut x[..];
-        for ((((k_t, kk), acl_t), e), uk) in forward {
+        for ((blk, (kk, e)), uk) in forward {
+            let [.., kg, acl] = lay.split(blk);
             let (cur, tail) = core::mem::take(&mut rest).split_at_mut(nx);
             let next = &mut tail[..nx];
             uk.copy_from_slice(kk);
             next.copy_from_slice(e);
-            for (j, &xj) in cur.iter().enumerate() {
-                axpy_small(uk, xj, &k_t[j * nu..(j + 1) * nu]);
-                axpy_small(next, xj, &acl_t[j * nx..(j + 1) * nx]);
-            }
+            add_columns(uk, kg, cur);
+            add_columns(next, acl, cur);
             rest = tail;
+        }
+    }
+}
+
+/// `y += M x` for `M` stored by columns (`x.len()` columns of `y.len()` entries): a sum of
+/// columns `x_j M e_j`, two rows at a time in a two-lane register (`wide`: SSE2 on x86-64)
+/// that stays there across the columns (lengths known at compile time where the stage sizes
+/// are, so the loops unroll).
+#[inline(always)]
+fn add_columns(y: &mut [f64], m: &[f64], x: &[f64]) {
+    use wide::f64x2;
+    let rows = y.len();
+    let m = &m[..rows * x.len()];
+    let mut pairs = y.chunks_exact_mut(2);
+    for (t, yp) in (&mut pairs).enumerate() {
+        let i = 2 * t;
+        let mut acc = f64x2::from([yp[0], yp[1]]);
+        for (col, &xj) in m.chunks_exact(rows).zip(x) {
+            acc += f64x2::splat(xj) * f64x2::from([col[i], col[i + 1]]);
+        }
+        let [a, b] = acc.to_array();
+        yp[0] = a;
+        yp[1] = b;
+    }
+    if let [last] = pairs.into_remainder() {
+        for (col, &xj) in m.chunks_exact(rows).zip(x) {
+            *last += xj * col[rows - 1];
         }
     }
 }
@@ -387,15 +438,15 @@ mod tests {
                 .chain(other.c.iter_mut())
                 .for_each(|q| *q = 0.7);
             let (mut u0, mut x0) = (vec![0.0; n * nu], vec![0.0; (n + 1) * nx]);
-            ric.solve(&m, &other, &mut u0, &mut x0);
+            ric.solve(&other, &mut u0, &mut x0);
             v.q[last * nx + 1] = -1.0;
             if last < n {
                 v.r[last * nu] = 0.5;
             }
             let (mut u1, mut x1) = (vec![0.0; n * nu], vec![0.0; (n + 1) * nx]);
-            ric.solve_from(&m, &v, last, &mut u1, &mut x1);
+            ric.solve_from(&v, last, &mut u1, &mut x1);
             let (mut u2, mut x2) = (vec![0.0; n * nu], vec![0.0; (n + 1) * nx]);
-            ric.solve(&m, &v, &mut u2, &mut x2);
+            ric.solve(&v, &mut u2, &mut x2);
             for (a, b) in u1.iter().chain(&x1).zip(u2.iter().chain(&x2)) {
                 assert!((a - b).abs() < 1e-14, "last {last}: {a} vs {b}");
             }
