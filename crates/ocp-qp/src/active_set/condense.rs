@@ -59,6 +59,9 @@ pub(crate) struct Condensed {
     goff: Vec<usize>,
     /// Stage matrices `A, B, Q, S, R` (row-major).
     st: StageMatrices,
+    /// `A_k` and `B_k` by columns (as the QP stores them), for the rollouts.
+    a_cols: Vec<f64>,
+    b_cols: Vec<f64>,
     cg: Vec<f64>,
     dg: Vec<f64>,
     /// Every matrix entry of the prepared QP in nalgebra's order (for `matches`).
@@ -133,6 +136,8 @@ impl Condensed {
                 s: zeros(n * nu * nx),
                 r: zeros(n * nu * nu),
             },
+            a_cols: zeros(n * nx * nx),
+            b_cols: zeros(n * nx * nu),
             cg: zeros(gtot * nx),
             dg: zeros(gtot * nu),
             fingerprint: Vec::with_capacity(fingerprint_len),
@@ -198,6 +203,8 @@ impl Condensed {
             if k < n {
                 copy(&mut self.st.a[k * nx * nx..(k + 1) * nx * nx], &st.a);
                 copy(&mut self.st.b[k * nx * nu..(k + 1) * nx * nu], &st.b);
+                self.a_cols[k * nx * nx..(k + 1) * nx * nx].copy_from_slice(st.a.as_slice());
+                self.b_cols[k * nx * nu..(k + 1) * nx * nu].copy_from_slice(st.b.as_slice());
                 copy(&mut self.st.s[k * nu * nx..(k + 1) * nu * nx], &st.s_mat);
                 copy(&mut self.st.r[k * nu * nu..(k + 1) * nu * nu], &st.r_mat);
                 copy(
@@ -321,17 +328,21 @@ impl Condensed {
         let n = self.n;
         let (nx, nu) = Sz::<NX, NU>::new(self.nx, self.nu).dims();
         x[..nx].copy_from_slice(&qp.x0);
-        for k in 0..n {
-            let (cur, next) = x[k * nx..(k + 2) * nx].split_at_mut(nx);
-            let uk = &u[k * nu..(k + 1) * nu];
-            let a = &self.st.a[k * nx * nx..(k + 1) * nx * nx];
-            let b = &self.st.b[k * nx * nu..(k + 1) * nx * nu];
-            for i in 0..nx {
-                next[i] = dot(&a[i * nx..(i + 1) * nx], cur) + dot(&b[i * nu..(i + 1) * nu], uk);
-            }
-            for (xi, ci) in next.iter_mut().zip(&qp.c[k * nx..(k + 1) * nx]) {
-                *xi += ci;
-            }
+        // x+ = c + A x + B u, each product a sum of columns (see `add_columns`).
+        let stages = self
+            .a_cols
+            .chunks_exact(nx * nx)
+            .zip(self.b_cols.chunks_exact(nx * nu))
+            .zip(qp.c.chunks_exact(nx).zip(u.chunks_exact(nu)))
+            .take(n);
+        let mut rest = &mut x[..];
+        for ((a, b), (c, uk)) in stages {
+            let (cur, tail) = core::mem::take(&mut rest).split_at_mut(nx);
+            let next = &mut tail[..nx];
+            next.copy_from_slice(c);
+            add_columns(next, a, cur);
+            add_columns(next, b, uk);
+            rest = tail;
         }
     }
 
@@ -548,6 +559,33 @@ impl Scratch {
     pub fn new(c: &Condensed) -> Self {
         Self {
             lam: zeros(2 * c.nx),
+        }
+    }
+}
+
+/// `y += M x` for `M` stored by columns (`x.len()` columns of `y.len()` entries): a sum of
+/// columns `x_j M e_j`, two rows at a time in a two-lane register (`wide`: SSE2 on x86-64)
+/// that stays there across the columns (lengths known at compile time where the stage sizes
+/// are, so the loops unroll).
+#[inline(always)]
+pub(crate) fn add_columns(y: &mut [f64], m: &[f64], x: &[f64]) {
+    use wide::f64x2;
+    let rows = y.len();
+    let m = &m[..rows * x.len()];
+    let mut pairs = y.chunks_exact_mut(2);
+    for (t, yp) in (&mut pairs).enumerate() {
+        let i = 2 * t;
+        let mut acc = f64x2::from([yp[0], yp[1]]);
+        for (col, &xj) in m.chunks_exact(rows).zip(x) {
+            acc += f64x2::splat(xj) * f64x2::from([col[i], col[i + 1]]);
+        }
+        let [a, b] = acc.to_array();
+        yp[0] = a;
+        yp[1] = b;
+    }
+    if let [last] = pairs.into_remainder() {
+        for (col, &xj) in m.chunks_exact(rows).zip(x) {
+            *last += xj * col[rows - 1];
         }
     }
 }

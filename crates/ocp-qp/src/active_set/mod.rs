@@ -990,33 +990,43 @@ impl ActiveSetSolver {
                 ncand += 1;
             }
         };
-        // Rows are stored stage by stage: inputs, states (k >= 1), general rows; a row within
-        // its bounds costs two comparisons.
+        // Rows are stored stage by stage: inputs, states (k >= 1), general rows. A stage's
+        // rows of one kind are first tested together, without a branch per row (most of them
+        // hold): only a group with a row outside its bounds is walked row by row.
         let within = |v: f64, lo: f64, hi: f64| v >= lo && v <= hi;
         let mut i = 0;
         for (k, st) in qp.stages.iter().enumerate() {
             if k < n {
                 let (lo, hi) = (&st.lbu.as_slice()[..nu], &st.ubu.as_slice()[..nu]);
-                for (j, &v) in self.u[k * nu..(k + 1) * nu].iter().enumerate() {
-                    if !within(v, lo[j], hi[j]) {
-                        slow(i + j, v, lo[j], hi[j], true);
+                let vals = &self.u[k * nu..(k + 1) * nu];
+                if !all_within(vals, lo, hi) {
+                    for (j, &v) in vals.iter().enumerate() {
+                        if !within(v, lo[j], hi[j]) {
+                            slow(i + j, v, lo[j], hi[j], true);
+                        }
                     }
                 }
                 i += nu;
             }
             if k > 0 {
                 let (lo, hi) = (&st.lbx.as_slice()[..nx], &st.ubx.as_slice()[..nx]);
-                for (j, &v) in self.x[k * nx..(k + 1) * nx].iter().enumerate() {
-                    if !within(v, lo[j], hi[j]) {
-                        slow(i + j, v, lo[j], hi[j], st.soft[j].is_none());
+                let vals = &self.x[k * nx..(k + 1) * nx];
+                if !all_within(vals, lo, hi) {
+                    for (j, &v) in vals.iter().enumerate() {
+                        if !within(v, lo[j], hi[j]) {
+                            slow(i + j, v, lo[j], hi[j], st.soft[j].is_none());
+                        }
                     }
                 }
                 i += nx;
             }
             let (lo, hi) = (st.lg.as_slice(), st.ug.as_slice());
-            for (j, &v) in self.v[i..i + lo.len()].iter().enumerate() {
-                if !within(v, lo[j], hi[j]) {
-                    slow(i + j, v, lo[j], hi[j], true);
+            let vals = &self.v[i..i + lo.len()];
+            if !all_within(vals, lo, hi) {
+                for (j, &v) in vals.iter().enumerate() {
+                    if !within(v, lo[j], hi[j]) {
+                        slow(i + j, v, lo[j], hi[j], true);
+                    }
                 }
             }
             i += lo.len();
@@ -1411,6 +1421,15 @@ fn copy_out<const NX: usize, const NU: usize>(x: &[f64], u: &[f64], sol: &mut Oc
     for (k, uk) in sol.u.iter_mut().enumerate() {
         uk.as_mut_slice()[..nu].copy_from_slice(&u[k * nu..(k + 1) * nu]);
     }
+}
+
+/// Whether `lo_j <= v_j <= hi_j` for every `j` (false for a NaN), tested without a branch per
+/// entry: `&` of all comparisons.
+#[inline(always)]
+fn all_within(v: &[f64], lo: &[f64], hi: &[f64]) -> bool {
+    v.iter()
+        .zip(lo.iter().zip(hi))
+        .fold(true, |ok, (&v, (&l, &h))| ok & (v >= l) & (v <= h))
 }
 
 /// Whether every entry of `xs` is finite: `e * 0` is 0 exactly for finite `e` (NaN for

@@ -21,7 +21,7 @@
 //! runs no faster): with dots of rows backward it took 340 instructions per stage, with this
 //! layout 275 (tracking solves on the 2-core EPYC test machine 1.16 -> 1.09-1.15 us).
 
-use super::condense::Vectors;
+use super::condense::{add_columns, Vectors};
 use crate::mem::zeros;
 use crate::sized::Sz;
 use alloc::vec::Vec;
@@ -315,42 +315,6 @@ impl Riccati {
             add_columns(next, acl, cur);
             rest = tail;
         }
-    }
-}
-
-/// `y += M x` for `M` stored by columns (`x.len()` columns of `y.len()` entries): a sum of
-/// columns `x_j M e_j`, two rows at a time in a two-lane register (`wide`: SSE2 on x86-64)
-/// that stays there across the columns (lengths known at compile time where the stage sizes
-/// are, so the loops unroll).
-#[inline(always)]
-fn add_columns(y: &mut [f64], m: &[f64], x: &[f64]) {
-    use wide::f64x2;
-    let rows = y.len();
-    let m = &m[..rows * x.len()];
-    let mut pairs = y.chunks_exact_mut(2);
-    for (t, yp) in (&mut pairs).enumerate() {
-        let i = 2 * t;
-        let mut acc = f64x2::from([yp[0], yp[1]]);
-        for (col, &xj) in m.chunks_exact(rows).zip(x) {
-            acc += f64x2::splat(xj) * f64x2::from([col[i], col[i + 1]]);
-        }
-        let [a, b] = acc.to_array();
-        yp[0] = a;
-        yp[1] = b;
-    }
-    if let [last] = pairs.into_remainder() {
-        for (col, &xj) in m.chunks_exact(rows).zip(x) {
-            *last += xj * col[rows - 1];
-        }
-    }
-}
-
-/// `y += a x` over a stage's few entries (equal lengths, known at compile time where the
-/// stage sizes are, so the loop unrolls).
-#[inline(always)]
-fn axpy_small(y: &mut [f64], a: f64, x: &[f64]) {
-    for (yi, xi) in y.iter_mut().zip(x) {
-        *yi += a * xi;
     }
 }
 
