@@ -57,6 +57,8 @@ pub(crate) struct Condensed {
     pub row_off: Vec<usize>,
     /// First general row of stage k in `cg`/`dg` (length N + 2).
     goff: Vec<usize>,
+    /// Per general row (in `cg`/`dg` order): its stage and its row index.
+    grows: Vec<(usize, usize)>,
     /// Stage matrices `A, B, Q, S, R` (row-major).
     st: StageMatrices,
     /// `A_k` and `B_k` by columns (as the QP stores them), for the rollouts.
@@ -119,6 +121,10 @@ impl Condensed {
         }
         let m = rows.len();
         let gtot = goff[n + 1];
+        let grows = (0..m)
+            .filter(|&i| rows[i].kind == RowKind::General)
+            .map(|i| (rows[i].k, i))
+            .collect();
         let fingerprint_len =
             n * (2 * nx * nx + 2 * nx * nu + nu * nu) + nx * nx + gtot * nx + goff[n] * nu;
         Self {
@@ -129,6 +135,7 @@ impl Condensed {
             rows,
             row_off,
             goff,
+            grows,
             st: StageMatrices {
                 a: zeros(n * nx * nx),
                 b: zeros(n * nx * nu),
@@ -348,23 +355,37 @@ impl Condensed {
 
     /// The general rows' values for inputs `u` and states `x` (nothing when there are none).
     fn general_values(&self, u: &[f64], x: &[f64], vals: &mut [f64]) {
-        let (n, nx, nu) = (self.n, self.nx, self.nu);
-        if self.goff[n + 1] == 0 {
+        if self.goff[self.n + 1] == 0 {
             return;
         }
-        for k in 0..=n {
-            let (g0, g1) = (self.goff[k], self.goff[k + 1]);
-            if g0 == g1 {
-                continue;
-            }
-            let first = self.row_off[k + 1] - (g1 - g0);
+        match (self.nx, self.nu) {
+            (4, 2) => self.general_values_sized::<4, 2>(u, x, vals),
+            _ => self.general_values_sized::<0, 0>(u, x, vals),
+        }
+    }
+
+    /// `general_values` with compile-time lengths (see `states_sized`): each row's two dots
+    /// unrolled, without the length checks of a run-time `dot`.
+    fn general_values_sized<const NX: usize, const NU: usize>(
+        &self,
+        u: &[f64],
+        x: &[f64],
+        vals: &mut [f64],
+    ) {
+        let n = self.n;
+        let (nx, nu) = Sz::<NX, NU>::new(self.nx, self.nu).dims();
+        let small = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(a, b)| a * b).sum::<f64>();
+        // One flat pass over the general rows (stored stage by stage; the terminal stage's
+        // have no `D`, and come last).
+        let with_inputs = self.goff[n];
+        let rows = self.grows.iter().zip(self.cg.chunks_exact(nx));
+        for (g, (&(k, i), c)) in rows.enumerate() {
             let xk = &x[k * nx..(k + 1) * nx];
-            for (v, g) in vals[first..self.row_off[k + 1]].iter_mut().zip(g0..g1) {
-                *v = dot(&self.cg[g * nx..(g + 1) * nx], xk);
-                if k < n {
-                    *v += dot(&self.dg[g * nu..(g + 1) * nu], &u[k * nu..(k + 1) * nu]);
-                }
-            }
+            vals[i] = if g < with_inputs {
+                small(c, xk) + small(&self.dg[g * nu..(g + 1) * nu], &u[k * nu..(k + 1) * nu])
+            } else {
+                small(c, xk)
+            };
         }
     }
 
