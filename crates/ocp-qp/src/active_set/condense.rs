@@ -59,11 +59,8 @@ pub(crate) struct Condensed {
     goff: Vec<usize>,
     /// Per general row (in `cg`/`dg` order): its stage and its row index.
     grows: Vec<(usize, usize)>,
-    /// Stage matrices `A, B, Q, S, R` (row-major).
+    /// Stage matrices `A, B` (by columns) and `Q, S, R` (row-major).
     st: StageMatrices,
-    /// `A_k` and `B_k` by columns (as the QP stores them), for the rollouts.
-    a_cols: Vec<f64>,
-    b_cols: Vec<f64>,
     cg: Vec<f64>,
     dg: Vec<f64>,
     /// Every matrix entry of the prepared QP in nalgebra's order (for `matches`).
@@ -143,8 +140,6 @@ impl Condensed {
                 s: zeros(n * nu * nx),
                 r: zeros(n * nu * nu),
             },
-            a_cols: zeros(n * nx * nx),
-            b_cols: zeros(n * nx * nu),
             cg: zeros(gtot * nx),
             dg: zeros(gtot * nu),
             fingerprint: Vec::with_capacity(fingerprint_len),
@@ -208,10 +203,8 @@ impl Condensed {
         for (k, st) in qp.stages.iter().enumerate() {
             copy(&mut self.st.q[k * nx * nx..(k + 1) * nx * nx], &st.q_mat);
             if k < n {
-                copy(&mut self.st.a[k * nx * nx..(k + 1) * nx * nx], &st.a);
-                copy(&mut self.st.b[k * nx * nu..(k + 1) * nx * nu], &st.b);
-                self.a_cols[k * nx * nx..(k + 1) * nx * nx].copy_from_slice(st.a.as_slice());
-                self.b_cols[k * nx * nu..(k + 1) * nx * nu].copy_from_slice(st.b.as_slice());
+                self.st.a[k * nx * nx..(k + 1) * nx * nx].copy_from_slice(st.a.as_slice());
+                self.st.b[k * nx * nu..(k + 1) * nx * nu].copy_from_slice(st.b.as_slice());
                 copy(&mut self.st.s[k * nu * nx..(k + 1) * nu * nx], &st.s_mat);
                 copy(&mut self.st.r[k * nu * nu..(k + 1) * nu * nu], &st.r_mat);
                 copy(
@@ -337,9 +330,10 @@ impl Condensed {
         x[..nx].copy_from_slice(&qp.x0);
         // x+ = c + A x + B u, each product a sum of columns (see `add_columns`).
         let stages = self
-            .a_cols
+            .st
+            .a
             .chunks_exact(nx * nx)
-            .zip(self.b_cols.chunks_exact(nx * nu))
+            .zip(self.st.b.chunks_exact(nx * nu))
             .zip(qp.c.chunks_exact(nx).zip(u.chunks_exact(nu)))
             .take(n);
         let mut rest = &mut x[..];
@@ -365,7 +359,7 @@ impl Condensed {
     }
 
     /// `general_values` with compile-time lengths (see `states_sized`): each row's two dots
-    /// unrolled, without the length checks of a run-time `dot`.
+    /// unrolled, their length tests folded away.
     fn general_values_sized<const NX: usize, const NU: usize>(
         &self,
         u: &[f64],
@@ -374,7 +368,6 @@ impl Condensed {
     ) {
         let n = self.n;
         let (nx, nu) = Sz::<NX, NU>::new(self.nx, self.nu).dims();
-        let small = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(a, b)| a * b).sum::<f64>();
         // One flat pass over the general rows (stored stage by stage; the terminal stage's
         // have no `D`, and come last).
         let with_inputs = self.goff[n];
@@ -382,9 +375,9 @@ impl Condensed {
         for (g, (&(k, i), c)) in rows.enumerate() {
             let xk = &x[k * nx..(k + 1) * nx];
             vals[i] = if g < with_inputs {
-                small(c, xk) + small(&self.dg[g * nu..(g + 1) * nu], &u[k * nu..(k + 1) * nu])
+                dot(c, xk) + dot(&self.dg[g * nu..(g + 1) * nu], &u[k * nu..(k + 1) * nu])
             } else {
-                small(c, xk)
+                dot(c, xk)
             };
         }
     }
@@ -485,9 +478,7 @@ impl Condensed {
             let gk = &mut grad[k * nu..(k + 1) * nu];
             for i in 0..nu {
                 let mut v = dot(&r[i * nu..(i + 1) * nu], uk) + dot(&s[i * nx..(i + 1) * nx], xk);
-                for l in 0..nx {
-                    v += b[l * nu + i] * lam[l];
-                }
+                v += dot(&b[i * nx..(i + 1) * nx], &lam[..nx]);
                 gk[i] = v;
             }
             for (gi, ri) in gk.iter_mut().zip(&v.r[k * nu..(k + 1) * nu]) {
@@ -508,11 +499,9 @@ impl Condensed {
             if k > 0 {
                 local_x(k, &mut nxt[..nx]);
                 let a = &self.st.a[k * nx * nx..(k + 1) * nx * nx];
-                for l in 0..nx {
-                    let ll = lam[l];
-                    for i in 0..nx {
-                        nxt[i] += a[l * nx + i] * ll;
-                    }
+                for (i, v) in nxt[..nx].iter_mut().enumerate() {
+                    // (A' lam)_i: column i of A (stored by columns) dotted with lam.
+                    *v += dot(&a[i * nx..(i + 1) * nx], &lam[..nx]);
                 }
                 lam[..nx].copy_from_slice(&nxt[..nx]);
             }

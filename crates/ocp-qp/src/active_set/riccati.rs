@@ -82,8 +82,9 @@ impl Block {
     }
 }
 
-/// The stage matrices the recursion reads (row-major copies of the QP's, kept by the
-/// condensing): `A_k`, `B_k` (N stages), `Q_k` (N + 1), `S_k`, `R_k` (N).
+/// The stage matrices the recursion reads (copies of the QP's, kept by the condensing):
+/// `A_k`, `B_k` (N stages; by columns, as the QP stores them), `Q_k` (N + 1), `S_k`, `R_k`
+/// (N; row-major).
 #[derive(Debug, Clone)]
 pub(crate) struct StageMatrices {
     pub a: Vec<f64>,
@@ -127,22 +128,22 @@ impl Riccati {
             // bp = B'P (nu x nx), pa = P A (nx x nx).
             for i in 0..nu {
                 for j in 0..nx {
-                    bp[i * nx + j] = (0..nx).map(|l| b[l * nu + i] * p[l * nx + j]).sum();
+                    bp[i * nx + j] = (0..nx).map(|l| b[l + i * nx] * p[l * nx + j]).sum();
                 }
             }
             for i in 0..nx {
                 for j in 0..nx {
-                    pa[i * nx + j] = (0..nx).map(|l| p[i * nx + l] * a[l * nx + j]).sum();
+                    pa[i * nx + j] = (0..nx).map(|l| p[i * nx + l] * a[l + j * nx]).sum();
                 }
             }
             for i in 0..nu {
                 for j in 0..nu {
                     rb[i * nu + j] = m.r[k * nu * nu + i * nu + j]
-                        + (0..nx).map(|l| bp[i * nx + l] * b[l * nu + j]).sum::<f64>();
+                        + (0..nx).map(|l| bp[i * nx + l] * b[l + j * nx]).sum::<f64>();
                 }
                 for j in 0..nx {
                     sb[i * nx + j] = m.s[k * nu * nx + i * nx + j]
-                        + (0..nx).map(|l| bp[i * nx + l] * a[l * nx + j]).sum::<f64>();
+                        + (0..nx).map(|l| bp[i * nx + l] * a[l + j * nx]).sum::<f64>();
                 }
             }
             // R_bar^-1 through its Cholesky factor, column by column.
@@ -171,8 +172,8 @@ impl Riccati {
             let acl = &mut self.acl[..];
             for i in 0..nx {
                 for j in 0..nx {
-                    acl[i * nx + j] = a[i * nx + j]
-                        + (0..nu).map(|l| b[i * nu + l] * kg[l * nx + j]).sum::<f64>();
+                    acl[i * nx + j] = a[i + j * nx]
+                        + (0..nu).map(|l| b[i + l * nx] * kg[l * nx + j]).sum::<f64>();
                 }
             }
             // The vector pass's matrices, by columns (`P` still holds `P_{k+1}`).
@@ -191,18 +192,18 @@ impl Riccati {
             put(nu, nu, &|i, j| ri[i * nu + j]);
             // R_bar^-1 B' (nu x nx).
             put(nu, nx, &|i, j| {
-                (0..nu).map(|l| ri[i * nu + l] * b[j * nu + l]).sum()
+                (0..nu).map(|l| ri[i * nu + l] * b[j + l * nx]).sum()
             });
             put(nx, nu, &|i, j| kg[j * nx + i]);
             put(nx, nx, &|i, j| acl[j * nx + i]);
-            put(nx, nu, &|i, j| b[i * nu + j]);
+            put(nx, nu, &|i, j| b[i + j * nx]);
             put(nu, nx, &|i, j| kg[i * nx + j]);
             put(nx, nx, &|i, j| acl[i * nx + j]);
             // P = Q + A'P A + S_bar'K (symmetrised).
             let q = &m.q[k * nx * nx..(k + 1) * nx * nx];
             for i in 0..nx {
                 for j in 0..nx {
-                    let apa: f64 = (0..nx).map(|l| a[l * nx + i] * pa[l * nx + j]).sum();
+                    let apa: f64 = (0..nx).map(|l| a[l + i * nx] * pa[l * nx + j]).sum();
                     let sk: f64 = (0..nu).map(|l| sb[l * nx + i] * kg[l * nx + j]).sum();
                     p[i * nx + j] = q[i * nx + j] + apa + sk;
                 }
