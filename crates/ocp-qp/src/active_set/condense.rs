@@ -40,6 +40,10 @@ pub(crate) struct RowInfo {
     pub k: usize,
     /// Index within its stage and kind.
     pub j: usize,
+    /// Index of its value and bounds in the arrays of its kind: `k nu + j` in the inputs `u`,
+    /// `k nx + j` in the states `x`, `goff_k + j` in the packed general rows (see
+    /// [`Bounds`](super::bounds::Bounds)).
+    pub at: usize,
     /// The same row one stage earlier, for the receding-horizon shift.
     pub prev: Option<usize>,
 }
@@ -58,7 +62,11 @@ pub(crate) struct Condensed {
     /// First general row of stage k in `cg`/`dg` (length N + 2).
     goff: Vec<usize>,
     /// Per general row (in `cg`/`dg` order): its stage and its row index.
-    grows: Vec<(usize, usize)>,
+    pub grows: Vec<(usize, usize)>,
+    /// The row of each input (N nu) and of each state ((N + 1) nx; stage 0's, which have
+    /// no rows, `usize::MAX`), by [`RowInfo::at`].
+    pub urow: Vec<usize>,
+    pub xrow: Vec<usize>,
     /// Stage matrices `A, B` (by columns) and `Q, S, R` (row-major).
     st: StageMatrices,
     cg: Vec<f64>,
@@ -88,21 +96,22 @@ impl Condensed {
         let mut goff = vec![0];
         for k in 0..=n {
             row_off.push(rows.len());
-            let push = |rows: &mut Vec<RowInfo>, kind, count| {
+            let push = |rows: &mut Vec<RowInfo>, kind, count, first| {
                 for j in 0..count {
                     rows.push(RowInfo {
                         kind,
                         k,
                         j,
+                        at: first + j,
                         prev: None,
                     });
                 }
             };
-            push(&mut rows, RowKind::Input, dims.nu_at(k));
+            push(&mut rows, RowKind::Input, dims.nu_at(k), k * nu);
             if k > 0 {
-                push(&mut rows, RowKind::State, nx);
+                push(&mut rows, RowKind::State, nx, k * nx);
             }
-            push(&mut rows, RowKind::General, dims.ng[k]);
+            push(&mut rows, RowKind::General, dims.ng[k], goff[k]);
             goff.push(goff[k] + dims.ng[k]);
         }
         row_off.push(rows.len());
@@ -122,6 +131,14 @@ impl Condensed {
             .filter(|&i| rows[i].kind == RowKind::General)
             .map(|i| (rows[i].k, i))
             .collect();
+        let (mut urow, mut xrow) = (vec![usize::MAX; n * nu], vec![usize::MAX; (n + 1) * nx]);
+        for (i, r) in rows.iter().enumerate() {
+            match r.kind {
+                RowKind::Input => urow[r.at] = i,
+                RowKind::State => xrow[r.at] = i,
+                RowKind::General => {}
+            }
+        }
         let fingerprint_len =
             n * (2 * nx * nx + 2 * nx * nu + nu * nu) + nx * nx + gtot * nx + goff[n] * nu;
         Self {
@@ -133,6 +150,8 @@ impl Condensed {
             row_off,
             goff,
             grows,
+            urow,
+            xrow,
             st: StageMatrices {
                 a: zeros(n * nx * nx),
                 b: zeros(n * nx * nu),
@@ -236,19 +255,25 @@ impl Condensed {
     /// rows' values, by the cached Riccati recursion.
     pub fn unconstrained(&mut self, v: &Vectors, u: &mut [f64], x: &mut [f64], vals: &mut [f64]) {
         self.riccati.solve(v, u, x);
-        self.general_values(u, x, vals);
+        self.general_values::<false>(u, x, vals);
     }
 
-    /// The value of row `i` at the inputs `u`, states `x` and general rows' values `vals`: a
-    /// box row's is an entry of `u` or `x` (which is why only general rows are stored).
+    /// The value of row `i` at the inputs `u`, states `x` and general rows' values `vals`
+    /// (packed, stage by stage): a box row's is an entry of `u` or `x` (which is why only
+    /// general rows are stored).
     #[inline(always)]
     pub fn value(&self, i: usize, u: &[f64], x: &[f64], vals: &[f64]) -> f64 {
-        let RowInfo { kind, k, j, .. } = self.rows[i];
+        let RowInfo { kind, at, .. } = self.rows[i];
         match kind {
-            RowKind::Input => u[k * self.nu + j],
-            RowKind::State => x[k * self.nx + j],
-            RowKind::General => vals[i],
+            RowKind::Input => u[at],
+            RowKind::State => x[at],
+            RowKind::General => vals[at],
         }
+    }
+
+    /// Number of general rows.
+    pub fn ng(&self) -> usize {
+        self.goff[self.n + 1]
     }
 
     /// `w_i = H^-1 a_i` (computed by [`solve_rows`](Self::solve_rows) first).
@@ -307,14 +332,13 @@ impl Condensed {
     }
 
     /// The state trajectory `x` for inputs `u` (the affine map of the QP's vectors) and the
-    /// general rows' values in `vals` (the entries of box rows are left alone: see
-    /// [`value`](Self::value)).
+    /// general rows' values in `vals` (packed: see [`value`](Self::value)).
     pub fn rollout(&self, qp: &Vectors, u: &[f64], x: &mut [f64], vals: &mut [f64]) {
         match (self.nx, self.nu) {
             (4, 2) => self.states_sized::<4, 2>(qp, u, x),
             _ => self.states_sized::<0, 0>(qp, u, x),
         }
-        self.general_values(u, x, vals);
+        self.general_values::<false>(u, x, vals);
     }
 
     /// The states of `rollout`, with the loop lengths known at compile time when `NX, NU > 0`
@@ -347,20 +371,21 @@ impl Condensed {
         }
     }
 
-    /// The general rows' values for inputs `u` and states `x` (nothing when there are none).
-    fn general_values(&self, u: &[f64], x: &[f64], vals: &mut [f64]) {
-        if self.goff[self.n + 1] == 0 {
+    /// The general rows' values for inputs `u` and states `x` (nothing when there are none),
+    /// packed (`vals[g]`, `g` in `cg`/`dg` order) or, with `BY_ROW`, at their row indices.
+    fn general_values<const BY_ROW: bool>(&self, u: &[f64], x: &[f64], vals: &mut [f64]) {
+        if self.ng() == 0 {
             return;
         }
         match (self.nx, self.nu) {
-            (4, 2) => self.general_values_sized::<4, 2>(u, x, vals),
-            _ => self.general_values_sized::<0, 0>(u, x, vals),
+            (4, 2) => self.general_values_sized::<4, 2, BY_ROW>(u, x, vals),
+            _ => self.general_values_sized::<0, 0, BY_ROW>(u, x, vals),
         }
     }
 
     /// `general_values` with compile-time lengths (see `states_sized`): each row's two dots
     /// unrolled, their length tests folded away.
-    fn general_values_sized<const NX: usize, const NU: usize>(
+    fn general_values_sized<const NX: usize, const NU: usize, const BY_ROW: bool>(
         &self,
         u: &[f64],
         x: &[f64],
@@ -374,7 +399,7 @@ impl Condensed {
         let rows = self.grows.iter().zip(self.cg.chunks_exact(nx));
         for (g, (&(k, i), c)) in rows.enumerate() {
             let xk = &x[k * nx..(k + 1) * nx];
-            vals[i] = if g < with_inputs {
+            vals[if BY_ROW { i } else { g }] = if g < with_inputs {
                 dot(c, xk) + dot(&self.dg[g * nu..(g + 1) * nu], &u[k * nu..(k + 1) * nu])
             } else {
                 dot(c, xk)
@@ -411,7 +436,7 @@ impl Condensed {
                 vals[i..i + nx].copy_from_slice(xk);
             }
         }
-        self.general_values(u, x, vals);
+        self.general_values::<true>(u, x, vals);
     }
 
     /// The adjoint (costate) recursion at the trajectory `(x, u)` with row multipliers `mult`:
@@ -547,13 +572,15 @@ impl Vectors {
     fn gather_sized<const NX: usize, const NU: usize>(&mut self, qp: &OcpQp) {
         let (nx, nu) = Sz::<NX, NU>::new(self.x0.len(), self.r.len() / qp.dims.n).dims();
         self.x0[..nx].copy_from_slice(&qp.x0.as_slice()[..nx]);
-        for (k, st) in qp.stages.iter().enumerate() {
-            self.q[k * nx..(k + 1) * nx].copy_from_slice(&st.q.as_slice()[..nx]);
-            if k < qp.dims.n {
-                self.c[k * nx..(k + 1) * nx].copy_from_slice(&st.c.as_slice()[..nx]);
-                self.r[k * nu..(k + 1) * nu].copy_from_slice(&st.r.as_slice()[..nu]);
-            }
+        let (stages, last) = qp.stages.split_at(qp.dims.n);
+        let dst = self.q.chunks_exact_mut(nx).zip(self.c.chunks_exact_mut(nx));
+        for (st, ((q, c), r)) in stages.iter().zip(dst.zip(self.r.chunks_exact_mut(nu))) {
+            q.copy_from_slice(&st.q.as_slice()[..nx]);
+            c.copy_from_slice(&st.c.as_slice()[..nx]);
+            r.copy_from_slice(&st.r.as_slice()[..nu]);
         }
+        let at = qp.dims.n * nx;
+        self.q[at..at + nx].copy_from_slice(&last[0].q.as_slice()[..nx]);
     }
 }
 
@@ -574,30 +601,40 @@ impl Scratch {
 }
 
 /// `y += M x` for `M` stored by columns (`x.len()` columns of `y.len()` entries): a sum of
-/// columns `x_j M e_j`, two rows at a time in a two-lane register (`wide`: SSE2 on x86-64)
-/// that stays there across the columns (lengths known at compile time where the stage sizes
-/// are, so the loops unroll).
+/// columns `x_j M e_j` into an accumulator array that stays in registers across the columns.
+/// Written as plain arithmetic on arrays of the stage sizes 4 and 2 (the wrist MPC's `nx`,
+/// `nu`, known at compile time where the stage sizes are): the compiler packs each column's
+/// products into vector registers, two lanes with SSE2 or four with AVX, with no horizontal
+/// sums (10 % fewer instructions per solve than explicit two-lane vectors, which also stay
+/// two lanes wide under AVX). Other lengths take a plain loop.
 #[inline(always)]
 pub(crate) fn add_columns(y: &mut [f64], m: &[f64], x: &[f64]) {
-    use wide::f64x2;
-    let rows = y.len();
-    let m = &m[..rows * x.len()];
-    let mut pairs = y.chunks_exact_mut(2);
-    for (t, yp) in (&mut pairs).enumerate() {
-        let i = 2 * t;
-        let mut acc = f64x2::from([yp[0], yp[1]]);
-        for (col, &xj) in m.chunks_exact(rows).zip(x) {
-            acc += f64x2::splat(xj) * f64x2::from([col[i], col[i + 1]]);
-        }
-        let [a, b] = acc.to_array();
-        yp[0] = a;
-        yp[1] = b;
-    }
-    if let [last] = pairs.into_remainder() {
-        for (col, &xj) in m.chunks_exact(rows).zip(x) {
-            *last += xj * col[rows - 1];
+    match y.len() {
+        4 => add_columns_n::<4>(y, m, x),
+        2 => add_columns_n::<2>(y, m, x),
+        rows => {
+            for (col, &xj) in m[..rows * x.len()].chunks_exact(rows).zip(x) {
+                for (yi, &c) in y.iter_mut().zip(col) {
+                    *yi += xj * c;
+                }
+            }
         }
     }
+}
+
+/// `add_columns` for `y.len() == R` (no-op otherwise).
+#[inline(always)]
+fn add_columns_n<const R: usize>(y: &mut [f64], m: &[f64], x: &[f64]) {
+    let Ok(y) = <&mut [f64; R]>::try_from(y) else {
+        return;
+    };
+    let mut acc = *y;
+    for (col, &xj) in m[..R * x.len()].chunks_exact(R).zip(x) {
+        for (a, &c) in acc.iter_mut().zip(col) {
+            *a += xj * c;
+        }
+    }
+    *y = acc;
 }
 
 /// `a' b` of two equally long slices, with four partial sums (a plain `sum()` is one serial

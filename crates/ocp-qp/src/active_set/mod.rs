@@ -57,6 +57,7 @@
 //! Needs a positive definite `H` (true whenever every `R_k` is positive definite and the stage
 //! Hessians are positive semi-definite); otherwise the status is `NumericalError`.
 
+mod bounds;
 mod condense;
 mod riccati;
 mod working_set;
@@ -68,6 +69,7 @@ use crate::sized::Sz;
 use crate::solution::{OcpQpSol, SolveInfo, SolveStatus};
 use alloc::vec;
 use alloc::vec::Vec;
+use bounds::{for_each_outside, Bounds};
 use condense::{Condensed, RowInfo, RowKind, Scratch, Vectors};
 use working_set::{Mode, WorkingSet, PUSH_PIVOT};
 
@@ -242,15 +244,16 @@ pub struct ActiveSetSolver {
     settings: ActiveSetSettings,
     cond: Condensed,
     buf: Scratch,
-    /// The vectors of the QP being solved.
+    /// The vectors and the rows' bounds of the QP being solved.
     vecs: Vectors,
+    bounds: Bounds,
     ws: WorkingSet,
     member: Vec<Member>,
     /// Capped rows and their sides.
     capped: Vec<(usize, f64)>,
     /// Unconstrained minimiser, its states and general rows' values; current iterate and
-    /// step. (Only general rows have stored values, at their row index: a box row's value is
-    /// an entry of the inputs or states, [`Condensed::value`].)
+    /// step. (Only general rows have stored values, packed stage by stage: a box row's value
+    /// is an entry of the inputs or states, [`Condensed::value`].)
     ustar: Vec<f64>,
     xstar: Vec<f64>,
     vstar: Vec<f64>,
@@ -321,15 +324,16 @@ impl ActiveSetSolver {
             settings,
             buf: Scratch::new(&cond),
             vecs: Vectors::new(&cond),
+            bounds: Bounds::new(dims),
             ws: WorkingSet::new(m),
             member: vec![Member::Out; m],
             capped: Vec::with_capacity(m),
             ustar: zeros(nv),
             xstar: zeros((n + 1) * nx),
-            vstar: zeros(m),
+            vstar: zeros(cond.ng()),
             u: zeros(nv),
             du: zeros(nv),
-            v: zeros(m),
+            v: zeros(cond.ng()),
             dv: zeros(m),
             x: zeros((n + 1) * nx),
             col: zeros(m),
@@ -403,6 +407,7 @@ impl ActiveSetSolver {
             self.ensure_col(self.likely[t]);
         }
         if self.settings.gram_in_prepare || self.before_first_solve {
+            self.bounds.gather(qp);
             for r in 0..self.cond.m() {
                 let b = self.rb(qp, r);
                 if b.lo.is_finite() || b.hi.is_finite() {
@@ -546,6 +551,7 @@ impl ActiveSetSolver {
             return Ok(info);
         }
         self.vecs.gather(qp);
+        self.bounds.gather(qp);
         self.unconstrained();
         let warm = self.settings.warm_start && !self.warm.is_empty();
         info.status = self.run(qp, sol, &mut info);
@@ -594,24 +600,19 @@ impl ActiveSetSolver {
         }
     }
 
-    /// The bounds and soft penalty of row `i`, read in place from `qp` (whose shapes
-    /// `prepare` or `solve` checked).
+    /// The bounds (gathered for this solve) and soft penalty (read in place from `qp`, whose
+    /// shapes `prepare` or `solve` checked) of row `i`.
     #[inline(always)]
     fn rb(&self, qp: &OcpQp, i: usize) -> RowBounds {
-        let RowInfo { kind, k, j, .. } = self.cond.rows[i];
-        let st = &qp.stages[k];
+        let RowInfo { kind, k, j, at, .. } = self.cond.rows[i];
+        let b = &self.bounds;
         let (lo, hi, soft) = match kind {
-            RowKind::Input => (st.lbu.as_slice(), st.ubu.as_slice(), None),
-            RowKind::State => (st.lbx.as_slice(), st.ubx.as_slice(), st.soft[j]),
-            RowKind::General => (st.lg.as_slice(), st.ug.as_slice(), None),
+            RowKind::Input => (b.lbu[at], b.ubu[at], None),
+            RowKind::State => (b.lbx[at], b.ubx[at], qp.stages[k].soft[j]),
+            RowKind::General => (b.lg[at], b.ug[at], None),
         };
         let (l1, l2) = soft.map_or((f64::INFINITY, 0.0), |p| (p.l1, p.l2));
-        RowBounds {
-            lo: lo[j],
-            hi: hi[j],
-            l1,
-            l2,
-        }
+        RowBounds { lo, hi, l1, l2 }
     }
 
     fn unconstrained(&mut self) {
@@ -947,32 +948,28 @@ impl ActiveSetSolver {
         }
     }
 
-    /// One pass over the row values `v` against the bounds, read in place from `qp`: the
+    /// One pass over the row values against the bounds (gathered for this solve): the
     /// violated rows outside the working set ranked by their normalised violations
     /// `viol / sqrt(G_ii)` (the first to enter is the largest), and the hard rows' residual.
-    /// A row within its bounds costs two comparisons; only violated rows (and NaNs) take the
+    /// Every row is first tested in one branch-free pass ([`Bounds::hold`]); only when one is
+    /// out (or NaN) does a second pass visit the rows out ([`for_each_outside`]), each in the
     /// slow branch.
     fn scan(&mut self, qp: &OcpQp) {
-        match (self.dims.nx, self.dims.nu) {
-            (4, 2) => self.scan_sized::<4, 2>(qp),
-            _ => self.scan_sized::<0, 0>(qp),
-        }
-    }
-
-    /// `scan` with the stage's row counts known at compile time when `NX, NU > 0`.
-    fn scan_sized<const NX: usize, const NU: usize>(&mut self, qp: &OcpQp) {
-        let (nx, nu) = Sz::<NX, NU>::new(self.dims.nx, self.dims.nu).dims();
-        let n = self.dims.n;
-        let mut out = Scan {
+        self.ncand = 0;
+        self.scanned = Scan {
             enter: None,
             res_hard: 0.0,
             hard_hold: true,
             no_nan: true,
         };
+        if self.bounds.hold(&self.u, &self.x, &self.v) {
+            return;
+        }
+        let mut out = self.scanned;
         let tol = self.settings.tol_primal;
-        let cand = &mut self.cand;
+        let (cand, member) = (&mut self.cand, &self.member);
         let mut ncand = 0;
-        // A row outside its bounds (or NaN): the slow branch.
+        // A row outside its bounds (or NaN).
         let mut slow = |i: usize, v: f64, lo: f64, hi: f64, hard: bool| {
             if v.is_nan() {
                 out.no_nan = false;
@@ -985,52 +982,27 @@ impl ActiveSetSolver {
                 out.res_hard = out.res_hard.max(viol);
                 out.hard_hold &= viol <= SOLVED_VIOLATION * scale;
             }
-            if self.member[i] == Member::Out && viol > tol * scale {
+            if member[i] == Member::Out && viol > tol * scale {
                 cand[ncand] = (i, side, viol, 0.0);
                 ncand += 1;
             }
         };
-        // Rows are stored stage by stage: inputs, states (k >= 1), general rows. A stage's
-        // rows of one kind are first tested together, without a branch per row (most of them
-        // hold): only a group with a row outside its bounds is walked row by row.
-        let within = |v: f64, lo: f64, hi: f64| v >= lo && v <= hi;
-        let mut i = 0;
-        for (k, st) in qp.stages.iter().enumerate() {
-            if k < n {
-                let (lo, hi) = (&st.lbu.as_slice()[..nu], &st.ubu.as_slice()[..nu]);
-                let vals = &self.u[k * nu..(k + 1) * nu];
-                if !all_within(vals, lo, hi) {
-                    for (j, &v) in vals.iter().enumerate() {
-                        if !within(v, lo[j], hi[j]) {
-                            slow(i + j, v, lo[j], hi[j], true);
-                        }
-                    }
-                }
-                i += nu;
-            }
-            if k > 0 {
-                let (lo, hi) = (&st.lbx.as_slice()[..nx], &st.ubx.as_slice()[..nx]);
-                let vals = &self.x[k * nx..(k + 1) * nx];
-                if !all_within(vals, lo, hi) {
-                    for (j, &v) in vals.iter().enumerate() {
-                        if !within(v, lo[j], hi[j]) {
-                            slow(i + j, v, lo[j], hi[j], st.soft[j].is_none());
-                        }
-                    }
-                }
-                i += nx;
-            }
-            let (lo, hi) = (st.lg.as_slice(), st.ug.as_slice());
-            let vals = &self.v[i..i + lo.len()];
-            if !all_within(vals, lo, hi) {
-                for (j, &v) in vals.iter().enumerate() {
-                    if !within(v, lo[j], hi[j]) {
-                        slow(i + j, v, lo[j], hi[j], true);
-                    }
-                }
-            }
-            i += lo.len();
-        }
+        let (b, c, nx) = (&self.bounds, &self.cond, self.dims.nx);
+        let (u, x, v) = (&self.u, &self.x, &self.v);
+        for_each_outside(u, &b.lbu, &b.ubu, |at| {
+            slow(c.urow[at], u[at], b.lbu[at], b.ubu[at], true);
+        });
+        // States from stage 1 on (x_0 is given: it has no rows).
+        let (lbx, ubx) = (&b.lbx[nx..], &b.ubx[nx..]);
+        for_each_outside(&x[nx..], lbx, ubx, |t| {
+            let i = c.xrow[nx + t];
+            let RowInfo { k, j, .. } = c.rows[i];
+            let hard = qp.stages[k].soft[j].is_none();
+            slow(i, x[nx + t], lbx[t], ubx[t], hard);
+        });
+        for_each_outside(v, &b.lg, &b.ug, |g| {
+            slow(c.grows[g].1, v[g], b.lg[g], b.ug[g], true);
+        });
         // Each candidate's violation over its row's norm in the metric of `H^-1`,
         // `sqrt(G_ii) = |a_i|_{H^-1}` (its Gram column is computed now if it is missing: it
         // is needed when the row enters): a row's step alone raises the dual objective by
@@ -1421,15 +1393,6 @@ fn copy_out<const NX: usize, const NU: usize>(x: &[f64], u: &[f64], sol: &mut Oc
     for (k, uk) in sol.u.iter_mut().enumerate() {
         uk.as_mut_slice()[..nu].copy_from_slice(&u[k * nu..(k + 1) * nu]);
     }
-}
-
-/// Whether `lo_j <= v_j <= hi_j` for every `j` (false for a NaN), tested without a branch per
-/// entry: `&` of all comparisons.
-#[inline(always)]
-fn all_within(v: &[f64], lo: &[f64], hi: &[f64]) -> bool {
-    v.iter()
-        .zip(lo.iter().zip(hi))
-        .fold(true, |ok, (&v, (&l, &h))| ok & (v >= l) & (v <= h))
 }
 
 /// Whether every entry of `xs` is finite: `e * 0` is 0 exactly for finite `e` (NaN for
