@@ -10,8 +10,12 @@
 //! With default features off the crate is `#![no_std]` + `alloc` (+ `libm`).
 
 #![cfg_attr(not(feature = "std"), no_std)]
+#![deny(unsafe_code)]
 
 extern crate alloc;
+// The shared test fixtures (`tests/common`) name the crate by its name.
+#[cfg(test)]
+extern crate self as ocp_qp;
 
 mod active_set;
 #[cfg(feature = "clarabel")]
@@ -23,6 +27,7 @@ pub mod json;
 mod mem;
 mod problem;
 mod settings;
+mod simd;
 mod sized;
 mod solution;
 mod solver;

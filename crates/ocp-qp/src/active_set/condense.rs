@@ -16,6 +16,7 @@
 use super::riccati::{Riccati, StageMatrices};
 use crate::mem::zeros;
 use crate::problem::{OcpDims, OcpQp};
+use crate::simd::{Isa, Kernel};
 use crate::sized::Sz;
 use alloc::vec;
 use alloc::vec::Vec;
@@ -59,7 +60,8 @@ pub(crate) struct Condensed {
     pub rows: Vec<RowInfo>,
     /// First row of stage k (length N + 2).
     pub row_off: Vec<usize>,
-    /// First general row of stage k in `cg`/`dg` (length N + 2).
+    /// First general row of stage k in `cg`/`dg` (length N + 2): stage k's `C_k` and `D_k`
+    /// are stored by columns at `cg[goff_k nx..]`, `dg[goff_k nu..]`.
     goff: Vec<usize>,
     /// Per general row (in `cg`/`dg` order): its stage and its row index.
     pub grows: Vec<(usize, usize)>,
@@ -226,15 +228,9 @@ impl Condensed {
                 self.st.b[k * nx * nu..(k + 1) * nx * nu].copy_from_slice(st.b.as_slice());
                 copy(&mut self.st.s[k * nu * nx..(k + 1) * nu * nx], &st.s_mat);
                 copy(&mut self.st.r[k * nu * nu..(k + 1) * nu * nu], &st.r_mat);
-                copy(
-                    &mut self.dg[self.goff[k] * nu..self.goff[k + 1] * nu],
-                    &st.dg,
-                );
+                self.dg[self.goff[k] * nu..self.goff[k + 1] * nu].copy_from_slice(st.dg.as_slice());
             }
-            copy(
-                &mut self.cg[self.goff[k] * nx..self.goff[k + 1] * nx],
-                &st.cg,
-            );
+            self.cg[self.goff[k] * nx..self.goff[k + 1] * nx].copy_from_slice(st.cg.as_slice());
         }
         self.fingerprint.clear();
         for m in Self::matrices(qp) {
@@ -255,7 +251,7 @@ impl Condensed {
     /// rows' values, by the cached Riccati recursion.
     pub fn unconstrained(&mut self, v: &Vectors, u: &mut [f64], x: &mut [f64], vals: &mut [f64]) {
         self.riccati.solve(v, u, x);
-        self.general_values::<false>(u, x, vals);
+        self.row_pass(None, u, x, vals);
     }
 
     /// The value of row `i` at the inputs `u`, states `x` and general rows' values `vals`
@@ -306,13 +302,14 @@ impl Condensed {
             RowKind::Input => unit.r[k * nu + j] = -1.0,
             RowKind::State => unit.q[k * nx + j] = -1.0,
             RowKind::General => {
-                let g = self.goff[k] + j;
+                // Row j of the stage's C and D, stored by columns of `ng` entries.
+                let (g0, ng) = (self.goff[k], self.goff[k + 1] - self.goff[k]);
                 for l in 0..nx {
-                    unit.q[k * nx + l] = -self.cg[g * nx + l];
+                    unit.q[k * nx + l] = -self.cg[g0 * nx + l * ng + j];
                 }
                 if k < n {
                     for l in 0..nu {
-                        unit.r[k * nu + l] = -self.dg[g * nu + l];
+                        unit.r[k * nu + l] = -self.dg[g0 * nu + l * ng + j];
                     }
                 }
             }
@@ -334,15 +331,45 @@ impl Condensed {
     /// The state trajectory `x` for inputs `u` (the affine map of the QP's vectors) and the
     /// general rows' values in `vals` (packed: see [`value`](Self::value)).
     pub fn rollout(&self, qp: &Vectors, u: &[f64], x: &mut [f64], vals: &mut [f64]) {
+        self.row_pass(Some(qp), u, x, vals);
+    }
+
+    /// With `qp`, the states of a rollout; then the general rows' values (packed): the
+    /// [`RowPass`] kernel in the copy [`Isa`] picks.
+    fn row_pass(&self, qp: Option<&Vectors>, u: &[f64], x: &mut [f64], vals: &mut [f64]) {
+        let isa = self.riccati.isa;
         match (self.nx, self.nu) {
-            (4, 2) => self.states_sized::<4, 2>(qp, u, x),
-            _ => self.states_sized::<0, 0>(qp, u, x),
+            (4, 2) => isa.run(RowPass::<4, 2> {
+                c: self,
+                qp,
+                u,
+                x,
+                vals,
+            }),
+            _ => isa.run(RowPass::<0, 0> {
+                c: self,
+                qp,
+                u,
+                x,
+                vals,
+            }),
         }
-        self.general_values::<false>(u, x, vals);
+    }
+
+    /// The copy of the kernels that runs (see [`Isa`]).
+    pub fn isa(&self) -> Isa {
+        self.riccati.isa
+    }
+
+    /// Runs the baseline copy of every kernel, whatever the CPU (to compare the copies).
+    #[cfg(test)]
+    pub fn use_baseline(&mut self) {
+        self.riccati.isa = Isa::baseline();
     }
 
     /// The states of `rollout`, with the loop lengths known at compile time when `NX, NU > 0`
     /// (the wrist MPC's 4 and 2: unrolled kernels), read from `self` when 0.
+    #[inline(always)]
     fn states_sized<const NX: usize, const NU: usize>(
         &self,
         qp: &Vectors,
@@ -371,20 +398,21 @@ impl Condensed {
         }
     }
 
-    /// The general rows' values for inputs `u` and states `x` (nothing when there are none),
-    /// packed (`vals[g]`, `g` in `cg`/`dg` order) or, with `BY_ROW`, at their row indices.
-    fn general_values<const BY_ROW: bool>(&self, u: &[f64], x: &[f64], vals: &mut [f64]) {
+    /// The general rows' values for inputs `u` and states `x`, at their row indices (for a
+    /// Gram column; the solves' packed values come from [`RowPass`]).
+    fn general_values_by_row(&self, u: &[f64], x: &[f64], vals: &mut [f64]) {
         if self.ng() == 0 {
             return;
         }
         match (self.nx, self.nu) {
-            (4, 2) => self.general_values_sized::<4, 2, BY_ROW>(u, x, vals),
-            _ => self.general_values_sized::<0, 0, BY_ROW>(u, x, vals),
+            (4, 2) => self.general_values_sized::<4, 2, true>(u, x, vals),
+            _ => self.general_values_sized::<0, 0, true>(u, x, vals),
         }
     }
 
-    /// `general_values` with compile-time lengths (see `states_sized`): each row's two dots
-    /// unrolled, their length tests folded away.
+    /// `general_values` with compile-time lengths (see `states_sized`): per stage,
+    /// `C_k x_k + D_k u_k` as sums of the columns of `C_k` and `D_k` (see `add_columns`).
+    #[inline(always)]
     fn general_values_sized<const NX: usize, const NU: usize, const BY_ROW: bool>(
         &self,
         u: &[f64],
@@ -393,17 +421,19 @@ impl Condensed {
     ) {
         let n = self.n;
         let (nx, nu) = Sz::<NX, NU>::new(self.nx, self.nu).dims();
-        // One flat pass over the general rows (stored stage by stage; the terminal stage's
-        // have no `D`, and come last).
-        let with_inputs = self.goff[n];
-        let rows = self.grows.iter().zip(self.cg.chunks_exact(nx));
-        for (g, (&(k, i), c)) in rows.enumerate() {
-            let xk = &x[k * nx..(k + 1) * nx];
-            vals[if BY_ROW { i } else { g }] = if g < with_inputs {
-                dot(c, xk) + dot(&self.dg[g * nu..(g + 1) * nu], &u[k * nu..(k + 1) * nu])
-            } else {
-                dot(c, xk)
-            };
+        for (k, g) in self.goff.windows(2).enumerate() {
+            let (g0, g1) = (g[0], g[1]);
+            if g0 == g1 {
+                continue;
+            }
+            // A stage's general rows are contiguous both packed and by row index.
+            let at = if BY_ROW { self.grows[g0].1 } else { g0 };
+            let out = &mut vals[at..at + g1 - g0];
+            out.fill(0.0);
+            add_columns(out, &self.cg[g0 * nx..g1 * nx], &x[k * nx..(k + 1) * nx]);
+            if k < n {
+                add_columns(out, &self.dg[g0 * nu..g1 * nu], &u[k * nu..(k + 1) * nu]);
+            }
         }
     }
 
@@ -436,7 +466,7 @@ impl Condensed {
                 vals[i..i + nx].copy_from_slice(xk);
             }
         }
-        self.general_values::<true>(u, x, vals);
+        self.general_values_by_row(u, x, vals);
     }
 
     /// The adjoint (costate) recursion at the trajectory `(x, u)` with row multipliers `mult`:
@@ -481,14 +511,11 @@ impl Condensed {
                 }
                 r += nx;
             }
-            for g in self.goff[k]..self.goff[k + 1] {
-                let mg = mult[r];
-                if mg != 0.0 {
-                    for (o, c) in out.iter_mut().zip(&self.cg[g * nx..(g + 1) * nx]) {
-                        *o += mg * c;
-                    }
-                }
-                r += 1;
+            // + C_k' m_k: column l of C_k dotted with the stage's general multipliers.
+            let (g0, ng) = (self.goff[k], self.goff[k + 1] - self.goff[k]);
+            let cgk = &self.cg[g0 * nx..(g0 + ng) * nx];
+            for (o, col) in out.iter_mut().zip(cgk.chunks_exact(ng.max(1))) {
+                *o += dot(col, &mult[r..r + ng]);
             }
         };
         local_x(n, lam);
@@ -514,12 +541,10 @@ impl Condensed {
                 gk[i] += mult[r0 + i];
             }
             let r = r0 + nu + if k > 0 { nx } else { 0 };
-            for (&mg, g) in mult[r..].iter().zip(self.goff[k]..self.goff[k + 1]) {
-                if mg != 0.0 {
-                    for (gi, d) in gk.iter_mut().zip(&self.dg[g * nu..(g + 1) * nu]) {
-                        *gi += mg * d;
-                    }
-                }
+            let (g0, ng) = (self.goff[k], self.goff[k + 1] - self.goff[k]);
+            let dgk = &self.dg[g0 * nu..(g0 + ng) * nu];
+            for (gi, col) in gk.iter_mut().zip(dgk.chunks_exact(ng.max(1))) {
+                *gi += dot(col, &mult[r..r + ng]);
             }
             if k > 0 {
                 local_x(k, &mut nxt[..nx]);
@@ -530,6 +555,29 @@ impl Condensed {
                 }
                 lam[..nx].copy_from_slice(&nxt[..nx]);
             }
+        }
+    }
+}
+
+/// [`Condensed::row_pass`] as a [`Kernel`].
+struct RowPass<'a, const NX: usize, const NU: usize> {
+    c: &'a Condensed,
+    qp: Option<&'a Vectors>,
+    u: &'a [f64],
+    x: &'a mut [f64],
+    vals: &'a mut [f64],
+}
+
+impl<const NX: usize, const NU: usize> Kernel for RowPass<'_, NX, NU> {
+    type Out = ();
+    #[inline(always)]
+    fn run(self) {
+        if let Some(qp) = self.qp {
+            self.c.states_sized::<NX, NU>(qp, self.u, self.x);
+        }
+        if self.c.ng() > 0 {
+            self.c
+                .general_values_sized::<NX, NU, false>(self.u, self.x, self.vals);
         }
     }
 }
@@ -622,7 +670,9 @@ pub(crate) fn add_columns(y: &mut [f64], m: &[f64], x: &[f64]) {
     }
 }
 
-/// `add_columns` for `y.len() == R` (no-op otherwise).
+/// `add_columns` for `y.len() == R` (no-op otherwise). (Summing the columns in two
+/// interleaved partial sums, to halve the additions on the solves' serial chains, measured
+/// slower.)
 #[inline(always)]
 fn add_columns_n<const R: usize>(y: &mut [f64], m: &[f64], x: &[f64]) {
     let Ok(y) = <&mut [f64; R]>::try_from(y) else {

@@ -61,10 +61,15 @@ mod bounds;
 mod condense;
 mod riccati;
 mod working_set;
+// The integration tests' QP fixtures, for the unit tests that reach private state.
+#[cfg(test)]
+#[path = "../../tests/common/mod.rs"]
+mod common;
 
 use crate::error::OcpError;
 use crate::mem::zeros;
 use crate::problem::{OcpDims, OcpQp};
+use crate::simd::Kernel;
 use crate::sized::Sz;
 use crate::solution::{OcpQpSol, SolveInfo, SolveStatus};
 use alloc::vec;
@@ -705,8 +710,16 @@ impl ActiveSetSolver {
         self.exact = true;
     }
 
-    /// `u = U* - sum_W s_t mu_t w_t - sum_C s_c l1_c w_c` (the stationarity condition).
+    /// `u = U* - sum_W s_t mu_t w_t - sum_C s_c l1_c w_c` (the stationarity condition), in
+    /// the copy of the kernels [`Isa`](crate::simd::Isa) picks.
     fn primal(&mut self, qp: &OcpQp) {
+        let isa = self.cond.isa();
+        isa.run(Primal { s: self, qp });
+    }
+
+    /// The body of [`primal`](Self::primal).
+    #[inline(always)]
+    fn primal_sums(&mut self, qp: &OcpQp) {
         self.u.copy_from_slice(&self.ustar);
         for &(r, s) in &self.capped {
             let l1 = self.rb(qp, r).l1;
@@ -1378,6 +1391,20 @@ impl ActiveSetSolver {
     }
 }
 
+/// [`ActiveSetSolver::primal`] as a [`Kernel`].
+struct Primal<'a> {
+    s: &'a mut ActiveSetSolver,
+    qp: &'a OcpQp,
+}
+
+impl Kernel for Primal<'_> {
+    type Out = ();
+    #[inline(always)]
+    fn run(self) {
+        self.s.primal_sums(self.qp);
+    }
+}
+
 /// Column `j` of the Gram matrix kept in `gcol` (`m` entries per column; `j` computed).
 #[inline]
 fn gram_col(gcol: &[f64], m: usize, j: usize) -> &[f64] {
@@ -1411,7 +1438,7 @@ fn all_finite(xs: &[f64]) -> bool {
 }
 
 /// `y += a x` (four lanes at a time: packed arithmetic).
-#[inline]
+#[inline(always)]
 fn axpy(y: &mut [f64], a: f64, x: &[f64]) {
     let n = y.len().min(x.len());
     let (y, x) = (&mut y[..n], &x[..n]);
@@ -1472,5 +1499,58 @@ mod tests {
         s.set_settings(eager).unwrap();
         s.prepare(&qp(1.02)).unwrap();
         assert!(s.gvalid.iter().all(|&v| v), "with gram_in_prepare");
+    }
+
+    /// The AVX copy of the kernels gives bit-identical solutions to the baseline copy (the
+    /// same operations in the same order, four lanes at a time instead of two), on the
+    /// paper's saturating sequence (the compile-time-sized kernels, many active rows) and on
+    /// random 4-state QPs with general rows and soft bounds. On a CPU without AVX both
+    /// solvers run the baseline copy and the test says so.
+    #[test]
+    fn avx_and_baseline_copies_give_identical_solutions() {
+        use super::common::sequence::{closed_loop, Kind};
+        use super::common::{random_qp, Spec};
+
+        let compare = |qps: &[OcpQp], what: &str| {
+            let dims = &qps[0].dims;
+            let new = || ActiveSetSolver::new(dims, ActiveSetSettings::default()).unwrap();
+            let (mut fast, mut base) = (new(), new());
+            base.cond.use_baseline();
+            if !fast.cond.isa().avx() {
+                std::eprintln!("no AVX on this CPU: both solvers ran the baseline copy");
+            }
+            let (mut sf, mut sb) = (OcpQpSol::new(dims), OcpQpSol::new(dims));
+            for (k, qp) in qps.iter().enumerate() {
+                let (i, j) = (
+                    fast.solve(qp, &mut sf).unwrap(),
+                    base.solve(qp, &mut sb).unwrap(),
+                );
+                assert_eq!(
+                    (i.status, i.iterations),
+                    (j.status, j.iterations),
+                    "{what} {k}"
+                );
+                assert!(sf == sb, "{what} {k}: solutions differ");
+                assert!(i.objective.to_bits() == j.objective.to_bits(), "{what} {k}");
+            }
+        };
+        let seq = closed_loop(Kind::Saturating, 20, 150, 2026);
+        compare(&seq, "saturating QP");
+        let spec = Spec {
+            n: 12,
+            nx: 4,
+            nu: 2,
+            active: true,
+            general: true,
+            soft: true,
+        };
+        // Each random QP has its own general rows per stage: a solver each, solving it and
+        // then (warm) the same QP from another initial state.
+        for seed in 700..740 {
+            let qp = random_qp(spec, seed);
+            let mut moved = qp.clone();
+            moved.x0 *= 0.8;
+            compare(&[qp, moved], "random QP");
+        }
     }
 }

@@ -14,15 +14,16 @@
 //! (`p = q + A'h + S_bar'k` with `S_bar' = -K'R_bar`: `S_bar'k = K'(r + B'h)`.) The vector
 //! pass reads the products it needs ready-made — `P+`, `R_bar^-1`, `R_bar^-1 B'`, `K'`,
 //! `(A + B K)'`, `B` backward, `K`, `A + B K` forward — each stored by columns in one block
-//! per stage, so every product is a sum of contiguous columns kept in two-lane registers
+//! per stage, so every product is a sum of contiguous columns kept in vector registers
 //! (packed arithmetic, no horizontal sums, one stream of loads; the serial chain through the
 //! stages is one matrix-vector product long in both sweeps). The solve is bound by its
-//! instruction count, not by that chain or by arithmetic (a build for the host's AVX2 and FMA
-//! runs no faster): with dots of rows backward it took 340 instructions per stage, with this
-//! layout 275 (tracking solves on the 2-core EPYC test machine 1.16 -> 1.09-1.15 us).
+//! instruction count, not by that chain: with dots of rows backward it took 340 instructions
+//! per stage, with this layout and two-lane registers 250, and with the four-lane AVX copy
+//! ([`Isa`], chosen at run time) 140.
 
 use super::condense::{add_columns, Vectors};
 use crate::mem::zeros;
+use crate::simd::{Isa, Kernel};
 use crate::sized::Sz;
 use alloc::vec::Vec;
 
@@ -32,6 +33,8 @@ pub(crate) struct Riccati {
     n: usize,
     nx: usize,
     nu: usize,
+    /// Which copy of the vector pass runs.
+    pub isa: Isa,
     /// Per stage, one block of [`Block::len`] entries: every matrix the vector pass reads,
     /// column by column (see [`Block`]).
     blocks: Vec<f64>,
@@ -47,6 +50,9 @@ pub(crate) struct Riccati {
     e: Vec<f64>,
     /// Scratch (2 nu).
     tmp: Vec<f64>,
+    /// The vectors the vector pass carries from stage to stage (`p`, `h` backward, the state
+    /// forward; 2 nx) when the stage sizes are known only at run time (see `solve_sized`).
+    carry: Vec<f64>,
 }
 
 /// Where the matrices of one stage sit in its block of [`Riccati::blocks`], each stored by
@@ -101,6 +107,7 @@ impl Riccati {
             n,
             nx,
             nu,
+            isa: Isa::detect(),
             blocks: zeros(n * Block { nx, nu }.len()),
             k: zeros(nu * nx),
             acl: zeros(nx * nx),
@@ -108,6 +115,7 @@ impl Riccati {
             kk: zeros(n * nu),
             e: zeros(n * nx),
             tmp: zeros(2 * nu),
+            carry: zeros(2 * nx),
         }
     }
 
@@ -230,13 +238,27 @@ impl Riccati {
     /// at stage `last` (a row's `w_i = H^-1 a_i`, whose terms sit at the row's stage: half the
     /// backward pass on average).
     pub fn solve_from(&mut self, v: &Vectors, last: usize, u: &mut [f64], x: &mut [f64]) {
+        let isa = self.isa;
         match (self.nx, self.nu) {
-            (4, 2) => self.solve_sized::<4, 2>(v, last, u, x),
-            _ => self.solve_sized::<0, 0>(v, last, u, x),
+            (4, 2) => isa.run(VectorPass::<4, 2> {
+                r: self,
+                v,
+                last,
+                u,
+                x,
+            }),
+            _ => isa.run(VectorPass::<0, 0> {
+                r: self,
+                v,
+                last,
+                u,
+                x,
+            }),
         }
     }
 
     /// `solve` with compile-time loop lengths when `NX, NU > 0` (0: read at run time).
+    #[inline(always)]
     fn solve_sized<const NX: usize, const NU: usize>(
         &mut self,
         v: &Vectors,
@@ -254,9 +276,17 @@ impl Riccati {
         // forward sweep, x[0] last, from x0). Each stage's matrices are one block, by columns:
         // every product is a sum of columns (packed arithmetic, no horizontal sums).
         let lay = Block { nx, nu };
-        let (head, tail) = x.split_at_mut(n * nx);
-        let p = &mut tail[..nx];
-        let h = &mut head[..nx];
+        // The vectors carried from stage to stage are local arrays when the sizes are
+        // compile-time constants: the compiler keeps them in registers, where a vector written
+        // to memory and read back lane by lane at the next stage put a store-to-load
+        // forwarding delay on the serial chain of every stage (half the time of a solve).
+        // Otherwise they live in `carry`.
+        let (mut a_loc, mut b_loc) = ([0.0; NX], [0.0; NX]);
+        let (p, h): (&mut [f64], &mut [f64]) = if NX > 0 {
+            (&mut a_loc, &mut b_loc)
+        } else {
+            self.carry.split_at_mut(nx)
+        };
         if last >= n {
             p.copy_from_slice(&v.q[n * nx..(n + 1) * nx]);
         } else {
@@ -297,25 +327,44 @@ impl Riccati {
             e.copy_from_slice(c);
             add_columns(e, b, kk);
         }
-        x[..nx].copy_from_slice(&v.x0);
-        // u = K x + k, x+ = (A + B K) x + e: the chain is one product per stage.
+        // u = K x + k, x+ = (A + B K) x + e: the chain is one product per stage (the state
+        // carried in `cur`, written out to `x`).
+        let (cur, next) = (p, h);
+        cur.copy_from_slice(&v.x0);
+        x[..nx].copy_from_slice(cur);
         let forward = self
             .blocks
             .chunks_exact(lay.len())
             .zip(self.kk.chunks_exact(nu).zip(self.e.chunks_exact(nx)))
-            .zip(u.chunks_exact_mut(nu))
+            .zip(u.chunks_exact_mut(nu).zip(x[nx..].chunks_exact_mut(nx)))
             .take(n);
-        let mut rest = &mut x[..];
-        for ((blk, (kk, e)), uk) in forward {
+        for ((blk, (kk, e)), (uk, xk)) in forward {
             let [.., kg, acl] = lay.split(blk);
-            let (cur, tail) = core::mem::take(&mut rest).split_at_mut(nx);
-            let next = &mut tail[..nx];
             uk.copy_from_slice(kk);
             next.copy_from_slice(e);
             add_columns(uk, kg, cur);
             add_columns(next, acl, cur);
-            rest = tail;
+            xk.copy_from_slice(next);
+            cur.copy_from_slice(next);
         }
+    }
+}
+
+/// The vector pass of [`Riccati::solve_from`] as a [`Kernel`].
+struct VectorPass<'a, const NX: usize, const NU: usize> {
+    r: &'a mut Riccati,
+    v: &'a Vectors,
+    last: usize,
+    u: &'a mut [f64],
+    x: &'a mut [f64],
+}
+
+impl<const NX: usize, const NU: usize> Kernel for VectorPass<'_, NX, NU> {
+    type Out = ();
+    #[inline(always)]
+    fn run(self) {
+        self.r
+            .solve_sized::<NX, NU>(self.v, self.last, self.u, self.x);
     }
 }
 

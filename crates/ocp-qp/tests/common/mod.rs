@@ -14,7 +14,7 @@ pub struct Spec {
     pub nu: usize,
     /// Bounds tight enough around a feasible trajectory that many are active.
     pub active: bool,
-    /// Up to two general constraint rows per stage.
+    /// Up to three general constraint rows per stage.
     pub general: bool,
     /// Some state bounds soft (and then possibly violated by the reference).
     pub soft: bool,
@@ -72,7 +72,7 @@ pub fn random_qp(spec: Spec, seed: u64) -> OcpQp {
     let mut dims = OcpDims::new(n, nx, nu).unwrap();
     if spec.general {
         for k in 0..=n {
-            dims = dims.with_general(k, rng.gen_range(0..=2)).unwrap();
+            dims = dims.with_general(k, rng.gen_range(0..=3)).unwrap();
         }
     }
     let mut qp = OcpQp::new(dims.clone()).unwrap();
