@@ -79,6 +79,16 @@ impl OcpDims {
             0
         }
     }
+
+    /// The number of general rows of every input stage if it is the same for all and the
+    /// terminal stage has as many or none, else 0.
+    pub(crate) fn uniform_ng(&self) -> usize {
+        let (inputs, last) = self.ng.split_at(self.n);
+        match inputs.split_first() {
+            Some((&g, rest)) if rest.iter().all(|&r| r == g) && (last[0] == g || last[0] == 0) => g,
+            _ => 0,
+        }
+    }
 }
 
 /// Penalty of a soft bound side: `l1 s + 1/2 l2 s^2` for a violation `s >= 0`.

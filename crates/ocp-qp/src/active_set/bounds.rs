@@ -27,6 +27,8 @@ pub(crate) struct Bounds {
     /// General rows' bounds (one per general row, stage by stage).
     pub lg: Vec<f64>,
     pub ug: Vec<f64>,
+    /// General rows per stage if uniform ([`OcpDims::uniform_ng`]), else 0.
+    uniform_ng: usize,
     nx: usize,
     nu: usize,
 }
@@ -48,6 +50,7 @@ impl Bounds {
             ubx: inf((n + 1) * nx, 1.0),
             lg: inf(ng, -1.0),
             ug: inf(ng, 1.0),
+            uniform_ng: dims.uniform_ng(),
             nx,
             nu,
         }
@@ -80,17 +83,27 @@ impl Bounds {
             lo.copy_from_slice(&st.lbx.as_slice()[..nx]);
             hi.copy_from_slice(&st.ubx.as_slice()[..nx]);
         }
-        // The general rows' few bounds per stage.
-        if !self.lg.is_empty() {
-            let mut g = 0;
-            for st in &qp.stages {
-                let (l, h) = (st.lg.as_slice(), st.ug.as_slice());
-                let ng = l.len().min(h.len());
-                let (lo, hi) = (&mut self.lg[g..g + ng], &mut self.ug[g..g + ng]);
-                copy_short(lo, &l[..ng]);
-                copy_short(hi, &h[..ng]);
-                g += ng;
-            }
+        match (self.lg.len(), self.uniform_ng) {
+            (0, _) => {}
+            (_, 2) => self.gather_general::<2>(qp),
+            _ => self.gather_general::<0>(qp),
+        }
+    }
+
+    /// The general rows' few bounds per stage: `G` of them in every stage when `G > 0`
+    /// (copies of a compile-time length), else as many as each stage has.
+    #[inline(always)]
+    fn gather_general<const G: usize>(&mut self, qp: &OcpQp) {
+        let mut g = 0;
+        for st in &qp.stages {
+            let (l, h) = (st.lg.as_slice(), st.ug.as_slice());
+            // (With `G > 0` the terminal stage has `G` general rows or none.)
+            let ng = l.len().min(h.len());
+            let ng = if G > 0 && ng > 0 { G } else { ng };
+            let (lo, hi) = (&mut self.lg[g..g + ng], &mut self.ug[g..g + ng]);
+            copy_short(lo, &l[..ng]);
+            copy_short(hi, &h[..ng]);
+            g += ng;
         }
     }
 

@@ -65,6 +65,13 @@ pub(crate) struct Condensed {
     goff: Vec<usize>,
     /// Per general row (in `cg`/`dg` order): its stage and its row index.
     pub grows: Vec<(usize, usize)>,
+    /// The number of general rows of every input stage if it is the same for all and the
+    /// terminal stage has as many or none, else 0 (see [`OcpDims::uniform_ng`]).
+    pub uniform_ng: usize,
+    /// Whether some `C_k`, some `D_k` of the prepared QP has a non-zero entry (rows on the
+    /// inputs alone, as the wrist MPC's torque limits, skip the states' products).
+    general_x: bool,
+    general_u: bool,
     /// The row of each input (N nu) and of each state ((N + 1) nx; stage 0's, which have
     /// no rows, `usize::MAX`), by [`RowInfo::at`].
     pub urow: Vec<usize>,
@@ -152,6 +159,9 @@ impl Condensed {
             row_off,
             goff,
             grows,
+            uniform_ng: dims.uniform_ng(),
+            general_x: true,
+            general_u: true,
             urow,
             xrow,
             st: StageMatrices {
@@ -232,6 +242,8 @@ impl Condensed {
             }
             self.cg[self.goff[k] * nx..self.goff[k + 1] * nx].copy_from_slice(st.cg.as_slice());
         }
+        self.general_x = self.cg.iter().any(|&c| c != 0.0);
+        self.general_u = self.dg.iter().any(|&d| d != 0.0);
         self.fingerprint.clear();
         for m in Self::matrices(qp) {
             self.fingerprint.extend_from_slice(m);
@@ -405,15 +417,23 @@ impl Condensed {
             return;
         }
         match (self.nx, self.nu) {
-            (4, 2) => self.general_values_sized::<4, 2, true>(u, x, vals),
-            _ => self.general_values_sized::<0, 0, true>(u, x, vals),
+            (4, 2) => self.general_values_sized::<4, 2, 0, true>(u, x, vals),
+            _ => self.general_values_sized::<0, 0, 0, true>(u, x, vals),
         }
     }
 
     /// `general_values` with compile-time lengths (see `states_sized`): per stage,
     /// `C_k x_k + D_k u_k` as sums of the columns of `C_k` and `D_k` (see `add_columns`).
     #[inline(always)]
-    fn general_values_sized<const NX: usize, const NU: usize, const BY_ROW: bool>(
+    ///
+    /// With `G > 0` every stage has `G` general rows ([`uniform_ng`](Self::uniform_ng)), and
+    /// each stage's sums run in a local array of that length (registers), written out once.
+    fn general_values_sized<
+        const NX: usize,
+        const NU: usize,
+        const G: usize,
+        const BY_ROW: bool,
+    >(
         &self,
         u: &[f64],
         x: &[f64],
@@ -422,17 +442,29 @@ impl Condensed {
         let n = self.n;
         let (nx, nu) = Sz::<NX, NU>::new(self.nx, self.nu).dims();
         for (k, g) in self.goff.windows(2).enumerate() {
-            let (g0, g1) = (g[0], g[1]);
+            // (With `G > 0` the terminal stage has `G` general rows or none.)
+            let (g0, g1) = (g[0], if G > 0 && g[1] > g[0] { g[0] + G } else { g[1] });
             if g0 == g1 {
                 continue;
             }
             // A stage's general rows are contiguous both packed and by row index.
             let at = if BY_ROW { self.grows[g0].1 } else { g0 };
             let out = &mut vals[at..at + g1 - g0];
-            out.fill(0.0);
-            add_columns(out, &self.cg[g0 * nx..g1 * nx], &x[k * nx..(k + 1) * nx]);
-            if k < n {
-                add_columns(out, &self.dg[g0 * nu..g1 * nu], &u[k * nu..(k + 1) * nu]);
+            let mut acc = [0.0; G];
+            let sum: &mut [f64] = if G > 0 {
+                &mut acc
+            } else {
+                out.fill(0.0);
+                out
+            };
+            if self.general_x {
+                add_columns(sum, &self.cg[g0 * nx..g1 * nx], &x[k * nx..(k + 1) * nx]);
+            }
+            if k < n && self.general_u {
+                add_columns(sum, &self.dg[g0 * nu..g1 * nu], &u[k * nu..(k + 1) * nu]);
+            }
+            if G > 0 {
+                vals[at..at + G].copy_from_slice(&acc);
             }
         }
     }
@@ -575,9 +607,11 @@ impl<const NX: usize, const NU: usize> Kernel for RowPass<'_, NX, NU> {
         if let Some(qp) = self.qp {
             self.c.states_sized::<NX, NU>(qp, self.u, self.x);
         }
-        if self.c.ng() > 0 {
-            self.c
-                .general_values_sized::<NX, NU, false>(self.u, self.x, self.vals);
+        let (c, u, x, vals) = (self.c, self.u, &*self.x, self.vals);
+        match (c.ng(), c.uniform_ng) {
+            (0, _) => {}
+            (_, 2) => c.general_values_sized::<NX, NU, 2, false>(u, x, vals),
+            _ => c.general_values_sized::<NX, NU, 0, false>(u, x, vals),
         }
     }
 }
