@@ -14,7 +14,7 @@ pub struct Spec {
     pub nu: usize,
     /// Bounds tight enough around a feasible trajectory that many are active.
     pub active: bool,
-    /// Up to three general constraint rows per stage.
+    /// General constraint rows (up to three per stage; see `random_qp`).
     pub general: bool,
     /// Some state bounds soft (and then possibly violated by the reference).
     pub soft: bool,
@@ -70,10 +70,18 @@ pub fn random_qp(spec: Spec, seed: u64) -> OcpQp {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let Spec { n, nx, nu, .. } = spec;
     let mut dims = OcpDims::new(n, nx, nu).unwrap();
-    if spec.general {
-        for k in 0..=n {
-            dims = dims.with_general(k, rng.gen_range(0..=3)).unwrap();
-        }
+    // General rows: 0-3 per stage at random, or two per input stage (the MPC's layout, which
+    // the solvers size at compile time), on the states and inputs or on the inputs alone.
+    let layout = if spec.general { rng.gen_range(0..3) } else { 3 };
+    let inputs_only = layout == 2;
+    for k in 0..=n {
+        let ng = match layout {
+            0 => rng.gen_range(0..=3),
+            1 if k == n => 2 * rng.gen_range(0..=1),
+            1 | 2 if k < n => 2,
+            _ => 0,
+        };
+        dims = dims.with_general(k, ng).unwrap();
     }
     let mut qp = OcpQp::new(dims.clone()).unwrap();
     qp.x0 = vecr(&mut rng, nx, 1.0);
@@ -137,7 +145,11 @@ pub fn random_qp(spec: Spec, seed: u64) -> OcpQp {
             }
         }
         let ng = dims.ng[k];
-        st.cg = mat(&mut rng, ng, nx, 1.0);
+        st.cg = if inputs_only {
+            DMatrix::zeros(ng, nx)
+        } else {
+            mat(&mut rng, ng, nx, 1.0)
+        };
         st.dg = mat(&mut rng, ng, nuk, 1.0);
         for i in 0..ng {
             let mut v = st.cg.row(i).dot(&xs[k].transpose());
