@@ -391,7 +391,7 @@ impl Condensed {
         let n = self.n;
         let (nx, nu) = Sz::<NX, NU>::new(self.nx, self.nu).dims();
         x[..nx].copy_from_slice(&qp.x0);
-        // x+ = c + A x + B u, each product a sum of columns (see `add_columns`).
+        // x+ = c + B u + A x, each product a sum of columns (see `add_columns`).
         let stages = self
             .st
             .a
@@ -403,9 +403,11 @@ impl Condensed {
         for ((a, b), (c, uk)) in stages {
             let (cur, tail) = core::mem::take(&mut rest).split_at_mut(nx);
             let next = &mut tail[..nx];
+            // `B u` first: it does not wait for the state, and the additions of `A x`, which
+            // do, then end the stage (the chain through the stages is one product long).
             next.copy_from_slice(c);
-            add_columns(next, a, cur);
             add_columns(next, b, uk);
+            add_columns(next, a, cur);
             rest = tail;
         }
     }
@@ -704,9 +706,8 @@ pub(crate) fn add_columns(y: &mut [f64], m: &[f64], x: &[f64]) {
     }
 }
 
-/// `add_columns` for `y.len() == R` (no-op otherwise). (Summing the columns in two
-/// interleaved partial sums, to halve the additions on the solves' serial chains, measured
-/// slower.)
+/// `add_columns` for `y.len() == R` (no-op otherwise). (Adding the columns' products in
+/// pairs, which halves the additions on the solves' serial chains, measured slower.)
 #[inline(always)]
 fn add_columns_n<const R: usize>(y: &mut [f64], m: &[f64], x: &[f64]) {
     let Ok(y) = <&mut [f64; R]>::try_from(y) else {
