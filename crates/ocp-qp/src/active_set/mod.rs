@@ -964,9 +964,9 @@ impl ActiveSetSolver {
     /// One pass over the row values against the bounds (gathered for this solve): the
     /// violated rows outside the working set ranked by their normalised violations
     /// `viol / sqrt(G_ii)` (the first to enter is the largest), and the hard rows' residual.
-    /// Every row is first tested in one branch-free pass ([`Bounds::hold`]); only when one is
-    /// out (or NaN) does a second pass visit the rows out ([`for_each_outside`]), each in the
-    /// slow branch.
+    /// Without working rows, every row is first tested in one branch-free pass
+    /// ([`Bounds::hold`]); only when one is out (or NaN), or with working rows, does a pass
+    /// visit the rows out ([`for_each_outside`]), each in the slow branch.
     fn scan(&mut self, qp: &OcpQp) {
         self.ncand = 0;
         self.scanned = Scan {
@@ -975,7 +975,10 @@ impl ActiveSetSolver {
             hard_hold: true,
             no_nan: true,
         };
-        if self.bounds.hold(&self.u, &self.x, &self.v) {
+        // (With working rows, some sit on their bounds up to round-off and the test fails:
+        // the second pass alone is cheaper then.)
+        if self.ws.len == 0 && self.capped.is_empty() && self.bounds.hold(&self.u, &self.x, &self.v)
+        {
             return;
         }
         let mut out = self.scanned;
