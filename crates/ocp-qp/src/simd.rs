@@ -6,9 +6,12 @@
 //!
 //! Why by hand: a binary built for the baseline x86-64 runs everywhere but leaves half of an
 //! AVX register unused, and one built with `-C target-cpu` fails on older CPUs. The two
-//! copies give a portable binary the wider registers (on the paper's QP: 25-30 % fewer
-//! instructions per active-set solve). AVX only, without FMA: every operation and its order
-//! stay those of the baseline copy, so both give bit-identical results (a test checks it).
+//! copies give a portable binary the wider registers (on the paper's QPs: 18-22 % fewer
+//! instructions per active-set solve; a crate such as `multiversion` generates such copies
+//! with a macro per function, where one generic trampoline over [`Kernel`] serves every kernel
+//! here and keeps the `unsafe` in one place). AVX only, without FMA: every operation and its
+//! order stay those of the baseline copy, so both give bit-identical results (a test checks
+//! it); fused multiply-adds measured only 1-3 % faster and would make the copies differ.
 //! The one `unsafe` call of the crate is the entry into the AVX copy, guarded by the run-time
 //! check; without `std` (no run-time detection) or off x86-64 the baseline copy always runs.
 
