@@ -10,7 +10,6 @@
 //! With default features off the crate is `#![no_std]` + `alloc` (+ `libm`).
 
 #![cfg_attr(not(feature = "std"), no_std)]
-#![deny(unsafe_code)]
 
 extern crate alloc;
 // The shared test fixtures (`tests/common`) name the crate by its name.

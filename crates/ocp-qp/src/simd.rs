@@ -12,8 +12,8 @@
 //! here and keeps the `unsafe` in one place). AVX only, without FMA: every operation and its
 //! order stay those of the baseline copy, so both give bit-identical results (a test checks
 //! it); fused multiply-adds measured only 1-3 % faster and would make the copies differ.
-//! The one `unsafe` call of the crate is the entry into the AVX copy, guarded by the run-time
-//! check; without `std` (no run-time detection) or off x86-64 the baseline copy always runs.
+//! The one `unsafe` call of the crate (whose lints deny `unsafe` elsewhere) is the entry into
+//! the AVX copy, guarded by the run-time check; without `std` (no run-time detection) or off x86-64 the baseline copy always runs.
 
 /// A computation to run with the vector width [`Isa`] picks. Implementors mark `run`
 /// `#[inline(always)]`, and the functions it calls too, so that the whole computation is

@@ -8,9 +8,9 @@
 //! scans several times); and a row's bound is one indexed load
 //! ([`RowInfo::at`](super::condense::RowInfo)).
 
-use crate::mem::zeros;
 use crate::problem::{OcpDims, OcpQp};
 use crate::sized::Sz;
+use alloc::vec;
 use alloc::vec::Vec;
 use wide::f64x2;
 
@@ -38,18 +38,14 @@ impl Bounds {
     pub fn new(dims: &OcpDims) -> Self {
         let (n, nx, nu) = (dims.n, dims.nx, dims.nu);
         let ng: usize = dims.ng.iter().sum();
-        let inf = |len: usize, s: f64| -> Vec<f64> {
-            let mut v = zeros(len);
-            v.fill(s * f64::INFINITY);
-            v
-        };
+        let (lo, hi) = (f64::NEG_INFINITY, f64::INFINITY);
         Self {
-            lbu: inf(n * nu, -1.0),
-            ubu: inf(n * nu, 1.0),
-            lbx: inf((n + 1) * nx, -1.0),
-            ubx: inf((n + 1) * nx, 1.0),
-            lg: inf(ng, -1.0),
-            ug: inf(ng, 1.0),
+            lbu: vec![lo; n * nu],
+            ubu: vec![hi; n * nu],
+            lbx: vec![lo; (n + 1) * nx],
+            ubx: vec![hi; (n + 1) * nx],
+            lg: vec![lo; ng],
+            ug: vec![hi; ng],
             uniform_ng: dims.uniform_ng(),
             nx,
             nu,
@@ -131,23 +127,29 @@ fn copy_short(dst: &mut [f64], src: &[f64]) {
     }
 }
 
-/// Whether `lo_j <= v_j <= hi_j` for every `j` (false for a NaN: both comparisons fail),
-/// without a branch per entry: the comparisons' masks are `&`-ed, two entries at a time.
+/// Whether `lo <= v <= hi` (false for a NaN: both comparisons fail).
+#[inline(always)]
+fn inside(v: f64, lo: f64, hi: f64) -> bool {
+    (v >= lo) & (v <= hi)
+}
+
+/// [`inside`] for two entries at a time: a mask per lane.
+#[inline(always)]
+fn inside_pair(v: f64x2, lo: f64x2, hi: f64x2) -> f64x2 {
+    v.simd_ge(lo) & v.simd_le(hi)
+}
+
+/// Whether `lo_j <= v_j <= hi_j` for every `j` (false for a NaN), without a branch per
+/// entry: the comparisons' masks are `&`-ed, two entries at a time.
 #[inline]
-pub(crate) fn all_within(v: &[f64], lo: &[f64], hi: &[f64]) -> bool {
+fn all_within(v: &[f64], lo: &[f64], hi: &[f64]) -> bool {
     let n = v.len().min(lo.len()).min(hi.len());
     let pairs = n / 2;
     let mut ok = f64x2::ZERO.simd_eq(f64x2::ZERO);
     for (x, (l, h)) in pairs_of(v, pairs).zip(pairs_of(lo, pairs).zip(pairs_of(hi, pairs))) {
-        ok &= x.simd_ge(l) & x.simd_le(h);
+        ok &= inside_pair(x, l, h);
     }
-    let head = ok.all();
-    if n % 2 == 1 {
-        let (v, l, h) = (v[n - 1], lo[n - 1], hi[n - 1]);
-        head & (v >= l) & (v <= h)
-    } else {
-        head
-    }
+    ok.all() & (n.is_multiple_of(2) || inside(v[n - 1], lo[n - 1], hi[n - 1]))
 }
 
 /// The first `pairs` pairs of `s` as two-lane vectors.
@@ -176,14 +178,10 @@ pub(crate) fn for_each_outside(v: &[f64], lo: &[f64], hi: &[f64], mut f: impl Fn
         let mut mask = 0u64;
         let blocks = pairs_of(vb, pairs).zip(pairs_of(lb, pairs).zip(pairs_of(hb, pairs)));
         for (t, (x, (l, h))) in blocks.enumerate() {
-            let inside = x.simd_ge(l) & x.simd_le(h);
-            mask |= u64::from(!inside.to_bitmask() & 3) << (2 * t);
+            mask |= u64::from(!inside_pair(x, l, h).to_bitmask() & 3) << (2 * t);
         }
-        if len % 2 == 1 {
-            let t = len - 1;
-            if !(vb[t] >= lb[t] && vb[t] <= hb[t]) {
-                mask |= 1 << t;
-            }
+        if len % 2 == 1 && !inside(vb[len - 1], lb[len - 1], hb[len - 1]) {
+            mask |= 1 << (len - 1);
         }
         while mask != 0 {
             f(base + mask.trailing_zeros() as usize);

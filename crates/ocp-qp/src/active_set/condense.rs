@@ -9,7 +9,7 @@
 //! the stage structure: `U* = -H^-1 g` and `w_i = H^-1 a_i` are Riccati solves with the
 //! factorisation cached by [`Condensed::prepare`] (matrices only, [`riccati`](super::riccati));
 //! row values `a_i'U + a0_i` and Gram columns `A w_j` are rollouts of the dynamics
-//! ([`Condensed::eval`]); costates and the stationarity residual come from the adjoint
+//! ([`Condensed::rollout`], [`Condensed::gram_column`]); costates and the stationarity residual come from the adjoint
 //! recursion. Each is `O(N nx (nx + nu))`; `w_i` is computed once per `prepare`, for the rows
 //! that become active.
 
@@ -63,8 +63,8 @@ pub(crate) struct Condensed {
     /// First general row of stage k in `cg`/`dg` (length N + 2): stage k's `C_k` and `D_k`
     /// are stored by columns at `cg[goff_k nx..]`, `dg[goff_k nu..]`.
     goff: Vec<usize>,
-    /// Per general row (in `cg`/`dg` order): its stage and its row index.
-    pub grows: Vec<(usize, usize)>,
+    /// The row of each general row (in `cg`/`dg` order, by [`RowInfo::at`]).
+    pub grow: Vec<usize>,
     /// The number of general rows of every input stage if it is the same for all and the
     /// terminal stage has as many or none, else 0 (see [`OcpDims::uniform_ng`]).
     pub uniform_ng: usize,
@@ -85,7 +85,7 @@ pub(crate) struct Condensed {
     /// `w_i = H^-1 a_i` (m x nv), row `i` valid where `w_valid[i]`.
     w: Vec<f64>,
     w_valid: Vec<bool>,
-    /// Scratch of `solve_rows`: the (zero) vectors of a unit row functional, and states.
+    /// Scratch of `solve_row`: the (zero) vectors of a unit row functional, and states.
     unit: Vectors,
     xtmp: Vec<f64>,
     /// The Riccati factorisation of the same matrices (for the unconstrained minimiser).
@@ -136,9 +136,8 @@ impl Condensed {
         }
         let m = rows.len();
         let gtot = goff[n + 1];
-        let grows = (0..m)
+        let grow = (0..m)
             .filter(|&i| rows[i].kind == RowKind::General)
-            .map(|i| (rows[i].k, i))
             .collect();
         let (mut urow, mut xrow) = (vec![usize::MAX; n * nu], vec![usize::MAX; (n + 1) * nx]);
         for (i, r) in rows.iter().enumerate() {
@@ -158,7 +157,7 @@ impl Condensed {
             rows,
             row_off,
             goff,
-            grows,
+            grow,
             uniform_ng: dims.uniform_ng(),
             general_x: true,
             general_u: true,
@@ -284,7 +283,7 @@ impl Condensed {
         self.goff[self.n + 1]
     }
 
-    /// `w_i = H^-1 a_i` (computed by [`solve_rows`](Self::solve_rows) first).
+    /// `w_i = H^-1 a_i` (computed by [`solve_row`](Self::solve_row) first).
     #[inline]
     pub fn w_row(&self, i: usize) -> &[f64] {
         debug_assert!(self.w_valid[i]);
@@ -424,12 +423,12 @@ impl Condensed {
         }
     }
 
-    /// `general_values` with compile-time lengths (see `states_sized`): per stage,
-    /// `C_k x_k + D_k u_k` as sums of the columns of `C_k` and `D_k` (see `add_columns`).
+    /// The general rows' values, packed or (`BY_ROW`) at their row indices, with
+    /// compile-time lengths (see `states_sized`): per stage, `C_k x_k + D_k u_k` as sums of
+    /// the columns of `C_k` and `D_k` (see `add_columns`). With `G > 0` every stage has `G`
+    /// general rows ([`uniform_ng`](Self::uniform_ng)), and each stage's sums run in a local
+    /// array of that length (registers), written out once.
     #[inline(always)]
-    ///
-    /// With `G > 0` every stage has `G` general rows ([`uniform_ng`](Self::uniform_ng)), and
-    /// each stage's sums run in a local array of that length (registers), written out once.
     fn general_values_sized<
         const NX: usize,
         const NU: usize,
@@ -450,7 +449,7 @@ impl Condensed {
                 continue;
             }
             // A stage's general rows are contiguous both packed and by row index.
-            let at = if BY_ROW { self.grows[g0].1 } else { g0 };
+            let at = if BY_ROW { self.grow[g0] } else { g0 };
             let out = &mut vals[at..at + g1 - g0];
             let mut acc = [0.0; G];
             let sum: &mut [f64] = if G > 0 {
@@ -547,9 +546,11 @@ impl Condensed {
             }
             // + C_k' m_k: column l of C_k dotted with the stage's general multipliers.
             let (g0, ng) = (self.goff[k], self.goff[k + 1] - self.goff[k]);
-            let cgk = &self.cg[g0 * nx..(g0 + ng) * nx];
-            for (o, col) in out.iter_mut().zip(cgk.chunks_exact(ng.max(1))) {
-                *o += dot(col, &mult[r..r + ng]);
+            if ng > 0 {
+                let cgk = &self.cg[g0 * nx..(g0 + ng) * nx];
+                for (o, col) in out.iter_mut().zip(cgk.chunks_exact(ng)) {
+                    *o += dot(col, &mult[r..r + ng]);
+                }
             }
         };
         local_x(n, lam);
@@ -576,9 +577,11 @@ impl Condensed {
             }
             let r = r0 + nu + if k > 0 { nx } else { 0 };
             let (g0, ng) = (self.goff[k], self.goff[k + 1] - self.goff[k]);
-            let dgk = &self.dg[g0 * nu..(g0 + ng) * nu];
-            for (gi, col) in gk.iter_mut().zip(dgk.chunks_exact(ng.max(1))) {
-                *gi += dot(col, &mult[r..r + ng]);
+            if ng > 0 {
+                let dgk = &self.dg[g0 * nu..(g0 + ng) * nu];
+                for (gi, col) in gk.iter_mut().zip(dgk.chunks_exact(ng)) {
+                    *gi += dot(col, &mult[r..r + ng]);
+                }
             }
             if k > 0 {
                 local_x(k, &mut nxt[..nx]);

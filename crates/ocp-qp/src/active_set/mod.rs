@@ -1017,7 +1017,7 @@ impl ActiveSetSolver {
             slow(i, x[nx + t], lbx[t], ubx[t], hard);
         });
         for_each_outside(v, &b.lg, &b.ug, |g| {
-            slow(c.grows[g].1, v[g], b.lg[g], b.ug[g], true);
+            slow(c.grow[g], v[g], b.lg[g], b.ug[g], true);
         });
         // Each candidate's violation over its row's norm in the metric of `H^-1`,
         // `sqrt(G_ii) = |a_i|_{H^-1}` (its Gram column is computed now if it is missing: it

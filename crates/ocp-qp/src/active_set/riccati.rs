@@ -16,10 +16,9 @@
 //! `(A + B K)'`, `B` backward, `K`, `A + B K` forward — each stored by columns in one block
 //! per stage, so every product is a sum of contiguous columns kept in vector registers
 //! (packed arithmetic, no horizontal sums, one stream of loads; the serial chain through the
-//! stages is one matrix-vector product long in both sweeps). The solve is bound by its
-//! instruction count, not by that chain: with dots of rows backward it took 340 instructions
-//! per stage, with this layout and two-lane registers 250, and with the four-lane AVX copy
-//! ([`Isa`], chosen at run time) 140.
+//! stages is one matrix-vector product long in both sweeps). With dots of rows backward a
+//! stage took 340 instructions, with this layout and two-lane registers 250, and with the
+//! four-lane AVX copy ([`Isa`], chosen at run time) about 150.
 
 use super::condense::{add_columns, Vectors};
 use crate::mem::zeros;
@@ -272,14 +271,14 @@ impl Riccati {
         let first_zero = (last + 1).min(n);
         self.kk[first_zero * nu..].fill(0.0);
         self.e[first_zero * nx..].fill(0.0);
-        // The costate p lives in x[N] and h in x[0] (the last state is written only by the
-        // forward sweep, x[0] last, from x0). Each stage's matrices are one block, by columns:
-        // every product is a sum of columns (packed arithmetic, no horizontal sums).
+        // Each stage's matrices are one block, by columns: every product is a sum of columns
+        // (packed arithmetic, no horizontal sums).
         let lay = Block { nx, nu };
         // The vectors carried from stage to stage are local arrays when the sizes are
         // compile-time constants: the compiler keeps them in registers, where a vector written
         // to memory and read back lane by lane at the next stage put a store-to-load
-        // forwarding delay on the serial chain of every stage (half the time of a solve).
+        // forwarding delay on the serial chain of every stage (the pass took half of a
+        // tawe-tremor solve's time; with the locals the solve went 1.26 -> 1.14 us).
         // Otherwise they live in `carry`.
         let (mut a_loc, mut b_loc) = ([0.0; NX], [0.0; NX]);
         let (p, h): (&mut [f64], &mut [f64]) = if NX > 0 {
