@@ -348,23 +348,13 @@ impl Condensed {
     /// With `qp`, the states of a rollout; then the general rows' values (packed): the
     /// [`RowPass`] kernel in the copy [`Isa`] picks.
     fn row_pass(&self, qp: Option<&Vectors>, u: &[f64], x: &mut [f64], vals: &mut [f64]) {
-        let isa = self.riccati.isa;
-        match (self.nx, self.nu) {
-            (4, 2) => isa.run(RowPass::<4, 2> {
-                c: self,
-                qp,
-                u,
-                x,
-                vals,
-            }),
-            _ => isa.run(RowPass::<0, 0> {
-                c: self,
-                qp,
-                u,
-                x,
-                vals,
-            }),
-        }
+        self.riccati.isa.run(RowPass {
+            c: self,
+            qp,
+            u,
+            x,
+            vals,
+        });
     }
 
     /// The copy of the kernels that runs (see [`Isa`]).
@@ -596,8 +586,9 @@ impl Condensed {
     }
 }
 
-/// [`Condensed::row_pass`] as a [`Kernel`].
-struct RowPass<'a, const NX: usize, const NU: usize> {
+/// [`Condensed::row_pass`] as a [`Kernel`] (its stage sizes dispatched inside, so that each
+/// copy has both).
+struct RowPass<'a> {
     c: &'a Condensed,
     qp: Option<&'a Vectors>,
     u: &'a [f64],
@@ -605,10 +596,21 @@ struct RowPass<'a, const NX: usize, const NU: usize> {
     vals: &'a mut [f64],
 }
 
-impl<const NX: usize, const NU: usize> Kernel for RowPass<'_, NX, NU> {
+impl Kernel for RowPass<'_> {
     type Out = ();
     #[inline(always)]
     fn run(self) {
+        match (self.c.nx, self.c.nu) {
+            (4, 2) => self.sized::<4, 2>(),
+            _ => self.sized::<0, 0>(),
+        }
+    }
+}
+
+impl RowPass<'_> {
+    /// The pass with compile-time stage sizes when `NX, NU > 0`.
+    #[inline(always)]
+    fn sized<const NX: usize, const NU: usize>(self) {
         if let Some(qp) = self.qp {
             self.c.states_sized::<NX, NU>(qp, self.u, self.x);
         }

@@ -238,22 +238,13 @@ impl Riccati {
     /// backward pass on average).
     pub fn solve_from(&mut self, v: &Vectors, last: usize, u: &mut [f64], x: &mut [f64]) {
         let isa = self.isa;
-        match (self.nx, self.nu) {
-            (4, 2) => isa.run(VectorPass::<4, 2> {
-                r: self,
-                v,
-                last,
-                u,
-                x,
-            }),
-            _ => isa.run(VectorPass::<0, 0> {
-                r: self,
-                v,
-                last,
-                u,
-                x,
-            }),
-        }
+        isa.run(VectorPass {
+            r: self,
+            v,
+            last,
+            u,
+            x,
+        });
     }
 
     /// `solve` with compile-time loop lengths when `NX, NU > 0` (0: read at run time).
@@ -349,8 +340,9 @@ impl Riccati {
     }
 }
 
-/// The vector pass of [`Riccati::solve_from`] as a [`Kernel`].
-struct VectorPass<'a, const NX: usize, const NU: usize> {
+/// The vector pass of [`Riccati::solve_from`] as a [`Kernel`] (its stage sizes dispatched
+/// inside, so that each copy has both).
+struct VectorPass<'a> {
     r: &'a mut Riccati,
     v: &'a Vectors,
     last: usize,
@@ -358,12 +350,15 @@ struct VectorPass<'a, const NX: usize, const NU: usize> {
     x: &'a mut [f64],
 }
 
-impl<const NX: usize, const NU: usize> Kernel for VectorPass<'_, NX, NU> {
+impl Kernel for VectorPass<'_> {
     type Out = ();
     #[inline(always)]
     fn run(self) {
-        self.r
-            .solve_sized::<NX, NU>(self.v, self.last, self.u, self.x);
+        let Self { r, v, last, u, x } = self;
+        match (r.nx, r.nu) {
+            (4, 2) => r.solve_sized::<4, 2>(v, last, u, x),
+            _ => r.solve_sized::<0, 0>(v, last, u, x),
+        }
     }
 }
 
