@@ -73,7 +73,6 @@ impl Block {
     /// The block's matrices: `P_{k+1}`, `R_bar^-1`, `R_bar^-1 B'`, `K'`, `(A + B K)'`, `B`
     /// (the backward sweep's) and `K`, `A + B K` (the forward sweep's), each by columns.
     #[inline(always)]
-    #[allow(clippy::type_complexity)]
     fn split(self, blk: &[f64]) -> [&[f64]; 8] {
         let (nx, nu) = (self.nx, self.nu);
         let (p, rest) = blk.split_at(nx * nx);
