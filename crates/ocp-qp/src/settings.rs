@@ -20,8 +20,10 @@ pub struct IpmSettings {
     /// Start from the primal solution already in the solution struct and from the
     /// multipliers of the previous solve kept in the workspace (default false). If the warm
     /// start does not converge, stalls (a step under 1 %) or starts less centred than a cold
-    /// start would, the solve restarts cold (the iterations of both count). The first solve
-    /// (no multipliers kept) starts from the given primal point, centred like a cold start.
+    /// start would, the solve goes on from its iterate with every slack and multiplier lifted
+    /// to at least 1, and if that stalls too or has not converged within 16 iterations,
+    /// restarts cold (the iterations of all attempts count). The first solve (no multipliers
+    /// kept) starts from the given primal point, centred like a cold start.
     pub warm_start: bool,
     /// Diagonal regularisation added to the Riccati input Hessians (default 1e-12).
     pub regularization: f64,

@@ -84,14 +84,22 @@ fn warm_started_ipm_agrees_with_cold_and_tracks_in_one_iteration() {
             its.iter().sum::<usize>() < cold_total,
             "{kind:?}: the warm start must save iterations"
         );
-        // A warm start that stalls (or starts less centred than a cold one) restarts cold:
-        // it never costs much more than a cold start (without the restart, saturating QPs
-        // 203-213 took 25-42 iterations, the cold solves at most 18).
+        // A warm start that stalls (or starts less centred than a cold one) goes on
+        // recentred, then cold: it never costs much more than a cold start (without either,
+        // saturating QPs 203-213 took 25-42 iterations, the cold solves at most 18).
         let cold_max = cold_infos.iter().map(|i| i.iterations).max().unwrap();
         assert!(
             its[its.len() - 1] <= cold_max + 7,
             "{kind:?}: warm start iterations up to {}, cold {cold_max}",
             its[its.len() - 1]
+        );
+        // ... and the abandoned ones are few and cheap: the p99 of the iterations at most
+        // twice the median (saturating, these 300 QPs: 8 and 15; with a cold restart in
+        // place of the recentred start, 8 and 19).
+        let (median, p99) = (its[its.len() / 2], its[its.len() * 99 / 100]);
+        assert!(
+            p99 <= 2 * median.max(1),
+            "{kind:?}: warm iterations median {median}, p99 {p99}"
         );
         if kind == Kind::Tracking {
             assert_eq!(its[its.len() / 2], 1, "tracking: median iterations {its:?}");

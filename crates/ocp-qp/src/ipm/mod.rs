@@ -76,16 +76,40 @@ pub struct RiccatiIpm {
     rows_keep: Vec<f64>,
 }
 
-/// A warm start that stalls — a step shorter than `STALL_STEP` — is abandoned for a cold
-/// start, and so is one whose mean complementarity exceeds `STALL_MU` (a cold start's is
-/// about 1: multipliers 1, slacks at least 1) before its first iteration. A warm start that
-/// meets a changed active set blocks on rows whose slacks or multipliers it kept near zero,
-/// or starts from the multipliers of rows the new QP moves far from their bounds: on the
-/// paper's saturating sequence such solves took 20-42 iterations (steps of 1e-3 and below
-/// for ten iterations at a time) where a cold start takes 11-13; with the restart the
-/// sequence's warm iterations are median 7, p99 18, max 21 (were 7, 24, 42).
+/// A warm start that stalls — a step shorter than `STALL_STEP` — is abandoned, and so is one
+/// whose mean complementarity exceeds `STALL_MU` (a cold start's is about 1: multipliers 1,
+/// slacks at least 1) before its first iteration. A warm start that meets a changed active set
+/// blocks on rows whose slacks or multipliers it kept near zero, or starts from the
+/// multipliers of rows the new QP moves far from their bounds: on the paper's saturating
+/// sequence such solves took 20-42 iterations (steps of 1e-3 and below for ten iterations at
+/// a time) where a cold start takes 11-13. An abandoned warm start goes on from its own
+/// iterate, recentred ([`Attempt::Recentred`]), and only if that fails too restarts cold.
 const STALL_STEP: f64 = 0.01;
 const STALL_MU: f64 = 1.0;
+
+/// Iterations a recentred warm start may take before the solve restarts cold: a cold start
+/// takes 11-18 on the paper's saturating sequences, so a recentred start that has not
+/// converged by then is no better than one.
+const RECENTRE_BUDGET: usize = 16;
+
+/// Which start an interior-point run begins from; it decides the run's safeguards.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Attempt {
+    /// The cold start: no safeguard, up to `max_iterations`.
+    Cold,
+    /// The warm start: abandoned if it starts less centred than a cold start (`STALL_MU`) or
+    /// stalls (`STALL_STEP`).
+    Warm,
+    /// An abandoned warm start's iterate with every slack, soft violation and multiplier
+    /// lifted to at least 1 ([`Floors::RECENTRE`]): it keeps the warm start's primal point
+    /// and the signs of its multipliers but is as well centred as a cold start. Abandoned if
+    /// it stalls or takes more than `RECENTRE_BUDGET` iterations. On the paper's saturating
+    /// sequence (1000 QPs, seed 2026; four other seeds alike) the warm iterations were median
+    /// 7, p99 18, max 21 with a cold restart in its place, and are median 7, p99 14, max 20
+    /// with it (p99 14-15, max 19-31 over the seeds): of the ~11 % of warm starts abandoned,
+    /// seven in eight converge recentred in 5-12 iterations.
+    Recentred,
+}
 
 /// The polish's equation weight, relative to `1 +` the largest diagonal entry of the QP's
 /// Hessians: large enough that each round of the method of multipliers shrinks the
@@ -208,20 +232,30 @@ impl RiccatiIpm {
     ) -> SolveInfo {
         let warm = self.settings.warm_start;
         self.setup(qp, sol, warm);
-        let mut info = self.iterate(sz, qp, warm);
-        if warm
-            && matches!(
+        let first = if warm { Attempt::Warm } else { Attempt::Cold };
+        let mut info = self.iterate(sz, qp, first);
+        // A warm start can leave the iterate badly centred (it stalls, or does not converge):
+        // go on from its iterate recentred, then fall back to a cold start (documented on
+        // `IpmSettings::warm_start`). Iterations add up.
+        for next in [Attempt::Recentred, Attempt::Cold] {
+            let abandoned = matches!(
                 info.status,
                 SolveStatus::MaxIterations | SolveStatus::NumericalError
-            )
-        {
-            // A warm start can leave the iterate badly centred (it stalls, or does not
-            // converge); fall back to a cold start (documented on `IpmSettings::warm_start`).
-            // Iterations add up.
-            let first = info.iterations;
-            self.setup(qp, sol, false);
-            info = self.iterate(sz, qp, false);
-            info.iterations += first;
+            );
+            if !warm || !abandoned {
+                break;
+            }
+            let spent = info.iterations;
+            if next == Attempt::Recentred {
+                if !self.y.iter().chain(&self.pi).all(|v| v.is_finite()) {
+                    continue;
+                }
+                self.rows.start_point(&self.y, Floors::RECENTRE, true);
+            } else {
+                self.setup(qp, sol, false);
+            }
+            info = self.iterate(sz, qp, next);
+            info.iterations += spent;
         }
         if self.settings.polish && info.status == SolveStatus::Solved {
             self.polish(sz, qp, &mut info);
@@ -487,9 +521,14 @@ impl RiccatiIpm {
         &mut self,
         sz: Sz<NX, NU>,
         qp: &OcpQp,
-        stall_check: bool,
+        attempt: Attempt,
     ) -> SolveInfo {
         let s = self.settings;
+        let cap = match attempt {
+            Attempt::Recentred => s.max_iterations.min(RECENTRE_BUDGET),
+            Attempt::Cold | Attempt::Warm => s.max_iterations,
+        };
+        let stall_check = attempt != Attempt::Cold;
         let mut info = SolveInfo {
             status: SolveStatus::MaxIterations,
             iterations: 0,
@@ -500,7 +539,7 @@ impl RiccatiIpm {
             objective: f64::NAN,
             solve_time_us: 0.0,
         };
-        for it in 0..=s.max_iterations {
+        for it in 0..=cap {
             let r = self.residuals(sz, qp);
             info.res_stationarity = r.stationarity;
             info.res_dynamics = r.dynamics;
@@ -518,8 +557,8 @@ impl RiccatiIpm {
                 info.status = SolveStatus::Solved;
                 return info;
             }
-            if stall_check && it == 0 && r.mu > STALL_MU {
-                // A warm start less centred than a cold one: start cold instead.
+            if attempt == Attempt::Warm && it == 0 && r.mu > STALL_MU {
+                // A warm start less centred than a cold one: abandoned.
                 return info;
             }
             if self.infeasibility_certificate(qp) {
@@ -530,7 +569,7 @@ impl RiccatiIpm {
                 info.status = SolveStatus::DualInfeasible;
                 return info;
             }
-            if it == s.max_iterations {
+            if it == cap {
                 break;
             }
             if !self
@@ -559,7 +598,7 @@ impl RiccatiIpm {
                 return info;
             }
             if stall_check && alpha < STALL_STEP {
-                // A stalled warm start ends like a capped one: the caller restarts cold.
+                // A stalled warm start ends like a capped one: the caller starts again.
                 info.iterations = it + 1;
                 return info;
             }

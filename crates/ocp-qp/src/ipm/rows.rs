@@ -744,6 +744,17 @@ impl Floors {
         product: 1e-6,
     };
 
+    /// An abandoned warm start's iterate recentred (see `Attempt::Recentred`): every slack,
+    /// soft violation (above the actual) and multiplier at least 1. Chosen on the paper's
+    /// saturating sequences (five seeds) over floors of 0.1 and 0.3 and over this with
+    /// violations 0.1 above the actual: p99 of the warm iterations 14-15 against 14-17.
+    pub const RECENTRE: Floors = Floors {
+        slack: 1.0,
+        violation: 1.0,
+        multiplier: 1.0,
+        product: 1.0,
+    };
+
     /// A reused multiplier `lam` of a pair with slack `t`, off zero.
     #[inline(always)]
     fn multiplier(&self, lam: f64, t: f64) -> f64 {
