@@ -50,12 +50,16 @@ pub(super) fn add_dynamics(a: &[f64], b: &[f64], x: &[f64], u: &[f64], out: &mut
 }
 
 /// `out = P M` for a square `P` (`nx x nx`) and `M` with `nx` rows and `out.len() / nx`
-/// columns, all column-major.
+/// columns, all column-major: each column of `out` a combination of the columns of `P`
+/// (contiguous, so the inner loop vectorises).
 #[inline(always)]
 fn mul_into(p: &[f64], m: &[f64], nx: usize, out: &mut [f64]) {
     for (oj, mj) in out.chunks_exact_mut(nx).zip(m.chunks_exact(nx)) {
-        for (i, o) in oj.iter_mut().enumerate() {
-            *o = (0..nx).map(|l| p[i + l * nx] * mj[l]).sum();
+        oj.fill(0.0);
+        for (l, &ml) in mj.iter().enumerate() {
+            for (o, &pl) in oj.iter_mut().zip(&p[l * nx..(l + 1) * nx]) {
+                *o += pl * ml;
+            }
         }
     }
 }
@@ -192,13 +196,13 @@ pub(super) struct Riccati {
     /// Feed-forward steps `k` per stage.
     kff: Vec<f64>,
     /// Scratch: the stage block, `D1` and the factorisation's column, `L11^-1 S_bar`
-    /// (nu x nx), `P+ B`, `P+ A`, `pe`, `r_bar`.
+    /// (nu x nx), `M' = [B A]'` (ny x nx), `P+ M` (nx x ny), `pe`, `r_bar`.
     blk: Vec<f64>,
     d1: Vec<f64>,
     col: Vec<f64>,
     w: Vec<f64>,
-    pb: Vec<f64>,
-    pa: Vec<f64>,
+    mt: Vec<f64>,
+    xm: Vec<f64>,
     pe: Vec<f64>,
     rbar: Vec<f64>,
 }
@@ -218,8 +222,8 @@ impl Riccati {
             d1: zeros(nu),
             col: zeros(nu),
             w: zeros(nu * nx),
-            pb: zeros(nx * nu),
-            pa: zeros(nx * nx),
+            mt: zeros(ny * nx),
+            xm: zeros(nx * ny),
             pe: zeros(nx),
             rbar: zeros(nu),
         }
@@ -282,24 +286,29 @@ impl Riccati {
                 blk[nu + j + (nu + j) * ny] += hd[nu + j];
             }
             rows.add_general_hessian(k, blk, ny);
-            // + [B A]' P+ [B A].
-            let pb = &mut self.pb[..nx * nu];
-            mul_into(pnext, b, nx, pb);
-            for j in 0..nu {
-                let pbj = &pb[j * nx..(j + 1) * nx];
-                for i in j..nu {
-                    blk[i + j * ny] += dot(&b[i * nx..(i + 1) * nx], pbj);
+            // + M' P+ M for M = [B A] (nx x ny): X = P+ M and the lower triangle of M' X,
+            // both as sums of scaled columns (`Mt` = M' column by column, so that every inner
+            // loop runs down a contiguous column and vectorises; the dot products of rows this
+            // replaced made the paper's saturating solves ~5 % slower).
+            let (mt, xm) = (&mut self.mt[..ny * nx], &mut self.xm[..nx * ny]);
+            for l in 0..nx {
+                for i in 0..nu {
+                    mt[i + l * ny] = b[l + i * nx];
                 }
                 for i in 0..nx {
-                    blk[nu + i + j * ny] += dot(&a[i * nx..(i + 1) * nx], pbj);
+                    mt[nu + i + l * ny] = a[l + i * nx];
                 }
             }
-            let pa = &mut self.pa[..nx * nx];
-            mul_into(pnext, a, nx, pa);
-            for j in 0..nx {
-                let paj = &pa[j * nx..(j + 1) * nx];
-                for i in j..nx {
-                    blk[nu + i + (nu + j) * ny] += dot(&a[i * nx..(i + 1) * nx], paj);
+            mul_into(pnext, b, nx, &mut xm[..nx * nu]);
+            mul_into(pnext, a, nx, &mut xm[nx * nu..]);
+            for j in 0..ny {
+                let xj = &xm[j * nx..(j + 1) * nx];
+                let col = &mut blk[j * ny..(j + 1) * ny];
+                for (l, &x) in xj.iter().enumerate() {
+                    let ml = &mt[l * ny..(l + 1) * ny];
+                    for i in j..ny {
+                        col[i] += ml[i] * x;
+                    }
                 }
             }
             // R_bar = L11 D1 L11'. Only this block is factored: the Schur complement P comes
