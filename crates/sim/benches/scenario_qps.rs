@@ -3,10 +3,11 @@
 //! side by side, and the MPC's own prepare and feedback times in the closed loop.
 //!
 //! Printed per scenario: median / p99 / max solve time (each solver's own timer; the fastest of
-//! [`ROUNDS`] replays) and iterations (of the first replay, which starts cold as the MPC does)
-//! for the active set (warm-started from the last working set, as in the MPC), the Riccati interior
-//! point (shifted warm start) and Clarabel; then the MPC's feedback step (measurement in,
-//! torque out, QP included) and prepare step (linearisation every 5th step, transcription,
+//! [`ROUNDS`] replays, and the same of each QP's fastest solve over the replays) and
+//! iterations (of the first replay, which starts cold as the MPC does) for the active set
+//! (warm-started from the last working set, as in the MPC), the Riccati interior point
+//! (shifted warm start) and Clarabel; then the MPC's feedback step (measurement in, torque
+//! out, QP included) and prepare step (linearisation every 5th step, transcription,
 //! condensing) as measured in the simulation loop.
 #![allow(missing_docs)] // criterion_group! generates an undocumented function
 
@@ -39,22 +40,37 @@ fn record(name: &str) -> (Vec<OcpQp>, Percentiles, Percentiles) {
 const ROUNDS: usize = 5;
 
 /// Per-solve times of the sequence replayed as the MPC runs it, from the fastest of
-/// [`ROUNDS`] replays, and the iterations of the first (the solver carries its state from one
-/// round into the next, so only the first round starts cold, as the MPC does).
-fn stats(solver: &mut dyn OcpSolver, qps: &[OcpQp], shift: bool) -> (Percentiles, Percentiles) {
-    let mut rounds = (0..ROUNDS).map(|_| replay(solver, qps, shift).unwrap());
-    let first = rounds.next().unwrap();
-    let times = |infos: &[ocp_qp::SolveInfo]| {
-        let t: Vec<f64> = infos.iter().map(|i| i.solve_time_us).collect();
-        Percentiles::of(&t).unwrap()
-    };
-    let t = rounds
-        .map(|infos| times(&infos))
-        .chain([times(&first)])
+/// [`ROUNDS`] replays; the same statistics of each QP's fastest solve over the rounds (the
+/// algorithm's own spread without the machine's interruptions: on a shared VM the plain max
+/// is often one preempted solve); and the iterations of the first replay (the solver carries
+/// its state from one round into the next, so only the first round starts cold, as the MPC
+/// does).
+fn stats(
+    solver: &mut dyn OcpSolver,
+    qps: &[OcpQp],
+    shift: bool,
+) -> (Percentiles, Percentiles, Percentiles) {
+    let rounds: Vec<Vec<ocp_qp::SolveInfo>> = (0..ROUNDS)
+        .map(|_| replay(solver, qps, shift).unwrap())
+        .collect();
+    let times: Vec<Vec<f64>> = rounds
+        .iter()
+        .map(|infos| infos.iter().map(|i| i.solve_time_us).collect())
+        .collect();
+    let t = times
+        .iter()
+        .map(|t| Percentiles::of(t).unwrap())
         .min_by(|a, b| a.median.total_cmp(&b.median))
         .unwrap();
-    let it: Vec<f64> = first.iter().map(|i| i.iterations as f64).collect();
-    (t, Percentiles::of(&it).unwrap())
+    let fastest: Vec<f64> = (0..qps.len())
+        .map(|i| times.iter().map(|t| t[i]).fold(f64::INFINITY, f64::min))
+        .collect();
+    let it: Vec<f64> = rounds[0].iter().map(|i| i.iterations as f64).collect();
+    (
+        t,
+        Percentiles::of(&fastest).unwrap(),
+        Percentiles::of(&it).unwrap(),
+    )
 }
 
 fn scenarios(c: &mut Criterion) {
@@ -86,10 +102,10 @@ fn scenarios(c: &mut Criterion) {
         ];
         let mut medians = Vec::new();
         for (label, solver, shift) in solvers {
-            let (t, it) = stats(solver, &qps, shift);
+            let (t, f, it) = stats(solver, &qps, shift);
             eprintln!(
-                "{name} ({} QPs): {label:<12} median {:>8.2} p99 {:>8.2} max {:>8.2} us | iterations median {} max {}",
-                qps.len(), t.median, t.p99, t.max, it.median, it.max
+                "{name} ({} QPs): {label:<12} median {:>8.2} p99 {:>8.2} max {:>8.2} us (each QP's fastest over the rounds: median {:>8.2} p99 {:>8.2} max {:>8.2}) | iterations median {} max {}",
+                qps.len(), t.median, t.p99, t.max, f.median, f.p99, f.max, it.median, it.max
             );
             medians.push(t.median);
         }
