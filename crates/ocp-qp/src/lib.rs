@@ -30,6 +30,10 @@ mod simd;
 mod sized;
 mod solution;
 mod solver;
+// The integration tests' QP fixtures, for the unit tests that reach private state.
+#[cfg(test)]
+#[path = "../tests/common/mod.rs"]
+mod test_fixtures;
 
 pub use active_set::{ActiveSetSettings, ActiveSetSolver};
 pub use error::OcpError;

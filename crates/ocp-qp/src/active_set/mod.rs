@@ -61,10 +61,6 @@ mod bounds;
 mod condense;
 mod riccati;
 mod working_set;
-// The integration tests' QP fixtures, for the unit tests that reach private state.
-#[cfg(test)]
-#[path = "../../tests/common/mod.rs"]
-mod common;
 
 use crate::error::OcpError;
 use crate::mem::zeros;
@@ -1511,8 +1507,8 @@ mod tests {
     /// solvers run the baseline copy and the test says so.
     #[test]
     fn avx_and_baseline_copies_give_identical_solutions() {
-        use super::common::sequence::{closed_loop, Kind};
-        use super::common::{random_qp, Spec};
+        use crate::test_fixtures::sequence::{closed_loop, Kind};
+        use crate::test_fixtures::{random_qp, Spec};
 
         let compare = |qps: &[OcpQp], what: &str| {
             let dims = &qps[0].dims;

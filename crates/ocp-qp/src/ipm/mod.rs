@@ -23,11 +23,14 @@
 //! weakly active.
 //!
 //! Layout: the iterate is one flat vector `y = [u_0; x_0; u_1; x_1; ...; u_N; x_N]` of equal
-//! stage blocks (the terminal `u_N` is padding), the rows one flat array ([`rows`]); the
-//! stage matrices are read in place from the QP. The whole iteration is compiled twice: with
-//! the loop lengths of `nx = 4, nu = 2` (the wrist models) as constants, and for any other
-//! size with run-time lengths — one source, no size-specific copies.
+//! stage blocks (the terminal `u_N` is padding), the rows in blocks of four ([`rows`],
+//! [`lanes`]); the stage matrices are read in place from the QP. The whole iteration is
+//! compiled for two kinds of sizes: with the loop lengths of `nx = 4, nu = 2` (the wrist
+//! models) as constants, and for any other size with run-time lengths — one source, no
+//! size-specific copies; and each of those twice, as built and with AVX ([`Isa`], chosen at
+//! run time; bit-identical results, a test checks it).
 
+mod lanes;
 mod riccati;
 mod rows;
 
@@ -35,6 +38,7 @@ use crate::error::OcpError;
 use crate::mem::zeros;
 use crate::problem::{OcpDims, OcpQp};
 use crate::settings::IpmSettings;
+use crate::simd::{Isa, Kernel};
 use crate::sized::Sz;
 use crate::solution::{OcpQpSol, SolveInfo, SolveStatus};
 use alloc::vec::Vec;
@@ -74,6 +78,8 @@ pub struct RiccatiIpm {
     y_keep: Vec<f64>,
     pi_keep: Vec<f64>,
     rows_keep: Vec<f64>,
+    /// Which copy of the iteration runs (AVX where the CPU has it).
+    isa: Isa,
 }
 
 /// A warm start that stalls — a step shorter than `STALL_STEP` — is abandoned, and so is one
@@ -178,6 +184,7 @@ impl RiccatiIpm {
             y_keep: zeros(ylen),
             pi_keep: zeros(n * nx),
             rows_keep,
+            isa: Isa::detect(),
         })
     }
 
@@ -404,6 +411,7 @@ impl RiccatiIpm {
 
     /// Residuals at the current iterate (fills `hyg`, `glam`, `res`, `e` and the rows'
     /// residuals).
+    #[inline(always)]
     fn residuals<const NX: usize, const NU: usize>(
         &mut self,
         sz: Sz<NX, NU>,
@@ -493,6 +501,7 @@ impl RiccatiIpm {
 
     /// The primal Newton step into `dy` and `pi_new`: the predictor's (`centring` `None`) or
     /// the corrector's with the centring target.
+    #[inline(always)]
     fn newton_step<const NX: usize, const NU: usize>(
         &mut self,
         sz: Sz<NX, NU>,
@@ -517,7 +526,26 @@ impl RiccatiIpm {
             .solve(sz, qp, &self.grad, &self.e, &mut self.dy, &mut self.pi_new);
     }
 
+    /// One interior-point run from the current iterate, in the copy of the kernels
+    /// [`Isa`] picks.
     fn iterate<const NX: usize, const NU: usize>(
+        &mut self,
+        sz: Sz<NX, NU>,
+        qp: &OcpQp,
+        attempt: Attempt,
+    ) -> SolveInfo {
+        let isa = self.isa;
+        isa.run(Iterate {
+            ipm: self,
+            sz,
+            qp,
+            attempt,
+        })
+    }
+
+    /// The body of [`iterate`](Self::iterate).
+    #[inline(always)]
+    fn iterate_body<const NX: usize, const NU: usize>(
         &mut self,
         sz: Sz<NX, NU>,
         qp: &OcpQp,
@@ -645,6 +673,86 @@ impl RiccatiIpm {
             sol.pi[k]
                 .as_mut_slice()
                 .copy_from_slice(&self.pi[k * nx..(k + 1) * nx]);
+        }
+    }
+}
+
+/// [`RiccatiIpm::iterate`] as a [`Kernel`].
+struct Iterate<'a, const NX: usize, const NU: usize> {
+    ipm: &'a mut RiccatiIpm,
+    sz: Sz<NX, NU>,
+    qp: &'a OcpQp,
+    attempt: Attempt,
+}
+
+impl<const NX: usize, const NU: usize> Kernel for Iterate<'_, NX, NU> {
+    type Out = SolveInfo;
+    #[inline(always)]
+    fn run(self) -> SolveInfo {
+        self.ipm.iterate_body(self.sz, self.qp, self.attempt)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The AVX copy of the iteration gives bit-identical solutions to the baseline copy (the
+    /// same operations in the same order, four lanes at a time instead of two), on the
+    /// paper's saturating sequence (warm-started, the compile-time-sized kernels, many
+    /// active rows) and on random 3-state QPs with general rows and soft bounds (run-time
+    /// sizes). On a CPU without AVX both solvers run the baseline copy and the test says so.
+    #[test]
+    fn avx_and_baseline_copies_give_identical_solutions() {
+        use crate::test_fixtures::sequence::{closed_loop, Kind};
+        use crate::test_fixtures::{random_qp, Spec};
+
+        let compare = |qps: &[OcpQp], what: &str| {
+            let dims = &qps[0].dims;
+            let settings = IpmSettings {
+                warm_start: true,
+                ..IpmSettings::realtime()
+            };
+            let new = || RiccatiIpm::new(dims, settings).unwrap();
+            let (mut fast, mut base) = (new(), new());
+            base.isa = Isa::baseline();
+            if !fast.isa.avx() {
+                std::eprintln!("no AVX on this CPU: both solvers ran the baseline copy");
+            }
+            let (mut sf, mut sb) = (OcpQpSol::new(dims), OcpQpSol::new(dims));
+            for (k, qp) in qps.iter().enumerate() {
+                fast.shift();
+                base.shift();
+                sf.shift();
+                sb.shift();
+                let (i, j) = (
+                    fast.solve(qp, &mut sf).unwrap(),
+                    base.solve(qp, &mut sb).unwrap(),
+                );
+                assert_eq!(
+                    (i.status, i.iterations),
+                    (j.status, j.iterations),
+                    "{what} {k}"
+                );
+                assert!(sf == sb, "{what} {k}: solutions differ");
+                assert!(i.objective.to_bits() == j.objective.to_bits(), "{what} {k}");
+            }
+        };
+        let seq = closed_loop(Kind::Saturating, 20, 150, 2026);
+        compare(&seq, "saturating QP");
+        let spec = Spec {
+            n: 12,
+            nx: 3,
+            nu: 2,
+            active: true,
+            general: true,
+            soft: true,
+        };
+        for seed in 700..720 {
+            let qp = random_qp(spec, seed);
+            let mut moved = qp.clone();
+            moved.x0 *= 0.8;
+            compare(&[qp, moved], "random QP");
         }
     }
 }

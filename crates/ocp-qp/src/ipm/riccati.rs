@@ -232,6 +232,7 @@ impl Riccati {
     /// Factors the Newton system of the current weights: `hdiag` is the diagonal the box rows
     /// add to the Hessian of `y`, the general rows add theirs from `rows`. `false` if a stage
     /// block is not positive definite or the recursion breaks down numerically.
+    #[inline(always)]
     pub fn factorize<const NX: usize, const NU: usize>(
         &mut self,
         sz: Sz<NX, NU>,
@@ -381,6 +382,7 @@ impl Riccati {
     /// Solves the factored Newton system for the right-hand side `grad` (stage blocks of `y`)
     /// and the dynamics defects `e`: the primal step into `dy` (its `x_0` part zero) and the
     /// new dynamics multipliers into `pi_new`.
+    #[inline(always)]
     pub fn solve<const NX: usize, const NU: usize>(
         &mut self,
         sz: Sz<NX, NU>,

@@ -3,7 +3,8 @@
 //! stage block is `nu + nx` long, the terminal one too: its `u` part is padding), with their
 //! slacks, multipliers, Newton steps and elimination data.
 //!
-//! Rows come in three groups, each a structure of arrays in stage order: hard box rows
+//! Rows come in three groups, each in stage order in blocks of four rows whose fields are
+//! arrays over the rows ([`lanes`](super::lanes): the sweeps' arithmetic is vectorised), hard box rows
 //! (`a = +-e_j`: one entry of `y`), soft box rows (`a'y - s <= b` with a violation `s >= 0`,
 //! its multiplier `lam_s` and the cost `l1 s + 1/2 l2 s^2`; only state bounds are soft) and
 //! general rows (`+-[D C]` of a stage, always hard). Each Mehrotra iteration sweeps every
@@ -23,6 +24,7 @@
 //! each: fused, the solves of the paper's QP sequences take ~1.5 % less time, though 3.7 %
 //! more instructions — the sweeps add into three vectors instead of one.)
 
+use super::lanes::{lane_rows, sweep, Block, Blocks, LANES};
 use crate::mem::zeros;
 use crate::problem::OcpQp;
 use alloc::vec;
@@ -112,6 +114,24 @@ fn step_from_rate(rate: f64) -> f64 {
     }
 }
 
+/// The largest of lane-wise maxima (at least 0; NaN ignored, as by `f64::max`).
+#[inline(always)]
+fn fold_max(v: [f64; LANES]) -> f64 {
+    v.iter().fold(0.0f64, |m, x| m.max(*x))
+}
+
+/// The sum of lane-wise sums.
+#[inline(always)]
+fn fold_sum(v: [f64; LANES]) -> f64 {
+    v.iter().sum()
+}
+
+/// The largest of lane-wise rates, by the step-length chains' [`max`].
+#[inline(always)]
+fn fold_rate(v: [f64; LANES]) -> f64 {
+    v.iter().fold(v[0], |m, x| max(m, *x))
+}
+
 /// Per-stage bookkeeping of a group: rows of stage `k` are `start[k]..start[k + 1]`; `prev`
 /// is `start` of the previous solve (a stage reuses its multipliers only where its rows kept
 /// their places).
@@ -150,28 +170,33 @@ impl Stages {
     }
 }
 
-/// One hard row and its iterate (an array of structs: every sweep reads most fields of a row).
-#[derive(Debug, Clone, Copy, Default)]
-struct HardRow {
-    /// Where the row's `a` is (see [`Shape`]), its sign and bound.
-    col: usize,
-    sign: f64,
-    bound: f64,
-    /// Slack `t >= 0` and multiplier `lam >= 0`.
-    t: f64,
-    lam: f64,
-    /// Steps (the corrector's).
-    dt: f64,
-    dlam: f64,
-    /// Residual `a'y + t - b`, `1/t`, `1/lam`, the weight `lam / t`, and the step's
-    /// right-hand side `(lam rp - rc) / t` (from sweep 2 until sweep 3, the corrector's less
-    /// its centring term `target / t`).
-    rp: f64,
-    inv_t: f64,
-    inv_lam: f64,
-    w: f64,
-    vh: f64,
-}
+lane_rows!(
+    /// One hard row and its iterate.
+    HardRow,
+    /// [`LANES`] hard rows.
+    HardBlock {
+        /// Where the row's `a` is (see [`Shape`]), its sign and bound.
+        col: usize,
+        sign: f64,
+        bound: f64,
+        /// Slack `t >= 0` and multiplier `lam >= 0`.
+        t: f64,
+        lam: f64,
+        /// Steps (the corrector's).
+        dt: f64,
+        dlam: f64,
+        /// Residual `a'y + t - b`, `1/t`, `1/lam`, the weight `lam / t`, and the step's
+        /// right-hand side `(lam rp - rc) / t` (from sweep 2 until sweep 3, the corrector's
+        /// less its centring term `target / t`).
+        rp: f64,
+        inv_t: f64,
+        inv_lam: f64,
+        w: f64,
+        vh: f64,
+        /// A sweep's scratch: `a'v` of the vector it reads (gathered in a pass of its own).
+        ay: f64,
+    }
+);
 
 impl HardRow {
     /// The step's right-hand side for the complementarity target `rc` (of `lam t`).
@@ -198,7 +223,7 @@ impl HardRow {
 struct Hard<S> {
     shape: S,
     stages: Stages,
-    rows: Vec<HardRow>,
+    rows: Blocks<HardBlock>,
 }
 
 impl<S: Shape> Hard<S> {
@@ -206,42 +231,55 @@ impl<S: Shape> Hard<S> {
         Self {
             shape,
             stages: Stages::new(n),
-            rows: Vec::with_capacity(cap),
+            rows: Blocks::new(cap),
         }
     }
 
     /// Describes row `i` (`i <= len`), keeping its iterate when it exists; the capacity
     /// sized in `new` holds every row, so nothing allocates.
     fn set(&mut self, i: usize, col: usize, sign: f64, bound: f64) {
-        if i == self.rows.len() {
-            self.rows.push(HardRow::default());
-        }
-        let r = &mut self.rows[i];
+        let mut r = if i < self.rows.len() {
+            self.rows.get(i)
+        } else {
+            HardRow::default()
+        };
         (r.col, r.sign, r.bound) = (col, sign, bound);
+        self.rows.put(i, &r);
     }
 
     fn start_point(&mut self, y: &[f64], f: Floors, reuse: bool) {
         for k in 0..self.stages.len() {
             let keep = reuse && self.stages.kept(k);
             let range = self.stages.start[k]..self.stages.start[k + 1];
-            for r in &mut self.rows[range] {
-                r.t = (r.bound - self.shape.dot(r.col, r.sign, y)).max(f.slack);
+            let shape = &self.shape;
+            self.rows.modify(range, |r| {
+                r.t = (r.bound - shape.dot(r.col, r.sign, y)).max(f.slack);
                 r.lam = if keep { f.multiplier(r.lam, r.t) } else { 1.0 };
-            }
+            });
         }
     }
 
     fn shift(&mut self) {
         for (a, b, m) in self.stages.shifts() {
             for i in 0..m {
-                self.rows[a + i].lam = self.rows[b + i].lam;
+                let lam = self.rows.get(b + i).lam;
+                self.rows.modify(a + i..a + i + 1, |r| r.lam = lam);
             }
         }
+    }
+
+    /// Gathers `a'v` of every row into its `ay`.
+    #[inline(always)]
+    fn gather(&mut self, v: &[f64]) {
+        let shape = &self.shape;
+        self.rows
+            .lanes(|b, l| b.ay[l] = shape.dot(b.col[l], b.sign[l], v));
     }
 
     /// Sweep 1; returns (largest violation, complementarity sum). Also adds the predictor's
     /// right-hand side to `gp` (`vh = (lam rp - lam t) / t`) and the coefficient of the
     /// corrector's centring target to `g1` (`1 / t`).
+    #[inline(always)]
     fn residuals(
         &mut self,
         y: &[f64],
@@ -249,81 +287,94 @@ impl<S: Shape> Hard<S> {
         gp: &mut [f64],
         g1: &mut [f64],
     ) -> (f64, f64) {
-        let (mut ri, mut comp) = (0.0f64, 0.0);
-        for r in &mut self.rows {
-            let ay = self.shape.dot(r.col, r.sign, y);
-            self.shape.add(r.col, r.sign, r.lam, glam);
-            r.rp = ay + r.t - r.bound;
-            ri = ri.max(ay - r.bound);
-            comp += r.lam * r.t;
+        let (mut ri, mut comp) = ([0.0f64; LANES], [0.0; LANES]);
+        self.gather(y);
+        sweep!(self.rows, |r, l| {
+            r.rp = r.ay + r.t - r.bound;
+            ri[l] = ri[l].max(r.ay - r.bound);
+            comp[l] += r.lam * r.t;
             r.inv_t = 1.0 / r.t;
             r.inv_lam = 1.0 / r.lam;
             r.w = r.lam * r.inv_t;
             r.set_rhs(r.lam * r.t);
-            self.shape.add(r.col, r.sign, r.vh, gp);
-            self.shape.add(r.col, r.sign, r.inv_t, g1);
-        }
-        (ri, comp)
+        });
+        let shape = &self.shape;
+        self.rows.lanes(|b, l| {
+            let (c, sign) = (b.col[l], b.sign[l]);
+            shape.add(c, sign, b.lam[l], glam);
+            shape.add(c, sign, b.vh[l], gp);
+            shape.add(c, sign, b.inv_t[l], g1);
+        });
+        (fold_max(ri), fold_sum(comp))
     }
 
     /// Sweep 2: the predictor's steps from `dy`; returns the largest rate (see
     /// [`step_from_rate`]) and the complementarity sums `[sum lam t, sum (lam dt + t dlam),
     /// sum dlam dt]`. Leaves in `vh` the corrector's right-hand side less its centring term
     /// (`rc = lam t + dlam dt`) and adds it to `g0`.
-    fn predictor_steps(&mut self, dy: &[f64], mut rate: f64, g0: &mut [f64]) -> (f64, [f64; 3]) {
-        let mut sums = [0.0; 3];
-        for r in &mut self.rows {
-            let (dt, dlam) = r.steps(self.shape.dot(r.col, r.sign, dy));
-            rate = max(rate, r.rate(dt, dlam));
-            sums[0] += r.lam * r.t;
-            sums[1] += r.lam * dt + r.t * dlam;
-            sums[2] += dlam * dt;
+    #[inline(always)]
+    fn predictor_steps(&mut self, dy: &[f64], rate: f64, g0: &mut [f64]) -> (f64, [f64; 3]) {
+        let mut rates = [rate; LANES];
+        let mut sums = [[0.0; LANES]; 3];
+        self.gather(dy);
+        sweep!(self.rows, |r, l| {
+            let (dt, dlam) = r.steps(r.ay);
+            rates[l] = max(rates[l], r.rate(dt, dlam));
+            sums[0][l] += r.lam * r.t;
+            sums[1][l] += r.lam * dt + r.t * dlam;
+            sums[2][l] += dlam * dt;
             r.set_rhs(r.lam * r.t + dlam * dt);
-            self.shape.add(r.col, r.sign, r.vh, g0);
-        }
-        (rate, sums)
+        });
+        let shape = &self.shape;
+        self.rows
+            .lanes(|b, l| shape.add(b.col[l], b.sign[l], b.vh[l], g0));
+        (fold_rate(rates), sums.map(fold_sum))
     }
 
     /// Sweep 3: the corrector's steps from `dy` with the centring `target`; returns the
     /// largest rate.
-    fn corrector_steps(&mut self, dy: &[f64], target: f64, mut rate: f64) -> f64 {
-        for r in &mut self.rows {
+    #[inline(always)]
+    fn corrector_steps(&mut self, dy: &[f64], target: f64, rate: f64) -> f64 {
+        let mut rates = [rate; LANES];
+        self.gather(dy);
+        sweep!(self.rows, |r, l| {
             // The centring term: `rc` less `target`.
             r.vh += target * r.inv_t;
-            let (dt, dlam) = r.steps(self.shape.dot(r.col, r.sign, dy));
-            rate = max(rate, r.rate(dt, dlam));
+            let (dt, dlam) = r.steps(r.ay);
+            rates[l] = max(rates[l], r.rate(dt, dlam));
             (r.dt, r.dlam) = (dt, dlam);
-        }
-        rate
+        });
+        fold_rate(rates)
     }
 
+    #[inline(always)]
     fn update(&mut self, alpha: f64) {
-        for r in &mut self.rows {
+        sweep!(self.rows, |r, _l| {
             r.t += alpha * r.dt;
             r.lam += alpha * r.dlam;
-        }
+        });
     }
 
     fn max_multiplier(&self) -> f64 {
-        self.rows.iter().fold(0.0, |m, r| m.max(r.lam))
+        self.rows.rows().fold(0.0, |m, r| m.max(r.lam))
     }
 
     /// Starts a polish (see [`Rows::polish_begin`]): an active row (`lam > t`) gets the
     /// weight `rho` in `w` and its multiplier estimate `lam` in `vh`; an inactive one the
     /// weight 0.
     fn polish_begin(&mut self, rho: f64) {
-        for r in &mut self.rows {
+        self.rows.modify_all(|r| {
             (r.w, r.vh) = if r.lam > r.t {
                 (rho, r.lam)
             } else {
                 (0.0, 0.0)
             };
-        }
+        });
     }
 
     /// Adds the active rows' augmented-Lagrangian gradients `vh + rho (a'y - b)` to `grad`.
     fn polish_rhs(&self, y: &[f64], rho: f64, grad: &mut [f64]) {
-        for r in self.rows.iter().filter(|r| r.w > 0.0) {
+        for r in self.rows.rows().filter(|r| r.w > 0.0) {
             let coef = r.vh + rho * (self.shape.dot(r.col, r.sign, y) - r.bound);
             self.shape.add(r.col, r.sign, coef, grad);
         }
@@ -333,11 +384,14 @@ impl<S: Shape> Hard<S> {
     /// solution `y`; returns the largest `|a'y - b| / (1 + |b|)` of those rows.
     fn polish_update(&mut self, y: &[f64], rho: f64) -> f64 {
         let mut worst = 0.0f64;
-        for r in self.rows.iter_mut().filter(|r| r.w > 0.0) {
-            let v = self.shape.dot(r.col, r.sign, y) - r.bound;
-            r.vh += rho * v;
-            worst = worst.max(v.abs() / (1.0 + r.bound.abs()));
-        }
+        let shape = &self.shape;
+        self.rows.modify_all(|r| {
+            if r.w > 0.0 {
+                let v = shape.dot(r.col, r.sign, y) - r.bound;
+                r.vh += rho * v;
+                worst = worst.max(v.abs() / (1.0 + r.bound.abs()));
+            }
+        });
         worst
     }
 
@@ -356,8 +410,8 @@ impl<S: Shape> Hard<S> {
     fn polish_accepts(&self, y: &[f64], tol_p: f64, tol_d: f64) -> bool {
         !self
             .rows
-            .iter()
-            .any(|r| Self::polish_contradicts(&self.shape, r, y, tol_p, tol_d))
+            .rows()
+            .any(|r| Self::polish_contradicts(&self.shape, &r, y, tol_p, tol_d))
     }
 
     /// Changes the role of every row the polished point `y` contradicts: an active row with a
@@ -365,98 +419,112 @@ impl<S: Shape> Hard<S> {
     /// estimate 0). Returns whether any changed.
     fn polish_flip(&mut self, y: &[f64], rho: f64, tol_p: f64, tol_d: f64) -> bool {
         let mut flipped = false;
-        for r in &mut self.rows {
-            if Self::polish_contradicts(&self.shape, r, y, tol_p, tol_d) {
+        let shape = &self.shape;
+        self.rows.modify_all(|r| {
+            if Self::polish_contradicts(shape, r, y, tol_p, tol_d) {
                 (r.w, r.vh) = (if r.w > 0.0 { 0.0 } else { rho }, 0.0);
                 flipped = true;
             }
-        }
+        });
         flipped
     }
 
     /// Takes the polished point's slacks and multipliers (inactive rows: multiplier 0).
     fn polish_commit(&mut self, y: &[f64]) {
-        for r in &mut self.rows {
-            let v = self.shape.dot(r.col, r.sign, y) - r.bound;
+        let shape = &self.shape;
+        self.rows.modify_all(|r| {
+            let v = shape.dot(r.col, r.sign, y) - r.bound;
             r.lam = if r.w > 0.0 { r.vh.max(0.0) } else { 0.0 };
             r.t = (-v).max(0.0);
-        }
+        });
     }
 }
 
 impl Hard<BoxRows> {
-    fn add_weights(&self, hdiag: &mut [f64]) {
-        for r in &self.rows {
-            hdiag[r.col] += r.w;
-        }
+    #[inline(always)]
+    fn add_weights(&mut self, hdiag: &mut [f64]) {
+        self.rows.lanes(|b, l| hdiag[b.col[l]] += b.w[l]);
     }
 }
 
-/// One soft box row `sign x_j - s <= bound`, `s >= 0`, cost `l1 s + 1/2 l2 s^2`, and its
-/// iterate.
-#[derive(Debug, Clone, Copy, Default)]
-struct SoftRow {
-    col: usize,
-    sign: f64,
-    bound: f64,
-    l1: f64,
-    l2: f64,
-    /// Slack, multiplier, violation and its multiplier.
-    t: f64,
-    lam: f64,
-    s: f64,
-    lam_s: f64,
-    /// Steps (the corrector's).
-    dt: f64,
-    dlam: f64,
-    ds: f64,
-    dlam_s: f64,
-    /// Residuals `a'y - s + t - b` and `l1 + l2 s - lam - lam_s`; `1/t`, `1/s`, `1/lam`,
-    /// `1/lam_s`, `W = lam/t`, `1 / (l2 + W + lam_s/s)`; the step's right-hand sides `vh`,
-    /// `nu` and `rc_s` (from sweep 2 until sweep 3, the corrector's less their centring
-    /// terms).
-    rp: f64,
-    rs: f64,
-    inv_t: f64,
-    inv_s: f64,
-    inv_lam: f64,
-    inv_lam_s: f64,
-    w: f64,
-    inv_d: f64,
-    vh: f64,
-    nu: f64,
-    rc_s: f64,
-}
+lane_rows!(
+    /// One soft box row `sign x_j - s <= bound`, `s >= 0`, cost `l1 s + 1/2 l2 s^2`, and its
+    /// iterate.
+    SoftRow,
+    /// [`LANES`] soft rows.
+    SoftBlock {
+        col: usize,
+        sign: f64,
+        bound: f64,
+        l1: f64,
+        l2: f64,
+        /// Slack, multiplier, violation and its multiplier.
+        t: f64,
+        lam: f64,
+        s: f64,
+        lam_s: f64,
+        /// Steps (the corrector's).
+        dt: f64,
+        dlam: f64,
+        ds: f64,
+        dlam_s: f64,
+        /// Residuals `a'y - s + t - b` and `l1 + l2 s - lam - lam_s`; `1/t`, `1/s`, `1/lam`,
+        /// `1/lam_s`, `W = lam/t`, `1 / (l2 + W + lam_s/s)`; the step's right-hand sides
+        /// `vh`, `nu` and `rc_s` (from sweep 2 until sweep 3, the corrector's less their
+        /// centring terms).
+        rp: f64,
+        rs: f64,
+        inv_t: f64,
+        inv_s: f64,
+        inv_lam: f64,
+        inv_lam_s: f64,
+        w: f64,
+        inv_d: f64,
+        vh: f64,
+        nu: f64,
+        rc_s: f64,
+        /// A sweep's scratch: `a'v` of the vector it reads, and what it adds to the entry
+        /// `col` of `G' lam`, of the Hessian diagonal, of the Newton right-hand side and of
+        /// the centring target's coefficient (gathered and scattered in passes of their own).
+        ay: f64,
+        to_glam: f64,
+        to_hdiag: f64,
+        to_grad: f64,
+        to_g1: f64,
+    }
+);
 
 /// The soft rows.
 #[derive(Debug, Clone)]
 struct Soft {
     stages: Stages,
-    rows: Vec<SoftRow>,
+    rows: Blocks<SoftBlock>,
 }
 
 impl Soft {
     fn new(n: usize, cap: usize) -> Self {
         Self {
             stages: Stages::new(n),
-            rows: Vec::with_capacity(cap),
+            rows: Blocks::new(cap),
         }
     }
 
     /// As [`Hard::set`].
     fn set(&mut self, i: usize, col: usize, sign: f64, bound: f64, l1: f64, l2: f64) {
-        if i == self.rows.len() {
-            self.rows.push(SoftRow::default());
-        }
-        let r = &mut self.rows[i];
+        let mut r = if i < self.rows.len() {
+            self.rows.get(i)
+        } else {
+            SoftRow::default()
+        };
         (r.col, r.sign, r.bound, r.l1, r.l2) = (col, sign, bound, l1, l2);
+        self.rows.put(i, &r);
     }
 
     fn start_point(&mut self, y: &[f64], f: Floors, reuse: bool) {
         for k in 0..self.stages.len() {
             let keep = reuse && self.stages.kept(k);
             let range = self.stages.start[k]..self.stages.start[k + 1];
-            for r in &mut self.rows[range] {
+            self.rows.modify(range, |r| {
                 let ay = r.sign * y[r.col];
                 r.s = (ay - r.bound).max(0.0) + f.violation;
                 r.t = (r.bound - ay + r.s).max(f.slack);
@@ -469,23 +537,32 @@ impl Soft {
                     r.lam = 1.0;
                     r.lam_s = (r.l1 + r.l2 * r.s - r.lam).max(1.0);
                 }
-            }
+            });
         }
     }
 
     fn shift(&mut self) {
         for (a, b, m) in self.stages.shifts() {
             for i in 0..m {
-                self.rows[a + i].lam = self.rows[b + i].lam;
-                self.rows[a + i].lam_s = self.rows[b + i].lam_s;
+                let from = self.rows.get(b + i);
+                let mut r = self.rows.get(a + i);
+                (r.lam, r.lam_s) = (from.lam, from.lam_s);
+                self.rows.put(a + i, &r);
             }
         }
+    }
+
+    /// Gathers `sign v[col]` of every row into its `ay`.
+    #[inline(always)]
+    fn gather(&mut self, v: &[f64]) {
+        self.rows.lanes(|b, l| b.ay[l] = b.sign[l] * v[b.col[l]]);
     }
 
     /// Sweep 1; returns (largest violation, largest `|rs|`, complementarity sum) and adds the
     /// rows' Hessian weights to `hdiag`, the predictor's right-hand side (`rc = lam t`,
     /// `rc_s = lam_s s`) to `gp` and the coefficient of the corrector's centring target to
     /// `g1`.
+    #[inline(always)]
     fn residuals(
         &mut self,
         y: &[f64],
@@ -494,15 +571,14 @@ impl Soft {
         g1: &mut [f64],
         hdiag: &mut [f64],
     ) -> (f64, f64, f64) {
-        let (mut ri, mut rsmax, mut comp) = (0.0f64, 0.0f64, 0.0);
-        for r in &mut self.rows {
-            let ay = r.sign * y[r.col];
-            glam[r.col] += r.lam * r.sign;
-            r.rp = ay - r.s + r.t - r.bound;
-            ri = ri.max(ay - r.s - r.bound);
+        let (mut ri, mut rsmax, mut comp) = ([0.0f64; LANES], [0.0f64; LANES], [0.0; LANES]);
+        self.gather(y);
+        sweep!(self.rows, |r, l| {
+            r.rp = r.ay - r.s + r.t - r.bound;
+            ri[l] = ri[l].max(r.ay - r.s - r.bound);
             r.rs = r.l1 + r.l2 * r.s - r.lam - r.lam_s;
-            rsmax = rsmax.max(r.rs.abs());
-            comp += r.lam * r.t + r.lam_s * r.s;
+            rsmax[l] = rsmax[l].max(r.rs.abs());
+            comp[l] += r.lam * r.t + r.lam_s * r.s;
             r.inv_t = 1.0 / r.t;
             r.inv_s = 1.0 / r.s;
             r.inv_lam = 1.0 / r.lam;
@@ -510,59 +586,73 @@ impl Soft {
             r.w = r.lam * r.inv_t;
             let ws = r.lam_s * r.inv_s;
             r.inv_d = 1.0 / (r.l2 + r.w + ws);
-            hdiag[r.col] += r.w * (r.l2 + ws) * r.inv_d;
+            r.to_glam = r.lam * r.sign;
+            r.to_hdiag = r.w * (r.l2 + ws) * r.inv_d;
             r.set_rhs(r.lam * r.t, r.lam_s * r.s);
-            gp[r.col] += r.rhs_gradient();
+            r.to_grad = r.rhs_gradient();
             let wd = r.w * r.inv_d;
-            g1[r.col] += (r.inv_t - wd * (r.inv_t + r.inv_s)) * r.sign;
-        }
-        (ri, rsmax, comp)
+            r.to_g1 = (r.inv_t - wd * (r.inv_t + r.inv_s)) * r.sign;
+        });
+        self.rows.lanes(|b, l| {
+            let c = b.col[l];
+            glam[c] += b.to_glam[l];
+            hdiag[c] += b.to_hdiag[l];
+            gp[c] += b.to_grad[l];
+            g1[c] += b.to_g1[l];
+        });
+        (fold_max(ri), fold_max(rsmax), fold_sum(comp))
     }
 
     /// Sweep 2, as [`Hard::predictor_steps`] (the sums over both complementarity pairs).
-    fn predictor_steps(&mut self, dy: &[f64], mut rate: f64, g0: &mut [f64]) -> (f64, [f64; 3]) {
-        let mut sums = [0.0; 3];
-        for r in &mut self.rows {
-            let (dt, dlam, ds, dlam_s) = r.steps(r.sign * dy[r.col]);
-            rate = max(rate, r.rate(dt, dlam, ds, dlam_s));
-            sums[0] += r.lam * r.t + r.lam_s * r.s;
-            sums[1] += r.lam * dt + r.t * dlam + r.lam_s * ds + r.s * dlam_s;
-            sums[2] += dlam * dt + dlam_s * ds;
+    #[inline(always)]
+    fn predictor_steps(&mut self, dy: &[f64], rate: f64, g0: &mut [f64]) -> (f64, [f64; 3]) {
+        let mut rates = [rate; LANES];
+        let mut sums = [[0.0; LANES]; 3];
+        self.gather(dy);
+        sweep!(self.rows, |r, l| {
+            let (dt, dlam, ds, dlam_s) = r.steps(r.ay);
+            rates[l] = max(rates[l], r.rate(dt, dlam, ds, dlam_s));
+            sums[0][l] += r.lam * r.t + r.lam_s * r.s;
+            sums[1][l] += r.lam * dt + r.t * dlam + r.lam_s * ds + r.s * dlam_s;
+            sums[2][l] += dlam * dt + dlam_s * ds;
             r.set_rhs(r.lam * r.t + dlam * dt, r.lam_s * r.s + dlam_s * ds);
-            g0[r.col] += r.rhs_gradient();
-        }
-        (rate, sums)
+            r.to_grad = r.rhs_gradient();
+        });
+        self.rows.lanes(|b, l| g0[b.col[l]] += b.to_grad[l]);
+        (fold_rate(rates), sums.map(fold_sum))
     }
 
     /// Sweep 3, as [`Hard::corrector_steps`].
-    fn corrector_steps(&mut self, dy: &[f64], target: f64, mut rate: f64) -> f64 {
-        for r in &mut self.rows {
+    #[inline(always)]
+    fn corrector_steps(&mut self, dy: &[f64], target: f64, rate: f64) -> f64 {
+        let mut rates = [rate; LANES];
+        self.gather(dy);
+        sweep!(self.rows, |r, l| {
             // The centring terms: `rc` and `rc_s` less `target`.
             r.vh += target * r.inv_t;
             r.nu += target * (r.inv_t + r.inv_s);
             r.rc_s -= target;
-            let (dt, dlam, ds, dlam_s) = r.steps(r.sign * dy[r.col]);
-            rate = max(rate, r.rate(dt, dlam, ds, dlam_s));
+            let (dt, dlam, ds, dlam_s) = r.steps(r.ay);
+            rates[l] = max(rates[l], r.rate(dt, dlam, ds, dlam_s));
             (r.dt, r.dlam, r.ds, r.dlam_s) = (dt, dlam, ds, dlam_s);
-        }
-        rate
+        });
+        fold_rate(rates)
     }
 
+    #[inline(always)]
     fn update(&mut self, alpha: f64) {
-        for r in &mut self.rows {
+        sweep!(self.rows, |r, _l| {
             r.t += alpha * r.dt;
             r.lam += alpha * r.dlam;
             r.s += alpha * r.ds;
             r.lam_s += alpha * r.dlam_s;
-        }
+        });
     }
 
     /// Starts a polish, as [`Hard::polish_begin`]: the multiplier estimate of a row at its
     /// kink (`a'y = b`, `0 <= lam <= l1`) in `vh`.
     fn polish_begin(&mut self) {
-        for r in &mut self.rows {
-            r.vh = r.lam;
-        }
+        self.rows.modify_all(|r| r.vh = r.lam);
     }
 
     /// The polish system's terms: an inactive row (`lam <= t`) nothing, an elastic one
@@ -570,7 +660,7 @@ impl Soft {
     /// weight `l2` and the gradient `l1 + l2 v`, one at its kink the weight `rho` and the
     /// augmented-Lagrangian gradient `vh + rho v`.
     fn polish_system(&self, y: &[f64], rho: f64, hdiag: &mut [f64], grad: &mut [f64]) {
-        for r in &self.rows {
+        for r in self.rows.rows() {
             let v = r.sign * y[r.col] - r.bound;
             let (weight, coef) = match r.role() {
                 SoftRole::Inactive => continue,
@@ -585,20 +675,20 @@ impl Soft {
     /// As [`Hard::polish_update`], for the rows at their kink.
     fn polish_update(&mut self, y: &[f64], rho: f64) -> f64 {
         let mut worst = 0.0f64;
-        for r in &mut self.rows {
+        self.rows.modify_all(|r| {
             if r.role() == SoftRole::Kink {
                 let v = r.sign * y[r.col] - r.bound;
                 r.vh += rho * v;
                 worst = worst.max(v.abs() / (1.0 + r.bound.abs()));
             }
-        }
+        });
         worst
     }
 
     /// As [`Hard::polish_accepts`]: inactive rows within their bounds, elastic ones violated
     /// (or at their bound), kink multipliers within `[0, l1]` (to the tolerances).
     fn polish_accepts(&self, y: &[f64], tol_p: f64, tol_d: f64) -> bool {
-        self.rows.iter().all(|r| {
+        self.rows.rows().all(|r| {
             let v = r.sign * y[r.col] - r.bound;
             let tp = tol_p * (1.0 + r.bound.abs());
             match r.role() {
@@ -615,7 +705,7 @@ impl Soft {
     /// Takes the polished point's slacks, violations and multipliers (the soft stationarity
     /// `l1 + l2 s - lam - lam_s` exactly zero).
     fn polish_commit(&mut self, y: &[f64]) {
-        for r in &mut self.rows {
+        self.rows.modify_all(|r| {
             let v = r.sign * y[r.col] - r.bound;
             match r.role() {
                 SoftRole::Inactive => (r.s, r.lam) = (0.0, 0.0),
@@ -624,30 +714,37 @@ impl Soft {
             }
             r.t = (r.s - v).max(0.0);
             r.lam_s = r.l1 + r.l2 * r.s - r.lam;
-        }
+        });
     }
 }
 
 /// Appends `get(row)` of every row to `out` (see [`Rows::save`]).
-fn save_rows<R, const K: usize>(rows: &[R], get: impl Fn(&R) -> [f64; K], out: &mut Vec<f64>) {
+fn save_rows<R, const K: usize>(
+    rows: impl IntoIterator<Item = R>,
+    get: impl Fn(&R) -> [f64; K],
+    out: &mut Vec<f64>,
+) {
     for r in rows {
-        out.extend_from_slice(&get(r));
+        out.extend_from_slice(&get(&r));
     }
 }
 
 /// Gives every row the `K` values [`save_rows`] wrote for it from the front of `from`; returns
 /// the rest.
-fn restore_rows<'a, R, const K: usize>(
-    rows: &mut [R],
-    set: impl Fn(&mut R, [f64; K]),
+fn restore_rows<'a, B: Block, const K: usize>(
+    rows: &mut Blocks<B>,
+    set: impl Fn(&mut B::Row, [f64; K]),
     from: &'a [f64],
 ) -> &'a [f64] {
     let (mine, rest) = from.split_at(K * rows.len());
-    for (r, v) in rows.iter_mut().zip(mine.chunks_exact(K)) {
-        let mut vals = [0.0; K];
-        vals.copy_from_slice(v);
-        set(r, vals);
-    }
+    let mut vals = mine.chunks_exact(K);
+    rows.modify_all(|r| {
+        if let Some(v) = vals.next() {
+            let mut got = [0.0; K];
+            got.copy_from_slice(v);
+            set(r, got);
+        }
+    });
     rest
 }
 
@@ -877,9 +974,9 @@ impl Rows {
         hard.stages.start[n + 1] = nh;
         soft.stages.start[n + 1] = ns;
         general.stages.start[n + 1] = ng;
-        hard.rows.truncate(nh);
-        soft.rows.truncate(ns);
-        general.rows.truncate(ng);
+        hard.rows.set_len(nh);
+        soft.rows.set_len(ns);
+        general.rows.set_len(ng);
     }
 
     /// Slacks and multipliers at the start point `y`, kept off zero by `floors`; multipliers
@@ -904,6 +1001,7 @@ impl Rows {
     /// right-hand side into `gp` and the coefficient of the corrector's centring target into
     /// `g1` (the corrector's right-hand side is `g0 + target g1`, `g0` from sweep 2: both
     /// are affine in the target, so no sweep of their own).
+    #[inline(always)]
     pub fn residuals(
         &mut self,
         y: &[f64],
@@ -931,7 +1029,8 @@ impl Rows {
     /// (column-major, leading dimension `ld`, lower triangle).
     pub fn add_general_hessian(&self, k: usize, blk: &mut [f64], ld: usize) {
         let gr = &self.general;
-        for r in &gr.rows[gr.stages.start[k]..gr.stages.start[k + 1]] {
+        for i in gr.stages.start[k]..gr.stages.start[k + 1] {
+            let r = gr.rows.get(i);
             let (g, len) = (gr.shape.row(r.col), gr.shape.len[r.col]);
             for (b, &gb) in g.iter().enumerate() {
                 let gbw = gb * r.w;
@@ -947,6 +1046,7 @@ impl Rows {
     /// Sweep 2: the predictor's steps from the primal step `dy`; returns their step length
     /// (capped at 1) and the mean complementarity after it, and writes the rows' part of the
     /// corrector's right-hand side less its centring term into `g0`.
+    #[inline(always)]
     pub fn predictor_step(&mut self, dy: &[f64], g0: &mut [f64]) -> (f64, f64) {
         g0.fill(0.0);
         let (rate, s1) = self.hard.predictor_steps(dy, 0.0, g0);
@@ -961,6 +1061,7 @@ impl Rows {
 
     /// Sweep 3: the final steps from `dy` (the corrector's, with the centring `target`);
     /// returns the largest step keeping slacks and multipliers non-negative (may exceed 1).
+    #[inline(always)]
     pub fn corrector_step(&mut self, dy: &[f64], target: f64) -> f64 {
         let rate = self.hard.corrector_steps(dy, target, 0.0);
         let rate = self.soft.corrector_steps(dy, target, rate);
@@ -968,6 +1069,7 @@ impl Rows {
     }
 
     /// Takes the step `alpha`.
+    #[inline(always)]
     pub fn update(&mut self, alpha: f64) {
         self.hard.update(alpha);
         self.soft.update(alpha);
@@ -1040,9 +1142,9 @@ impl Rows {
     pub fn save(&self, out: &mut Vec<f64>) {
         out.clear();
         let hard = |r: &HardRow| [r.t, r.lam];
-        save_rows(&self.hard.rows, hard, out);
-        save_rows(&self.soft.rows, |r| [r.t, r.lam, r.s, r.lam_s], out);
-        save_rows(&self.general.rows, hard, out);
+        save_rows(self.hard.rows.rows(), hard, out);
+        save_rows(self.soft.rows.rows(), |r| [r.t, r.lam, r.s, r.lam_s], out);
+        save_rows(self.general.rows.rows(), hard, out);
     }
 
     /// Restores what [`save`](Self::save) wrote.
@@ -1061,7 +1163,7 @@ impl Rows {
     pub fn soft_penalty(&self, y: &[f64]) -> f64 {
         self.soft
             .rows
-            .iter()
+            .rows()
             .map(|r| {
                 let v = (r.sign * y[r.col] - r.bound).max(0.0);
                 r.l1 * v + 0.5 * r.l2 * v * v
@@ -1081,8 +1183,14 @@ impl Rows {
     /// inputs only).
     pub fn bound_dot_multipliers(&self, y: &[f64], nu: usize) -> f64 {
         let (h, g) = (&self.hard, &self.general);
-        let mut value: f64 = h.rows.iter().chain(&g.rows).map(|r| r.bound * r.lam).sum();
-        for r in &g.rows[g.stages.start[0]..g.stages.start[1]] {
+        let mut value: f64 = h
+            .rows
+            .rows()
+            .chain(g.rows.rows())
+            .map(|r| r.bound * r.lam)
+            .sum();
+        for i in g.stages.start[0]..g.stages.start[1] {
+            let r = g.rows.get(i);
             let row = g.shape.row(r.col);
             let fixed: f64 = row[nu..]
                 .iter()
