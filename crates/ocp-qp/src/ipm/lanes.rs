@@ -7,8 +7,11 @@
 //! own. The sweeps ([`sweep!`]) and the rest of the code read and write whole rows
 //! ([`Blocks::get`], [`Blocks::put`]), as copies of the row struct.
 //!
-//! Measured on the soft rows' predictor sweep alone (160 rows of the paper's QP): 1.1 us as
-//! row structs, 0.92 us in blocks with the baseline two-lane vectors, 0.64 us with AVX.
+//! Measured on a stand-alone copy of the soft rows' predictor sweep (160 rows, as in the
+//! paper's QP): 1.1 us as a vector of row structs, 0.92 us in blocks with the baseline
+//! two-lane vectors, 0.64 us with AVX. With the AVX copy of the whole iteration
+//! ([`crate::simd`]), the shifted interior point on the paper's saturating sequence went from
+//! a median of 64.5 to 47.8 us (best of two interleaved runs of the `ocp_qp` bench each).
 
 use alloc::vec;
 use alloc::vec::Vec;
