@@ -1507,34 +1507,12 @@ mod tests {
     /// solvers run the baseline copy and the test says so.
     #[test]
     fn avx_and_baseline_copies_give_identical_solutions() {
-        use crate::test_fixtures::sequence::{closed_loop, Kind};
-        use crate::test_fixtures::{random_qp, Spec};
-
-        let compare = |qps: &[OcpQp], what: &str| {
-            let dims = &qps[0].dims;
-            let new = || ActiveSetSolver::new(dims, ActiveSetSettings::default()).unwrap();
-            let (mut fast, mut base) = (new(), new());
-            base.cond.use_baseline();
-            if !fast.cond.isa().avx() {
-                std::eprintln!("no AVX on this CPU: both solvers ran the baseline copy");
-            }
-            let (mut sf, mut sb) = (OcpQpSol::new(dims), OcpQpSol::new(dims));
-            for (k, qp) in qps.iter().enumerate() {
-                let (i, j) = (
-                    fast.solve(qp, &mut sf).unwrap(),
-                    base.solve(qp, &mut sb).unwrap(),
-                );
-                assert_eq!(
-                    (i.status, i.iterations),
-                    (j.status, j.iterations),
-                    "{what} {k}"
-                );
-                assert!(sf == sb, "{what} {k}: solutions differ");
-                assert!(i.objective.to_bits() == j.objective.to_bits(), "{what} {k}");
-            }
-        };
-        let seq = closed_loop(Kind::Saturating, 20, 150, 2026);
-        compare(&seq, "saturating QP");
+        use crate::test_fixtures::{assert_copies_agree, Spec};
+        use crate::OcpSolver;
+        let new = |d: &OcpDims| ActiveSetSolver::new(d, ActiveSetSettings::default()).unwrap();
+        if !new(&OcpDims::new(1, 1, 1).unwrap()).cond.isa().avx() {
+            std::eprintln!("no AVX on this CPU: both solvers ran the baseline copy");
+        }
         let spec = Spec {
             n: 12,
             nx: 4,
@@ -1543,13 +1521,11 @@ mod tests {
             general: true,
             soft: true,
         };
-        // Each random QP has its own general rows per stage: a solver each, solving it and
-        // then (warm) the same QP from another initial state.
-        for seed in 700..740 {
-            let qp = random_qp(spec, seed);
-            let mut moved = qp.clone();
-            moved.x0 *= 0.8;
-            compare(&[qp, moved], "random QP");
-        }
+        let pair = |d: &OcpDims| -> (Box<dyn OcpSolver>, Box<dyn OcpSolver>) {
+            let mut base = new(d);
+            base.cond.use_baseline();
+            (Box::new(new(d)), Box::new(base))
+        };
+        assert_copies_agree(pair, false, spec, 700..740);
     }
 }

@@ -704,42 +704,16 @@ mod tests {
     /// sizes). On a CPU without AVX both solvers run the baseline copy and the test says so.
     #[test]
     fn avx_and_baseline_copies_give_identical_solutions() {
-        use crate::test_fixtures::sequence::{closed_loop, Kind};
-        use crate::test_fixtures::{random_qp, Spec};
-
-        let compare = |qps: &[OcpQp], what: &str| {
-            let dims = &qps[0].dims;
-            let settings = IpmSettings {
-                warm_start: true,
-                ..IpmSettings::realtime()
-            };
-            let new = || RiccatiIpm::new(dims, settings).unwrap();
-            let (mut fast, mut base) = (new(), new());
-            base.isa = Isa::baseline();
-            if !fast.isa.avx() {
-                std::eprintln!("no AVX on this CPU: both solvers ran the baseline copy");
-            }
-            let (mut sf, mut sb) = (OcpQpSol::new(dims), OcpQpSol::new(dims));
-            for (k, qp) in qps.iter().enumerate() {
-                fast.shift();
-                base.shift();
-                sf.shift();
-                sb.shift();
-                let (i, j) = (
-                    fast.solve(qp, &mut sf).unwrap(),
-                    base.solve(qp, &mut sb).unwrap(),
-                );
-                assert_eq!(
-                    (i.status, i.iterations),
-                    (j.status, j.iterations),
-                    "{what} {k}"
-                );
-                assert!(sf == sb, "{what} {k}: solutions differ");
-                assert!(i.objective.to_bits() == j.objective.to_bits(), "{what} {k}");
-            }
+        use crate::test_fixtures::{assert_copies_agree, Spec};
+        use crate::OcpSolver;
+        let settings = IpmSettings {
+            warm_start: true,
+            ..IpmSettings::realtime()
         };
-        let seq = closed_loop(Kind::Saturating, 20, 150, 2026);
-        compare(&seq, "saturating QP");
+        let new = |d: &OcpDims| RiccatiIpm::new(d, settings).unwrap();
+        if !new(&OcpDims::new(1, 1, 1).unwrap()).isa.avx() {
+            std::eprintln!("no AVX on this CPU: both solvers ran the baseline copy");
+        }
         let spec = Spec {
             n: 12,
             nx: 3,
@@ -748,11 +722,11 @@ mod tests {
             general: true,
             soft: true,
         };
-        for seed in 700..720 {
-            let qp = random_qp(spec, seed);
-            let mut moved = qp.clone();
-            moved.x0 *= 0.8;
-            compare(&[qp, moved], "random QP");
-        }
+        let pair = |d: &OcpDims| -> (Box<dyn OcpSolver>, Box<dyn OcpSolver>) {
+            let mut base = new(d);
+            base.isa = Isa::baseline();
+            (Box::new(new(d)), Box::new(base))
+        };
+        assert_copies_agree(pair, true, spec, 700..720);
     }
 }

@@ -223,3 +223,48 @@ pub fn warm_resolves_match_cold<S: OcpSolver>(
     }
     Ok(())
 }
+
+/// Two copies of one solver (`pair` builds them for the dimensions: one running the AVX copy
+/// of the kernels, one the baseline copy) solve the same QPs in order — 150 QPs of the
+/// paper's saturating sequence, then each random QP of `spec` and `seeds` followed by the same
+/// QP from another initial state (`x0 * 0.8`) — shifting between solves when `shift`; every
+/// solve must agree bit for bit: status, iterations, solution and objective.
+pub fn assert_copies_agree(
+    pair: impl Fn(&OcpDims) -> (Box<dyn OcpSolver>, Box<dyn OcpSolver>),
+    shift: bool,
+    spec: Spec,
+    seeds: std::ops::Range<u64>,
+) {
+    let compare = |qps: &[OcpQp], what: &str| {
+        let dims = &qps[0].dims;
+        let (mut fast, mut base) = pair(dims);
+        let (mut sf, mut sb) = (OcpQpSol::new(dims), OcpQpSol::new(dims));
+        for (k, qp) in qps.iter().enumerate() {
+            if shift {
+                fast.shift(&mut sf);
+                base.shift(&mut sb);
+            }
+            let (i, j) = (
+                fast.solve(qp, &mut sf).unwrap(),
+                base.solve(qp, &mut sb).unwrap(),
+            );
+            assert_eq!(
+                (i.status, i.iterations),
+                (j.status, j.iterations),
+                "{what} {k}"
+            );
+            assert!(sf == sb, "{what} {k}: solutions differ");
+            assert!(i.objective.to_bits() == j.objective.to_bits(), "{what} {k}");
+        }
+    };
+    let seq = sequence::closed_loop(sequence::Kind::Saturating, 20, 150, 2026);
+    compare(&seq, "saturating QP");
+    // Each random QP has its own general rows per stage: a pair each, solving it and then
+    // (warm) the same QP from another initial state.
+    for seed in seeds {
+        let qp = random_qp(spec, seed);
+        let mut moved = qp.clone();
+        moved.x0 *= 0.8;
+        compare(&[qp, moved], "random QP");
+    }
+}
