@@ -110,6 +110,18 @@ impl<B: Block> Blocks<B> {
         self.blocks[i / LANES].put(i % LANES, r);
     }
 
+    /// Describes row `i` (at most `len`) through `f`: on its copy if it is in use (its iterate
+    /// kept, for the warm start), otherwise on a default row.
+    pub fn describe(&mut self, i: usize, f: impl FnOnce(&mut B::Row)) {
+        let mut r = if i < self.len {
+            self.get(i)
+        } else {
+            B::Row::default()
+        };
+        f(&mut r);
+        self.put(i, &r);
+    }
+
     /// Copies of the rows in use, in order.
     pub fn rows(&self) -> impl Iterator<Item = B::Row> + '_ {
         (0..self.len).map(|i| self.get(i))

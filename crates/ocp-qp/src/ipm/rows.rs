@@ -198,6 +198,128 @@ lane_rows!(
     }
 );
 
+/// The per-row work of sweeps 2 and 3 and of the step, for each kind of row (hard, soft):
+/// the sweeps themselves ([`predictor_sweep`], [`corrector_sweep`], [`update_sweep`]) are
+/// one loop for both.
+trait StepRow: Copy {
+    /// Sweep 2 at the row's gathered `a'dy` (`ay`): the predictor's steps; returns their
+    /// rate (see [`step_from_rate`]) and the row's terms of the complementarity sums
+    /// `[sum lam t, sum (lam dt + t dlam), sum dlam dt]` over its pairs. Leaves the
+    /// corrector's right-hand side less its centring term (`rc = lam t + dlam dt`) in the row.
+    fn predict(&mut self) -> (f64, [f64; 3]);
+    /// Sweep 3 at the row's gathered `a'dy`: adds the centring `target`'s terms to the
+    /// right-hand side and keeps the corrector's steps; returns their rate.
+    fn correct(&mut self, target: f64) -> f64;
+    /// Takes the step `alpha` along the kept steps.
+    fn advance(&mut self, alpha: f64);
+}
+
+/// Sweep 2 over `rows` ([`StepRow::predict`]), the rates folded with `rate`.
+#[inline(always)]
+fn predictor_sweep<B: Block>(rows: &mut Blocks<B>, rate: f64) -> (f64, [f64; 3])
+where
+    B::Row: StepRow,
+{
+    let mut rates = [rate; LANES];
+    let mut sums = [[0.0; LANES]; 3];
+    sweep!(rows, |r, l| {
+        let (rt, terms) = r.predict();
+        rates[l] = max(rates[l], rt);
+        for (sum, term) in sums.iter_mut().zip(terms) {
+            sum[l] += term;
+        }
+    });
+    (fold_rate(rates), sums.map(fold_sum))
+}
+
+/// Sweep 3 over `rows` ([`StepRow::correct`]), the rates folded with `rate`.
+#[inline(always)]
+fn corrector_sweep<B: Block>(rows: &mut Blocks<B>, target: f64, rate: f64) -> f64
+where
+    B::Row: StepRow,
+{
+    let mut rates = [rate; LANES];
+    sweep!(rows, |r, l| {
+        rates[l] = max(rates[l], r.correct(target));
+    });
+    fold_rate(rates)
+}
+
+/// The step `alpha` for every row of `rows` ([`StepRow::advance`]).
+#[inline(always)]
+fn update_sweep<B: Block>(rows: &mut Blocks<B>, alpha: f64)
+where
+    B::Row: StepRow,
+{
+    sweep!(rows, |r, _l| { r.advance(alpha) });
+}
+
+impl StepRow for HardRow {
+    #[inline(always)]
+    fn predict(&mut self) -> (f64, [f64; 3]) {
+        let (dt, dlam) = self.steps(self.ay);
+        let rate = self.rate(dt, dlam);
+        let terms = [self.lam * self.t, self.lam * dt + self.t * dlam, dlam * dt];
+        self.set_rhs(self.lam * self.t + dlam * dt);
+        (rate, terms)
+    }
+
+    #[inline(always)]
+    fn correct(&mut self, target: f64) -> f64 {
+        // The centring term: `rc` less `target`.
+        self.vh += target * self.inv_t;
+        let (dt, dlam) = self.steps(self.ay);
+        (self.dt, self.dlam) = (dt, dlam);
+        self.rate(dt, dlam)
+    }
+
+    #[inline(always)]
+    fn advance(&mut self, alpha: f64) {
+        self.t += alpha * self.dt;
+        self.lam += alpha * self.dlam;
+    }
+}
+
+impl StepRow for SoftRow {
+    /// As for a hard row, over both complementarity pairs; also keeps the row's term of the
+    /// Newton right-hand side in `to_grad`.
+    #[inline(always)]
+    fn predict(&mut self) -> (f64, [f64; 3]) {
+        let (dt, dlam, ds, dlam_s) = self.steps(self.ay);
+        let rate = self.rate(dt, dlam, ds, dlam_s);
+        let terms = [
+            self.lam * self.t + self.lam_s * self.s,
+            self.lam * dt + self.t * dlam + self.lam_s * ds + self.s * dlam_s,
+            dlam * dt + dlam_s * ds,
+        ];
+        self.set_rhs(
+            self.lam * self.t + dlam * dt,
+            self.lam_s * self.s + dlam_s * ds,
+        );
+        self.to_grad = self.rhs_gradient();
+        (rate, terms)
+    }
+
+    #[inline(always)]
+    fn correct(&mut self, target: f64) -> f64 {
+        // The centring terms: `rc` and `rc_s` less `target`.
+        self.vh += target * self.inv_t;
+        self.nu += target * (self.inv_t + self.inv_s);
+        self.rc_s -= target;
+        let (dt, dlam, ds, dlam_s) = self.steps(self.ay);
+        (self.dt, self.dlam, self.ds, self.dlam_s) = (dt, dlam, ds, dlam_s);
+        self.rate(dt, dlam, ds, dlam_s)
+    }
+
+    #[inline(always)]
+    fn advance(&mut self, alpha: f64) {
+        self.t += alpha * self.dt;
+        self.lam += alpha * self.dlam;
+        self.s += alpha * self.ds;
+        self.lam_s += alpha * self.dlam_s;
+    }
+}
+
 impl HardRow {
     /// The step's right-hand side for the complementarity target `rc` (of `lam t`).
     #[inline(always)]
@@ -238,13 +360,8 @@ impl<S: Shape> Hard<S> {
     /// Describes row `i` (`i <= len`), keeping its iterate when it exists; the capacity
     /// sized in `new` holds every row, so nothing allocates.
     fn set(&mut self, i: usize, col: usize, sign: f64, bound: f64) {
-        let mut r = if i < self.rows.len() {
-            self.rows.get(i)
-        } else {
-            HardRow::default()
-        };
-        (r.col, r.sign, r.bound) = (col, sign, bound);
-        self.rows.put(i, &r);
+        self.rows
+            .describe(i, |r| (r.col, r.sign, r.bound) = (col, sign, bound));
     }
 
     fn start_point(&mut self, y: &[f64], f: Floors, reuse: bool) {
@@ -262,8 +379,9 @@ impl<S: Shape> Hard<S> {
     fn shift(&mut self) {
         for (a, b, m) in self.stages.shifts() {
             for i in 0..m {
-                let lam = self.rows.get(b + i).lam;
-                self.rows.modify(a + i..a + i + 1, |r| r.lam = lam);
+                let mut r = self.rows.get(a + i);
+                r.lam = self.rows.get(b + i).lam;
+                self.rows.put(a + i, &r);
             }
         }
     }
@@ -314,45 +432,20 @@ impl<S: Shape> Hard<S> {
     /// (`rc = lam t + dlam dt`) and adds it to `g0`.
     #[inline(always)]
     fn predictor_steps(&mut self, dy: &[f64], rate: f64, g0: &mut [f64]) -> (f64, [f64; 3]) {
-        let mut rates = [rate; LANES];
-        let mut sums = [[0.0; LANES]; 3];
         self.gather(dy);
-        sweep!(self.rows, |r, l| {
-            let (dt, dlam) = r.steps(r.ay);
-            rates[l] = max(rates[l], r.rate(dt, dlam));
-            sums[0][l] += r.lam * r.t;
-            sums[1][l] += r.lam * dt + r.t * dlam;
-            sums[2][l] += dlam * dt;
-            r.set_rhs(r.lam * r.t + dlam * dt);
-        });
+        let out = predictor_sweep(&mut self.rows, rate);
         let shape = &self.shape;
         self.rows
             .lanes(|b, l| shape.add(b.col[l], b.sign[l], b.vh[l], g0));
-        (fold_rate(rates), sums.map(fold_sum))
+        out
     }
 
     /// Sweep 3: the corrector's steps from `dy` with the centring `target`; returns the
     /// largest rate.
     #[inline(always)]
     fn corrector_steps(&mut self, dy: &[f64], target: f64, rate: f64) -> f64 {
-        let mut rates = [rate; LANES];
         self.gather(dy);
-        sweep!(self.rows, |r, l| {
-            // The centring term: `rc` less `target`.
-            r.vh += target * r.inv_t;
-            let (dt, dlam) = r.steps(r.ay);
-            rates[l] = max(rates[l], r.rate(dt, dlam));
-            (r.dt, r.dlam) = (dt, dlam);
-        });
-        fold_rate(rates)
-    }
-
-    #[inline(always)]
-    fn update(&mut self, alpha: f64) {
-        sweep!(self.rows, |r, _l| {
-            r.t += alpha * r.dt;
-            r.lam += alpha * r.dlam;
-        });
+        corrector_sweep(&mut self.rows, target, rate)
     }
 
     fn max_multiplier(&self) -> f64 {
@@ -511,13 +604,9 @@ impl Soft {
 
     /// As [`Hard::set`].
     fn set(&mut self, i: usize, col: usize, sign: f64, bound: f64, l1: f64, l2: f64) {
-        let mut r = if i < self.rows.len() {
-            self.rows.get(i)
-        } else {
-            SoftRow::default()
-        };
-        (r.col, r.sign, r.bound, r.l1, r.l2) = (col, sign, bound, l1, l2);
-        self.rows.put(i, &r);
+        self.rows.describe(i, |r| {
+            (r.col, r.sign, r.bound, r.l1, r.l2) = (col, sign, bound, l1, l2);
+        });
     }
 
     fn start_point(&mut self, y: &[f64], f: Floors, reuse: bool) {
@@ -606,47 +695,17 @@ impl Soft {
     /// Sweep 2, as [`Hard::predictor_steps`] (the sums over both complementarity pairs).
     #[inline(always)]
     fn predictor_steps(&mut self, dy: &[f64], rate: f64, g0: &mut [f64]) -> (f64, [f64; 3]) {
-        let mut rates = [rate; LANES];
-        let mut sums = [[0.0; LANES]; 3];
         self.gather(dy);
-        sweep!(self.rows, |r, l| {
-            let (dt, dlam, ds, dlam_s) = r.steps(r.ay);
-            rates[l] = max(rates[l], r.rate(dt, dlam, ds, dlam_s));
-            sums[0][l] += r.lam * r.t + r.lam_s * r.s;
-            sums[1][l] += r.lam * dt + r.t * dlam + r.lam_s * ds + r.s * dlam_s;
-            sums[2][l] += dlam * dt + dlam_s * ds;
-            r.set_rhs(r.lam * r.t + dlam * dt, r.lam_s * r.s + dlam_s * ds);
-            r.to_grad = r.rhs_gradient();
-        });
+        let out = predictor_sweep(&mut self.rows, rate);
         self.rows.lanes(|b, l| g0[b.col[l]] += b.to_grad[l]);
-        (fold_rate(rates), sums.map(fold_sum))
+        out
     }
 
     /// Sweep 3, as [`Hard::corrector_steps`].
     #[inline(always)]
     fn corrector_steps(&mut self, dy: &[f64], target: f64, rate: f64) -> f64 {
-        let mut rates = [rate; LANES];
         self.gather(dy);
-        sweep!(self.rows, |r, l| {
-            // The centring terms: `rc` and `rc_s` less `target`.
-            r.vh += target * r.inv_t;
-            r.nu += target * (r.inv_t + r.inv_s);
-            r.rc_s -= target;
-            let (dt, dlam, ds, dlam_s) = r.steps(r.ay);
-            rates[l] = max(rates[l], r.rate(dt, dlam, ds, dlam_s));
-            (r.dt, r.dlam, r.ds, r.dlam_s) = (dt, dlam, ds, dlam_s);
-        });
-        fold_rate(rates)
-    }
-
-    #[inline(always)]
-    fn update(&mut self, alpha: f64) {
-        sweep!(self.rows, |r, _l| {
-            r.t += alpha * r.dt;
-            r.lam += alpha * r.dlam;
-            r.s += alpha * r.ds;
-            r.lam_s += alpha * r.dlam_s;
-        });
+        corrector_sweep(&mut self.rows, target, rate)
     }
 
     /// Starts a polish, as [`Hard::polish_begin`]: the multiplier estimate of a row at its
@@ -1071,9 +1130,9 @@ impl Rows {
     /// Takes the step `alpha`.
     #[inline(always)]
     pub fn update(&mut self, alpha: f64) {
-        self.hard.update(alpha);
-        self.soft.update(alpha);
-        self.general.update(alpha);
+        update_sweep(&mut self.hard.rows, alpha);
+        update_sweep(&mut self.soft.rows, alpha);
+        update_sweep(&mut self.general.rows, alpha);
     }
 
     /// Starts a polish of the interior point's solution: each row keeps the role the iterate
