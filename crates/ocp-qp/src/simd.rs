@@ -48,10 +48,13 @@ impl Isa {
         Self { avx: false }
     }
 
-    /// Whether the AVX copy runs.
+    /// Says so on stderr when this CPU runs only the baseline copy (for the tests comparing
+    /// the copies: they then compare the baseline copy with itself).
     #[cfg(test)]
-    pub fn avx(self) -> bool {
-        self.avx
+    pub fn note_if_baseline_only() {
+        if !Self::detect().avx {
+            std::eprintln!("no AVX on this CPU: both solvers ran the baseline copy");
+        }
     }
 
     /// Runs `k`, in its AVX copy if this `Isa` says so.

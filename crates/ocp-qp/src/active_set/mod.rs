@@ -1507,25 +1507,15 @@ mod tests {
     /// solvers run the baseline copy and the test says so.
     #[test]
     fn avx_and_baseline_copies_give_identical_solutions() {
-        use crate::test_fixtures::{assert_copies_agree, Spec};
+        use crate::test_fixtures::assert_copies_agree;
         use crate::OcpSolver;
         let new = |d: &OcpDims| ActiveSetSolver::new(d, ActiveSetSettings::default()).unwrap();
-        if !new(&OcpDims::new(1, 1, 1).unwrap()).cond.isa().avx() {
-            std::eprintln!("no AVX on this CPU: both solvers ran the baseline copy");
-        }
-        let spec = Spec {
-            n: 12,
-            nx: 4,
-            nu: 2,
-            active: true,
-            general: true,
-            soft: true,
-        };
+        crate::simd::Isa::note_if_baseline_only();
         let pair = |d: &OcpDims| -> (Box<dyn OcpSolver>, Box<dyn OcpSolver>) {
             let mut base = new(d);
             base.cond.use_baseline();
             (Box::new(new(d)), Box::new(base))
         };
-        assert_copies_agree(pair, false, spec, 700..740);
+        assert_copies_agree(pair, false, 4, 700..740);
     }
 }

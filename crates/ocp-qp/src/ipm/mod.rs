@@ -704,29 +704,19 @@ mod tests {
     /// sizes). On a CPU without AVX both solvers run the baseline copy and the test says so.
     #[test]
     fn avx_and_baseline_copies_give_identical_solutions() {
-        use crate::test_fixtures::{assert_copies_agree, Spec};
+        use crate::test_fixtures::assert_copies_agree;
         use crate::OcpSolver;
         let settings = IpmSettings {
             warm_start: true,
             ..IpmSettings::realtime()
         };
         let new = |d: &OcpDims| RiccatiIpm::new(d, settings).unwrap();
-        if !new(&OcpDims::new(1, 1, 1).unwrap()).isa.avx() {
-            std::eprintln!("no AVX on this CPU: both solvers ran the baseline copy");
-        }
-        let spec = Spec {
-            n: 12,
-            nx: 3,
-            nu: 2,
-            active: true,
-            general: true,
-            soft: true,
-        };
+        Isa::note_if_baseline_only();
         let pair = |d: &OcpDims| -> (Box<dyn OcpSolver>, Box<dyn OcpSolver>) {
             let mut base = new(d);
             base.isa = Isa::baseline();
             (Box::new(new(d)), Box::new(base))
         };
-        assert_copies_agree(pair, true, spec, 700..720);
+        assert_copies_agree(pair, true, 3, 700..720);
     }
 }

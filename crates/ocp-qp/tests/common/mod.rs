@@ -226,15 +226,24 @@ pub fn warm_resolves_match_cold<S: OcpSolver>(
 
 /// Two copies of one solver (`pair` builds them for the dimensions: one running the AVX copy
 /// of the kernels, one the baseline copy) solve the same QPs in order — 150 QPs of the
-/// paper's saturating sequence, then each random QP of `spec` and `seeds` followed by the same
-/// QP from another initial state (`x0 * 0.8`) — shifting between solves when `shift`; every
-/// solve must agree bit for bit: status, iterations, solution and objective.
+/// paper's saturating sequence, then each random `nx`-state QP of `seeds` (12 stages, 2
+/// inputs, active bounds, general rows, soft bounds) followed by the same QP from another
+/// initial state (`x0 * 0.8`) — shifting between solves when `shift`; every solve must agree
+/// bit for bit: status, iterations, solution and objective.
 pub fn assert_copies_agree(
     pair: impl Fn(&OcpDims) -> (Box<dyn OcpSolver>, Box<dyn OcpSolver>),
     shift: bool,
-    spec: Spec,
+    nx: usize,
     seeds: std::ops::Range<u64>,
 ) {
+    let spec = Spec {
+        n: 12,
+        nx,
+        nu: 2,
+        active: true,
+        general: true,
+        soft: true,
+    };
     let compare = |qps: &[OcpQp], what: &str| {
         let dims = &qps[0].dims;
         let (mut fast, mut base) = pair(dims);
