@@ -26,7 +26,7 @@
 
 use super::lanes::{lane_rows, sweep, Block, Blocks, LANES};
 use crate::mem::zeros;
-use crate::problem::OcpQp;
+use crate::problem::{OcpQp, SoftPenalty};
 use alloc::vec;
 use alloc::vec::Vec;
 
@@ -551,6 +551,10 @@ lane_rows!(
         bound: f64,
         l1: f64,
         l2: f64,
+        /// The distance to the bound within which a warm start lifts the violation off
+        /// zero ([`Floors::near_violation`]): [`NEAR_BOUND`] of the box's width (0 for a
+        /// one-sided bound).
+        near: f64,
         /// Slack, multiplier, violation and its multiplier.
         t: f64,
         lam: f64,
@@ -602,10 +606,15 @@ impl Soft {
         }
     }
 
-    /// As [`Hard::set`].
-    fn set(&mut self, i: usize, col: usize, sign: f64, bound: f64, l1: f64, l2: f64) {
+    /// As [`Hard::set`]; `width` is the box's (`ub - lb`, infinite for a one-sided bound).
+    fn set(&mut self, i: usize, col: usize, sign: f64, bound: f64, p: SoftPenalty, width: f64) {
+        let near = if width.is_finite() {
+            NEAR_BOUND * width
+        } else {
+            0.0
+        };
         self.rows.describe(i, |r| {
-            (r.col, r.sign, r.bound, r.l1, r.l2) = (col, sign, bound, l1, l2);
+            (r.col, r.sign, r.bound, r.l1, r.l2, r.near) = (col, sign, bound, p.l1, p.l2, near);
         });
     }
 
@@ -615,7 +624,12 @@ impl Soft {
             let range = self.stages.start[k]..self.stages.start[k + 1];
             self.rows.modify(range, |r| {
                 let ay = r.sign * y[r.col];
-                r.s = (ay - r.bound).max(0.0) + f.violation;
+                let lift = if r.bound - ay < r.near {
+                    f.violation.max(f.near_violation)
+                } else {
+                    f.violation
+                };
+                r.s = (ay - r.bound).max(0.0) + lift;
                 r.t = (r.bound - ay + r.s).max(f.slack);
                 if keep {
                     r.lam = f.multiplier(r.lam, r.t);
@@ -863,6 +877,10 @@ impl SoftRow {
     }
 }
 
+/// The fraction of a soft state bound's box width (`ub - lb`) within which a row counts as
+/// near its bound for the warm start ([`Floors::near_violation`]).
+const NEAR_BOUND: f64 = 0.05;
+
 /// How far from zero a start point keeps slacks and multipliers.
 #[derive(Debug, Clone, Copy)]
 pub(super) struct Floors {
@@ -870,6 +888,8 @@ pub(super) struct Floors {
     pub slack: f64,
     /// Added to a soft row's violation to give its `s`.
     pub violation: f64,
+    /// Added instead (if larger) where the row is within its `near` distance of its bound.
+    pub near_violation: f64,
     /// Least reused multiplier, and least product `lam t` (`lam_s s`) a reused multiplier
     /// makes with its slack.
     pub multiplier: f64,
@@ -885,6 +905,7 @@ impl Floors {
     pub const COLD: Floors = Floors {
         slack: 1.0,
         violation: 0.1,
+        near_violation: 0.0,
         multiplier: 1.0,
         product: 0.0,
     };
@@ -892,10 +913,20 @@ impl Floors {
     /// violations and multipliers near the zeros they had, so that an unchanged active set
     /// starts next to the optimum (tracking: one iteration). Chosen on the paper's QP
     /// sequences: `multiplier` 1e-3 (the floor of all four, formerly) took three iterations
-    /// where this takes one; a saturating sequence takes one more (median 7).
+    /// where this takes one; a saturating sequence takes one more.
+    ///
+    /// Soft rows near their bound (within [`NEAR_BOUND`] of the box's width) start with a
+    /// violation of at least `near_violation`: a row the shift or the new measurement pushes
+    /// past its bound otherwise starts with `s` at 1e-8 and its multiplier `lam_s` near the
+    /// penalty `l1`, and the first steps, blocked by `lam_s` falling to zero (step lengths
+    /// 0.2 and 0.4), do little else. Measured on the paper's saturating sequences (1000 QPs,
+    /// seeds 2026, 1, 3): mean warm iterations 7.36, 7.19, 7.45 -> 6.55, 6.43, 6.47, median
+    /// 7 -> 6; 1e-4 and 1e-3 gain less (7.1, 6.7), 10 % of the width instead of 5 % the same,
+    /// 20 % costs the tracking sequence (whose rows keep away from their bounds) iterations.
     pub const WARM: Floors = Floors {
         slack: 1e-3,
         violation: 1e-8,
+        near_violation: 5e-4,
         multiplier: 1e-6,
         product: 1e-6,
     };
@@ -907,6 +938,7 @@ impl Floors {
     pub const RECENTRE: Floors = Floors {
         slack: 1.0,
         violation: 1.0,
+        near_violation: 0.0,
         multiplier: 1.0,
         product: 1.0,
     };
@@ -1003,7 +1035,7 @@ impl Rows {
                             nh += 1;
                         }),
                         Some(p) => sides(st.lbx[j], st.ubx[j], |sign, b| {
-                            soft.set(ns, col, sign, b, p.l1, p.l2);
+                            soft.set(ns, col, sign, b, p, st.ubx[j] - st.lbx[j]);
                             ns += 1;
                         }),
                     }
