@@ -49,29 +49,50 @@ pub(super) fn add_dynamics(a: &[f64], b: &[f64], x: &[f64], u: &[f64], out: &mut
     }
 }
 
-/// Rows [`mul_into`] accumulates at once in a local array (registers): two AVX registers.
+/// Rows the column kernels ([`combine`]) accumulate at once: two AVX registers.
 const CHUNK: usize = 8;
 
+/// Rows `r0..r0 + len` (`len <= CHUNK`) of `init + sum_l coef[l] M[:, l]` for the
+/// column-major `M` in `cols` (leading dimension `ld`), summed in the order of `l` (`init`
+/// zero if `None`), in a local array: with the loop lengths known at compile time it stays
+/// in registers, and each step is one vector multiply-add. The small products of the
+/// factorisation are built on it. Summed in the output slice itself they ran scalar with
+/// every partial sum stored, as the compiler cannot tell that the output does not alias
+/// the matrix; in a local array indexed by a run-time length they ran vectorised but
+/// through the stack. On the paper's saturating QP (the same binary switching between the
+/// versions) the factorisation took 4.1-4.4 us with the first, 2.8-2.9 with the second and
+/// 1.4 with this one, all bit-identical.
+#[inline(always)]
+fn combine(
+    cols: &[f64],
+    ld: usize,
+    coef: &[f64],
+    r0: usize,
+    len: usize,
+    init: Option<&[f64]>,
+) -> [f64; CHUNK] {
+    let mut acc = [0.0f64; CHUNK];
+    if let Some(init) = init {
+        acc[..len].copy_from_slice(&init[..len]);
+    }
+    for (l, &c) in coef.iter().enumerate() {
+        let col = &cols[l * ld + r0..l * ld + r0 + len];
+        for i in 0..len {
+            acc[i] += col[i] * c;
+        }
+    }
+    acc
+}
+
 /// `out = P M` for a square `P` (`nx x nx`) and `M` with `nx` rows and `out.len() / nx`
-/// columns, all column-major: each column of `out` a combination of the columns of `P`
-/// (contiguous, so the inner loop vectorises), accumulated [`CHUNK`] rows at a time in a
-/// local array and stored once. Accumulated in `out` itself, the loop ran scalar with every
-/// partial sum stored, as the compiler cannot tell that `out` does not alias `P`: the
-/// factorisation took ~25 % longer (the paper's saturating QP, the same binary switching
-/// between the two: 4.1-4.4 against 3.1-3.6 us).
+/// columns, all column-major: each column of `out` a combination of the columns of `P`.
 #[inline(always)]
 fn mul_into(p: &[f64], m: &[f64], nx: usize, out: &mut [f64]) {
     for (oj, mj) in out.chunks_exact_mut(nx).zip(m.chunks_exact(nx)) {
-        for (c, oc) in oj.chunks_mut(CHUNK).enumerate() {
-            let r0 = c * CHUNK;
-            let mut acc = [0.0f64; CHUNK];
-            for (l, &ml) in mj.iter().enumerate() {
-                let pl = &p[l * nx + r0..l * nx + r0 + oc.len()];
-                for (a, &x) in acc.iter_mut().zip(pl) {
-                    *a += x * ml;
-                }
-            }
-            oc.copy_from_slice(&acc[..oc.len()]);
+        for r0 in (0..nx).step_by(CHUNK) {
+            let len = CHUNK.min(nx - r0);
+            let acc = combine(p, nx, mj, r0, len, None);
+            oj[r0..r0 + len].copy_from_slice(&acc[..len]);
         }
     }
 }
@@ -300,7 +321,7 @@ impl Riccati {
             }
             rows.add_general_hessian(k, blk, ny);
             // + M' P+ M for M = [B A] (nx x ny): X = P+ M and the lower triangle of M' X,
-            // both as sums of scaled columns (`Mt` = M' column by column, so that every inner
+            // both as sums of scaled columns ([`combine`]) (`Mt` = M' column by column, so that every inner
             // loop runs down a contiguous column and vectorises; the dot products of rows this
             // replaced made the paper's saturating solves ~5 % slower).
             let (mt, xm) = (&mut self.mt[..ny * nx], &mut self.xm[..nx * ny]);
@@ -317,10 +338,13 @@ impl Riccati {
             for j in 0..ny {
                 let xj = &xm[j * nx..(j + 1) * nx];
                 let col = &mut blk[j * ny..(j + 1) * ny];
-                for (l, &x) in xj.iter().enumerate() {
-                    let ml = &mt[l * ny..(l + 1) * ny];
-                    for i in j..ny {
-                        col[i] += ml[i] * x;
+                for r0 in (0..ny).step_by(CHUNK) {
+                    let len = CHUNK.min(ny - r0);
+                    let acc = combine(mt, ny, xj, r0, len, Some(&col[r0..]));
+                    for (i, a) in acc[..len].iter().enumerate() {
+                        if r0 + i >= j {
+                            col[r0 + i] = *a;
+                        }
                     }
                 }
             }
