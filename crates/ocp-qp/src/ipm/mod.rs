@@ -445,14 +445,12 @@ impl RiccatiIpm {
             );
             dynamics = dynamics.max(re);
         }
-        let (mut stationarity, mut scale) = (rr.soft_stationarity, 1.0f64);
-        for k in 0..=n {
-            for j in self.free_range(k) {
-                let (r, h, g) = (self.res[j], self.hyg[j], self.glam[j]);
-                stationarity = stationarity.max(r.abs());
-                scale = scale.max(1.0 + h.abs().max(g.abs()).max((r - h - g).abs()));
-            }
-        }
+        // The free entries: stage 0's `u`, stages 1..N-1 whole, the terminal `x` (see
+        // `free_range`).
+        let nu = sz.nu();
+        let free = [0..nu, ny..n * ny, n * ny + nu..(n + 1) * ny];
+        let (stationarity, scale) = stationarity_and_scale(&self.res, &self.hyg, &self.glam, free);
+        let stationarity = stationarity.max(rr.soft_stationarity);
         Residuals {
             stationarity,
             dynamics,
@@ -675,6 +673,42 @@ impl RiccatiIpm {
                 .copy_from_slice(&self.pi[k * nx..(k + 1) * nx]);
         }
     }
+}
+
+/// The largest `|r_j|` and the largest `1 + max(|h_j|, |g_j|, |r_j - h_j - g_j|)` (at least
+/// 0 and 1) over the entries `j` in `parts` of the stationarity residual `r`, `h = H y + g`
+/// and `g = G' lam`; four lane maxima at a time (the loop vectorises; `max` is independent of
+/// the order, so the result is that of one running maximum).
+#[inline(always)]
+fn stationarity_and_scale(
+    r: &[f64],
+    h: &[f64],
+    g: &[f64],
+    parts: [core::ops::Range<usize>; 3],
+) -> (f64, f64) {
+    let term = |r: f64, h: f64, g: f64| 1.0 + h.abs().max(g.abs()).max((r - h - g).abs());
+    let (mut st, mut sc) = ([0.0f64; 4], [1.0f64; 4]);
+    for part in parts {
+        let (r, h, g) = (&r[part.clone()], &h[part.clone()], &g[part]);
+        let (mut rc, mut hc, mut gc) = (r.chunks_exact(4), h.chunks_exact(4), g.chunks_exact(4));
+        for ((r, h), g) in (&mut rc).zip(&mut hc).zip(&mut gc) {
+            for l in 0..4 {
+                st[l] = st[l].max(r[l].abs());
+                sc[l] = sc[l].max(term(r[l], h[l], g[l]));
+            }
+        }
+        let rest = rc
+            .remainder()
+            .iter()
+            .zip(hc.remainder())
+            .zip(gc.remainder());
+        for ((&r, &h), &g) in rest {
+            st[0] = st[0].max(r.abs());
+            sc[0] = sc[0].max(term(r, h, g));
+        }
+    }
+    let fold = |v: [f64; 4]| v.iter().fold(v[0], |m, x| m.max(*x));
+    (fold(st), fold(sc))
 }
 
 /// [`RiccatiIpm::iterate`] as a [`Kernel`].

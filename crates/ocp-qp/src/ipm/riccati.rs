@@ -37,15 +37,11 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 #[inline(always)]
 pub(super) fn add_dynamics(a: &[f64], b: &[f64], x: &[f64], u: &[f64], out: &mut [f64]) {
     let nx = out.len();
-    for (j, &xj) in x.iter().enumerate() {
-        for i in 0..nx {
-            out[i] += a[i + j * nx] * xj;
-        }
-    }
-    for (j, &uj) in u.iter().enumerate() {
-        for i in 0..nx {
-            out[i] += b[i + j * nx] * uj;
-        }
+    for r0 in (0..nx).step_by(CHUNK) {
+        let len = CHUNK.min(nx - r0);
+        let acc = combine(a, nx, x, r0, len, Some(&out[r0..]));
+        let acc = combine(b, nx, u, r0, len, Some(&acc[..len]));
+        out[r0..r0 + len].copy_from_slice(&acc[..len]);
     }
 }
 
@@ -56,7 +52,7 @@ const CHUNK: usize = 8;
 /// column-major `M` in `cols` (leading dimension `ld`), summed in the order of `l` (`init`
 /// zero if `None`), in a local array: with the loop lengths known at compile time it stays
 /// in registers, and each step is one vector multiply-add. The small products of the
-/// factorisation are built on it. Summed in the output slice itself they ran scalar with
+/// factorisation, of `H y + g` and of the dynamics are built on it. Summed in the output slice itself they ran scalar with
 /// every partial sum stored, as the compiler cannot tell that the output does not alias
 /// the matrix; in a local array indexed by a run-time length they ran vectorised but
 /// through the stack. On the paper's saturating QP (the same binary switching between the
@@ -109,27 +105,29 @@ pub(super) fn hessian_times<const NX: usize, const NU: usize>(
 ) {
     let (nx, nu) = (sz.nx(), sz.nu());
     let qm = &st.q_mat.as_slice()[..nx * nx];
-    if terminal {
-        let (x, hx) = (&y[nu..nu + nx], &mut out[nu..nu + nx]);
-        for i in 0..nx {
-            hx[i] = st.q[i] + dot(&qm[i * nx..(i + 1) * nx], x);
-        }
-        return;
-    }
     let (u, x) = (&y[..nu], &y[nu..nu + nx]);
     let (hu, hx) = out[..nu + nx].split_at_mut(nu);
+    for r0 in (0..nx).step_by(CHUNK) {
+        let len = CHUNK.min(nx - r0);
+        let mut acc = combine(qm, nx, x, r0, len, Some(&st.q.as_slice()[r0..]));
+        if !terminal {
+            let sm = &st.s_mat.as_slice()[..nu * nx];
+            for (i, a) in acc[..len].iter_mut().enumerate() {
+                *a += dot(&sm[(r0 + i) * nu..(r0 + i + 1) * nu], u);
+            }
+        }
+        hx[r0..r0 + len].copy_from_slice(&acc[..len]);
+    }
+    if terminal {
+        return;
+    }
     let rm = &st.r_mat.as_slice()[..nu * nu];
     let sm = &st.s_mat.as_slice()[..nu * nx];
-    for i in 0..nu {
-        let mut v = st.r[i] + dot(&rm[i * nu..(i + 1) * nu], u);
-        for j in 0..nx {
-            v += sm[i + j * nu] * x[j];
-        }
-        hu[i] = v;
-    }
-    for i in 0..nx {
-        // Q symmetric: row i = column i; S' row i = column i of S.
-        hx[i] = st.q[i] + dot(&qm[i * nx..(i + 1) * nx], x) + dot(&sm[i * nu..(i + 1) * nu], u);
+    for r0 in (0..nu).step_by(CHUNK) {
+        let len = CHUNK.min(nu - r0);
+        let acc = combine(rm, nu, u, r0, len, Some(&st.r.as_slice()[r0..]));
+        let acc = combine(sm, nu, x, r0, len, Some(&acc[..len]));
+        hu[r0..r0 + len].copy_from_slice(&acc[..len]);
     }
 }
 
