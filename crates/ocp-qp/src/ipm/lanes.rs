@@ -110,16 +110,31 @@ impl<B: Block> Blocks<B> {
         self.blocks[i / LANES].put(i % LANES, r);
     }
 
-    /// Describes row `i` (at most `len`) through `f`: on its copy if it is in use (its iterate
-    /// kept, for the warm start), otherwise on a default row.
-    pub fn describe(&mut self, i: usize, f: impl FnOnce(&mut B::Row)) {
-        let mut r = if i < self.len {
-            self.get(i)
-        } else {
-            B::Row::default()
-        };
-        f(&mut r);
-        self.put(i, &r);
+    /// Row `i`'s block and lane: its fields are `block.field[lane]`.
+    #[inline(always)]
+    pub fn at(&self, i: usize) -> (&B, usize) {
+        (&self.blocks[i / LANES], i % LANES)
+    }
+
+    /// As [`at`](Self::at), to change the row's fields in place.
+    #[inline(always)]
+    pub fn at_mut(&mut self, i: usize) -> (&mut B, usize) {
+        (&mut self.blocks[i / LANES], i % LANES)
+    }
+
+    /// Describes row `i` (at most `len`) through `f` on its block and lane: the fields `f`
+    /// writes change, the others keep the row's iterate if it is in use (for the warm
+    /// start), otherwise they start from a default row. In place, not on a copy of the row:
+    /// setting up a QP describes every row, and copying each whole row in and out made that
+    /// a sixth of a one-iteration solve.
+    #[inline(always)]
+    pub fn describe(&mut self, i: usize, f: impl FnOnce(&mut B, usize)) {
+        let fresh = i >= self.len;
+        let (b, l) = self.at_mut(i);
+        if fresh {
+            b.put(l, &B::Row::default());
+        }
+        f(b, l);
     }
 
     /// Copies of the rows in use, in order.

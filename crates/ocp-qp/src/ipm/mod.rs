@@ -138,6 +138,8 @@ struct Residuals {
     dynamics: f64,
     inequality: f64,
     mu: f64,
+    /// The largest multiplier of a hard row.
+    max_hard_multiplier: f64,
     /// `1 +` the largest term the stationarity residual is summed from (`H y + g`, `G' lam`,
     /// the dynamics multipliers): round-off in the residual is relative to it.
     scale: f64,
@@ -460,16 +462,18 @@ impl RiccatiIpm {
             } else {
                 0.0
             },
+            max_hard_multiplier: rr.max_hard_multiplier,
             scale,
         }
     }
 
-    /// The Farkas test: normalised multipliers with `G'lam + E'pi ~ 0` and `h'lam + f'pi < 0`.
-    fn infeasibility_certificate(&self, qp: &OcpQp) -> bool {
+    /// The Farkas test: normalised multipliers with `G'lam + E'pi ~ 0` and `h'lam + f'pi < 0`;
+    /// `max_hard_multiplier` the largest hard row's multiplier (from the residuals).
+    fn infeasibility_certificate(&self, qp: &OcpQp, max_hard_multiplier: f64) -> bool {
         let scale = self
             .pi
             .iter()
-            .fold(self.rows.max_hard_multiplier(), |m, v| m.max(v.abs()));
+            .fold(max_hard_multiplier, |m, v| m.max(v.abs()));
         if scale.is_nan() || scale <= 1.0 {
             return false;
         }
@@ -587,7 +591,7 @@ impl RiccatiIpm {
                 // A warm start less centred than a cold one: abandoned.
                 return info;
             }
-            if self.infeasibility_certificate(qp) {
+            if self.infeasibility_certificate(qp, r.max_hard_multiplier) {
                 info.status = SolveStatus::PrimalInfeasible;
                 return info;
             }

@@ -160,6 +160,18 @@ impl Stages {
     fn kept(&self, k: usize) -> bool {
         self.prev[k] == self.start[k] && self.prev[k + 1] == self.start[k + 1]
     }
+
+    /// `Some(keep)` if every stage keeps its multipliers (`keep`: `reuse` and all stages'
+    /// rows in their places) or none does (`!reuse`), `None` if that varies by stage.
+    fn uniform_keep(&self, reuse: bool) -> Option<bool> {
+        if !reuse {
+            Some(false)
+        } else if self.prev == self.start {
+            Some(true)
+        } else {
+            None
+        }
+    }
     /// Pairs (stage `k`'s first row, stage `k + 1`'s first row, count) of the stages a shift
     /// moves: those with as many rows as their successor.
     fn shifts(&self) -> impl Iterator<Item = (usize, usize, usize)> + '_ {
@@ -360,28 +372,43 @@ impl<S: Shape> Hard<S> {
     /// Describes row `i` (`i <= len`), keeping its iterate when it exists; the capacity
     /// sized in `new` holds every row, so nothing allocates.
     fn set(&mut self, i: usize, col: usize, sign: f64, bound: f64) {
-        self.rows
-            .describe(i, |r| (r.col, r.sign, r.bound) = (col, sign, bound));
+        self.rows.describe(i, |b, l| {
+            (b.col[l], b.sign[l], b.bound[l]) = (col, sign, bound);
+        });
     }
 
+    /// Slacks and multipliers at the start point `y` (see [`Rows::start_point`]): one sweep
+    /// if every stage keeps its multipliers or none does (an MPC's rows keep their places),
+    /// otherwise stage by stage on the rows' fields in place ([`Blocks::at_mut`]).
     fn start_point(&mut self, y: &[f64], f: Floors, reuse: bool) {
+        let row = |t0: f64, lam: f64, keep: bool| {
+            let t = t0.max(f.slack);
+            (t, if keep { f.multiplier(lam, t) } else { 1.0 })
+        };
+        if let Some(keep) = self.stages.uniform_keep(reuse) {
+            self.gather(y);
+            sweep!(self.rows, |r, _l| {
+                (r.t, r.lam) = row(r.bound - r.ay, r.lam, keep);
+            });
+            return;
+        }
         for k in 0..self.stages.len() {
             let keep = reuse && self.stages.kept(k);
-            let range = self.stages.start[k]..self.stages.start[k + 1];
-            let shape = &self.shape;
-            self.rows.modify(range, |r| {
-                r.t = (r.bound - shape.dot(r.col, r.sign, y)).max(f.slack);
-                r.lam = if keep { f.multiplier(r.lam, r.t) } else { 1.0 };
-            });
+            for i in self.stages.start[k]..self.stages.start[k + 1] {
+                let (b, l) = self.rows.at_mut(i);
+                let ay = self.shape.dot(b.col[l], b.sign[l], y);
+                (b.t[l], b.lam[l]) = row(b.bound[l] - ay, b.lam[l], keep);
+            }
         }
     }
 
     fn shift(&mut self) {
         for (a, b, m) in self.stages.shifts() {
             for i in 0..m {
-                let mut r = self.rows.get(a + i);
-                r.lam = self.rows.get(b + i).lam;
-                self.rows.put(a + i, &r);
+                let (from, lf) = self.rows.at(b + i);
+                let lam = from.lam[lf];
+                let (to, lt) = self.rows.at_mut(a + i);
+                to.lam[lt] = lam;
             }
         }
     }
@@ -394,9 +421,9 @@ impl<S: Shape> Hard<S> {
             .lanes(|b, l| b.ay[l] = shape.dot(b.col[l], b.sign[l], v));
     }
 
-    /// Sweep 1; returns (largest violation, complementarity sum). Also adds the predictor's
-    /// right-hand side to `gp` (`vh = (lam rp - lam t) / t`) and the coefficient of the
-    /// corrector's centring target to `g1` (`1 / t`).
+    /// Sweep 1; returns (largest violation, complementarity sum, largest multiplier). Also
+    /// adds the predictor's right-hand side to `gp` (`vh = (lam rp - lam t) / t`) and the
+    /// coefficient of the corrector's centring target to `g1` (`1 / t`).
     #[inline(always)]
     fn residuals(
         &mut self,
@@ -404,13 +431,14 @@ impl<S: Shape> Hard<S> {
         glam: &mut [f64],
         gp: &mut [f64],
         g1: &mut [f64],
-    ) -> (f64, f64) {
-        let (mut ri, mut comp) = ([0.0f64; LANES], [0.0; LANES]);
+    ) -> (f64, f64, f64) {
+        let (mut ri, mut comp, mut lmax) = ([0.0f64; LANES], [0.0; LANES], [0.0f64; LANES]);
         self.gather(y);
         sweep!(self.rows, |r, l| {
             r.rp = r.ay + r.t - r.bound;
             ri[l] = ri[l].max(r.ay - r.bound);
             comp[l] += r.lam * r.t;
+            lmax[l] = lmax[l].max(r.lam);
             r.inv_t = 1.0 / r.t;
             r.inv_lam = 1.0 / r.lam;
             r.w = r.lam * r.inv_t;
@@ -423,7 +451,7 @@ impl<S: Shape> Hard<S> {
             shape.add(c, sign, b.vh[l], gp);
             shape.add(c, sign, b.inv_t[l], g1);
         });
-        (fold_max(ri), fold_sum(comp))
+        (fold_max(ri), fold_sum(comp), fold_max(lmax))
     }
 
     /// Sweep 2: the predictor's steps from `dy`; returns the largest rate (see
@@ -446,10 +474,6 @@ impl<S: Shape> Hard<S> {
     fn corrector_steps(&mut self, dy: &[f64], target: f64, rate: f64) -> f64 {
         self.gather(dy);
         corrector_sweep(&mut self.rows, target, rate)
-    }
-
-    fn max_multiplier(&self) -> f64 {
-        self.rows.rows().fold(0.0, |m, r| m.max(r.lam))
     }
 
     /// Starts a polish (see [`Rows::polish_begin`]): an active row (`lam > t`) gets the
@@ -613,44 +637,36 @@ impl Soft {
         } else {
             0.0
         };
-        self.rows.describe(i, |r| {
-            (r.col, r.sign, r.bound, r.l1, r.l2, r.near) = (col, sign, bound, p.l1, p.l2, near);
+        self.rows.describe(i, |b, l| {
+            (b.col[l], b.sign[l], b.bound[l]) = (col, sign, bound);
+            (b.l1[l], b.l2[l], b.near[l]) = (p.l1, p.l2, near);
         });
     }
 
+    /// As [`Hard::start_point`].
     fn start_point(&mut self, y: &[f64], f: Floors, reuse: bool) {
+        if let Some(keep) = self.stages.uniform_keep(reuse) {
+            self.gather(y);
+            sweep!(self.rows, |r, _l| { r.start(r.ay, f, keep) });
+            return;
+        }
         for k in 0..self.stages.len() {
             let keep = reuse && self.stages.kept(k);
-            let range = self.stages.start[k]..self.stages.start[k + 1];
-            self.rows.modify(range, |r| {
-                let ay = r.sign * y[r.col];
-                let lift = if r.bound - ay < r.near {
-                    f.violation.max(f.near_violation)
-                } else {
-                    f.violation
-                };
-                r.s = (ay - r.bound).max(0.0) + lift;
-                r.t = (r.bound - ay + r.s).max(f.slack);
-                if keep {
-                    r.lam = f.multiplier(r.lam, r.t);
-                    r.lam_s = f.multiplier(r.lam_s, r.s);
-                } else {
-                    // Cold: the soft stationarity `l1 + l2 s - lam - lam_s` starts at zero
-                    // (with lam_s = 1 it starts near l1, and the first steps only shrink it).
-                    r.lam = 1.0;
-                    r.lam_s = (r.l1 + r.l2 * r.s - r.lam).max(1.0);
-                }
-            });
+            for i in self.stages.start[k]..self.stages.start[k + 1] {
+                let mut r = self.rows.get(i);
+                r.start(r.sign * y[r.col], f, keep);
+                self.rows.put(i, &r);
+            }
         }
     }
 
     fn shift(&mut self) {
         for (a, b, m) in self.stages.shifts() {
             for i in 0..m {
-                let from = self.rows.get(b + i);
-                let mut r = self.rows.get(a + i);
-                (r.lam, r.lam_s) = (from.lam, from.lam_s);
-                self.rows.put(a + i, &r);
+                let (from, lf) = self.rows.at(b + i);
+                let (lam, lam_s) = (from.lam[lf], from.lam_s[lf]);
+                let (to, lt) = self.rows.at_mut(a + i);
+                (to.lam[lt], to.lam_s[lt]) = (lam, lam_s);
             }
         }
     }
@@ -866,6 +882,28 @@ impl SoftRow {
         max(hard, soft)
     }
 
+    /// The start point's slack, violation and multipliers at `ay = a'y` (see
+    /// [`Rows::start_point`]); `keep`: reuse the row's multipliers.
+    #[inline(always)]
+    fn start(&mut self, ay: f64, f: Floors, keep: bool) {
+        let lift = if self.bound - ay < self.near {
+            f.violation.max(f.near_violation)
+        } else {
+            f.violation
+        };
+        self.s = (ay - self.bound).max(0.0) + lift;
+        self.t = (self.bound - ay + self.s).max(f.slack);
+        if keep {
+            self.lam = f.multiplier(self.lam, self.t);
+            self.lam_s = f.multiplier(self.lam_s, self.s);
+        } else {
+            // Cold: the soft stationarity `l1 + l2 s - lam - lam_s` starts at zero (with
+            // lam_s = 1 it starts near l1, and the first steps only shrink it).
+            self.lam = 1.0;
+            self.lam_s = (self.l1 + self.l2 * self.s - self.lam).max(1.0);
+        }
+    }
+
     fn role(&self) -> SoftRole {
         if self.lam <= self.t {
             SoftRole::Inactive
@@ -960,6 +998,8 @@ pub(super) struct RowResiduals {
     /// Summed complementarity and the number of complementarity pairs.
     pub comp: f64,
     pub pairs: usize,
+    /// The largest multiplier of a hard row (at least 0).
+    pub max_hard_multiplier: f64,
 }
 
 /// All rows of a QP, with their iterate.
@@ -1104,11 +1144,12 @@ impl Rows {
         hdiag.fill(0.0);
         gp.fill(0.0);
         g1.fill(0.0);
-        let (ri_h, comp_h) = self.hard.residuals(y, glam, gp, g1);
+        let (ri_h, comp_h, lmax_h) = self.hard.residuals(y, glam, gp, g1);
         self.hard.add_weights(hdiag);
         let (ri_s, soft_stationarity, comp_s) = self.soft.residuals(y, glam, gp, g1, hdiag);
-        let (ri_g, comp_g) = self.general.residuals(y, glam, gp, g1);
+        let (ri_g, comp_g, lmax_g) = self.general.residuals(y, glam, gp, g1);
         RowResiduals {
+            max_hard_multiplier: lmax_h.max(lmax_g),
             inequality: ri_h.max(ri_s).max(ri_g).max(0.0),
             soft_stationarity,
             comp: comp_h + comp_s + comp_g,
@@ -1260,13 +1301,6 @@ impl Rows {
                 r.l1 * v + 0.5 * r.l2 * v * v
             })
             .sum()
-    }
-
-    /// The largest multiplier of a hard row.
-    pub fn max_hard_multiplier(&self) -> f64 {
-        self.hard
-            .max_multiplier()
-            .max(self.general.max_multiplier())
     }
 
     /// `sum b lam` over the hard rows, with the fixed `x_0` part of the stage-0 rows moved to
