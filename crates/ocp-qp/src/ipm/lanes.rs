@@ -4,8 +4,9 @@
 //! constant-length lane loop of [`Blocks::lanes`] into vector instructions, which a vector of
 //! row structs (one row's fields side by side) defeats. Only the sweeps' gathers from and
 //! scatters into the stage vectors (`y[col]`) stay one row at a time, in passes of their
-//! own. The sweeps ([`sweep!`]) and the rest of the code read and write whole rows
-//! ([`Blocks::get`], [`Blocks::put`]), as copies of the row struct.
+//! own. The sweeps ([`sweep!`]) and the cold code read and write whole rows
+//! ([`Blocks::get`], [`Blocks::put`]), as copies of the row struct; the per-solve setup
+//! writes the fields it sets in place ([`Blocks::at_mut`], [`Blocks::describe`]).
 //!
 //! Measured on a stand-alone copy of the soft rows' predictor sweep (160 rows, as in the
 //! paper's QP): 1.1 us as a vector of row structs, 0.92 us in blocks with the baseline
