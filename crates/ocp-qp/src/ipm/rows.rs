@@ -1158,7 +1158,9 @@ impl Rows {
     }
 
     /// Adds `sum W a a'` of the general rows of stage `k` to the stage block `blk`
-    /// (column-major, leading dimension `ld`, lower triangle).
+    /// (column-major, leading dimension `ld`, lower triangle). Inlined, so that a stage
+    /// without general rows costs one comparison, not a call.
+    #[inline(always)]
     pub fn add_general_hessian(&self, k: usize, blk: &mut [f64], ld: usize) {
         let gr = &self.general;
         for i in gr.stages.start[k]..gr.stages.start[k + 1] {
