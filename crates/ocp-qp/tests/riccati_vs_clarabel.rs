@@ -108,6 +108,27 @@ proptest! {
 /// stops 2e-6 to 2e-5 away from the optimum (weakly active rows: found by a 3000-QP sweep,
 /// seed 7): polished, it matches the exact active-set solution to round-off. The second needs
 /// the polish to change the role of a row the iterate misjudged.
+/// More than eight states or inputs: the column kernels (`riccati::combine`, eight rows at a
+/// time) take several chunks per column, a path the property tests' sizes (up to eight)
+/// do not reach.
+#[test]
+fn more_than_eight_states_or_inputs_match_clarabel() {
+    let sizes = [(6, 11, 3), (4, 3, 9), (3, 17, 10)];
+    for (i, &(n, nx, nu)) in sizes.iter().enumerate() {
+        for seed in 0..4 {
+            let spec = Spec {
+                n,
+                nx,
+                nu,
+                active: seed % 2 == 0,
+                general: seed % 3 == 0,
+                soft: seed >= 2,
+            };
+            compare(spec, 9100 + 10 * i as u64 + seed).unwrap();
+        }
+    }
+}
+
 #[test]
 fn polish_makes_degenerate_qps_exact() {
     let cases = [

@@ -577,7 +577,7 @@ lane_rows!(
         l2: f64,
         /// The distance to the bound within which a warm start lifts the violation off
         /// zero ([`Floors::near_violation`]): [`NEAR_BOUND`] of the box's width (0 for a
-        /// one-sided bound).
+        /// one-sided bound, lifted then only where the start point violates it).
         near: f64,
         /// Slack, multiplier, violation and its multiplier.
         t: f64,
