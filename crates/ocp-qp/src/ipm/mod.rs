@@ -398,19 +398,6 @@ impl RiccatiIpm {
         self.solved_once = true;
     }
 
-    /// Entries of stage `k`'s block that are variables (stage 0: `u` only, as `x_0` is fixed;
-    /// terminal: `x` only).
-    fn free_range(&self, k: usize) -> core::ops::Range<usize> {
-        let (nx, nu) = (self.dims.nx, self.dims.nu);
-        let ny = nx + nu;
-        let (a, b) = match k {
-            0 => (0, nu),
-            k if k == self.dims.n => (nu, ny),
-            _ => (0, ny),
-        };
-        k * ny + a..k * ny + b
-    }
-
     /// Residuals at the current iterate (fills `hyg`, `glam`, `res`, `e` and the rows'
     /// residuals).
     #[inline(always)]
@@ -447,10 +434,7 @@ impl RiccatiIpm {
             );
             dynamics = dynamics.max(re);
         }
-        // The free entries: stage 0's `u`, stages 1..N-1 whole, the terminal `x` (see
-        // `free_range`).
-        let nu = sz.nu();
-        let free = [0..nu, ny..n * ny, n * ny + nu..(n + 1) * ny];
+        let free = free_parts(n, nx, sz.nu());
         let (stationarity, scale) = stationarity_and_scale(&self.res, &self.hyg, &self.glam, free);
         let stationarity = stationarity.max(rr.soft_stationarity);
         Residuals {
@@ -478,12 +462,11 @@ impl RiccatiIpm {
             return false;
         }
         let tol = self.settings.tol_infeasibility * scale;
-        for k in 0..=self.dims.n {
-            for j in self.free_range(k) {
-                // res - (H y + g) = G'lam + E'pi.
-                if (self.res[j] - self.hyg[j]).abs() > tol || self.hyg[j].abs() > tol {
-                    return false;
-                }
+        let d = &self.dims;
+        for j in free_parts(d.n, d.nx, d.nu).into_iter().flatten() {
+            // res - (H y + g) = G'lam + E'pi.
+            if (self.res[j] - self.hyg[j]).abs() > tol || self.hyg[j].abs() > tol {
+                return false;
             }
         }
         let nx = self.dims.nx;
@@ -677,6 +660,14 @@ impl RiccatiIpm {
                 .copy_from_slice(&self.pi[k * nx..(k + 1) * nx]);
         }
     }
+}
+
+/// The entries of the stacked `y` that are variables, in order: stage 0's `u` (`x_0` is
+/// fixed), stages 1..N-1 whole, the terminal `x` (its `u` part is padding).
+#[inline(always)]
+fn free_parts(n: usize, nx: usize, nu: usize) -> [core::ops::Range<usize>; 3] {
+    let ny = nx + nu;
+    [0..nu, ny..n * ny, n * ny + nu..(n + 1) * ny]
 }
 
 /// The largest `|r_j|` and the largest `1 + max(|h_j|, |g_j|, |r_j - h_j - g_j|)` (at least
