@@ -210,9 +210,9 @@ lane_rows!(
     }
 );
 
-/// The per-row work of sweeps 2 and 3 and of the step, for each kind of row (hard, soft):
-/// the sweeps themselves ([`predictor_sweep`], [`corrector_sweep`], [`update_sweep`]) are
-/// one loop for both.
+/// The per-row work of sweeps 2 and 3, of the step and of the start point, for each kind of
+/// row (hard, soft): the sweeps themselves ([`predictor_sweep`], [`corrector_sweep`],
+/// [`update_sweep`], [`start_sweep`]) are one loop for both.
 trait StepRow: Copy {
     /// Sweep 2 at the row's gathered `a'dy` (`ay`): the predictor's steps; returns their
     /// rate (see [`step_from_rate`]) and the row's terms of the complementarity sums
@@ -224,6 +224,27 @@ trait StepRow: Copy {
     fn correct(&mut self, target: f64) -> f64;
     /// Takes the step `alpha` along the kept steps.
     fn advance(&mut self, alpha: f64);
+    /// The start point's slack(s) and multiplier(s) at the row's gathered `a'y`, kept off
+    /// zero by `f`; `keep`: from the row's multipliers (a warm start), else centred.
+    fn start(&mut self, f: Floors, keep: bool);
+}
+
+/// The start point of every row of `rows` ([`StepRow::start`], `a'y` gathered): one sweep
+/// if every stage keeps its multipliers or none does (an MPC's rows keep their places),
+/// otherwise stage by stage.
+#[inline(always)]
+fn start_sweep<B: Block>(rows: &mut Blocks<B>, stages: &Stages, f: Floors, reuse: bool)
+where
+    B::Row: StepRow,
+{
+    if let Some(keep) = stages.uniform_keep(reuse) {
+        sweep!(rows, |r, _l| { r.start(f, keep) });
+        return;
+    }
+    for k in 0..stages.len() {
+        let keep = reuse && stages.kept(k);
+        rows.modify(stages.start[k]..stages.start[k + 1], |r| r.start(f, keep));
+    }
 }
 
 /// Sweep 2 over `rows` ([`StepRow::predict`]), the rates folded with `rate`.
@@ -290,6 +311,16 @@ impl StepRow for HardRow {
         self.t += alpha * self.dt;
         self.lam += alpha * self.dlam;
     }
+
+    #[inline(always)]
+    fn start(&mut self, f: Floors, keep: bool) {
+        self.t = (self.bound - self.ay).max(f.slack);
+        self.lam = if keep {
+            f.multiplier(self.lam, self.t)
+        } else {
+            1.0
+        };
+    }
 }
 
 impl StepRow for SoftRow {
@@ -329,6 +360,29 @@ impl StepRow for SoftRow {
         self.lam += alpha * self.dlam;
         self.s += alpha * self.ds;
         self.lam_s += alpha * self.dlam_s;
+    }
+
+    /// Also lifts the violation `s` off zero (more near the bound: see
+    /// [`Floors::near_violation`]).
+    #[inline(always)]
+    fn start(&mut self, f: Floors, keep: bool) {
+        let ay = self.ay;
+        let lift = if self.bound - ay < self.near {
+            f.violation.max(f.near_violation)
+        } else {
+            f.violation
+        };
+        self.s = (ay - self.bound).max(0.0) + lift;
+        self.t = (self.bound - ay + self.s).max(f.slack);
+        if keep {
+            self.lam = f.multiplier(self.lam, self.t);
+            self.lam_s = f.multiplier(self.lam_s, self.s);
+        } else {
+            // Cold: the soft stationarity `l1 + l2 s - lam - lam_s` starts at zero (with
+            // lam_s = 1 it starts near l1, and the first steps only shrink it).
+            self.lam = 1.0;
+            self.lam_s = (self.l1 + self.l2 * self.s - self.lam).max(1.0);
+        }
     }
 }
 
@@ -377,29 +431,10 @@ impl<S: Shape> Hard<S> {
         });
     }
 
-    /// Slacks and multipliers at the start point `y` (see [`Rows::start_point`]): one sweep
-    /// if every stage keeps its multipliers or none does (an MPC's rows keep their places),
-    /// otherwise stage by stage on the rows' fields in place ([`Blocks::at_mut`]).
+    /// Slacks and multipliers at the start point `y` (see [`Rows::start_point`]).
     fn start_point(&mut self, y: &[f64], f: Floors, reuse: bool) {
-        let row = |t0: f64, lam: f64, keep: bool| {
-            let t = t0.max(f.slack);
-            (t, if keep { f.multiplier(lam, t) } else { 1.0 })
-        };
-        if let Some(keep) = self.stages.uniform_keep(reuse) {
-            self.gather(y);
-            sweep!(self.rows, |r, _l| {
-                (r.t, r.lam) = row(r.bound - r.ay, r.lam, keep);
-            });
-            return;
-        }
-        for k in 0..self.stages.len() {
-            let keep = reuse && self.stages.kept(k);
-            for i in self.stages.start[k]..self.stages.start[k + 1] {
-                let (b, l) = self.rows.at_mut(i);
-                let ay = self.shape.dot(b.col[l], b.sign[l], y);
-                (b.t[l], b.lam[l]) = row(b.bound[l] - ay, b.lam[l], keep);
-            }
-        }
+        self.gather(y);
+        start_sweep(&mut self.rows, &self.stages, f, reuse);
     }
 
     fn shift(&mut self) {
@@ -645,19 +680,8 @@ impl Soft {
 
     /// As [`Hard::start_point`].
     fn start_point(&mut self, y: &[f64], f: Floors, reuse: bool) {
-        if let Some(keep) = self.stages.uniform_keep(reuse) {
-            self.gather(y);
-            sweep!(self.rows, |r, _l| { r.start(r.ay, f, keep) });
-            return;
-        }
-        for k in 0..self.stages.len() {
-            let keep = reuse && self.stages.kept(k);
-            for i in self.stages.start[k]..self.stages.start[k + 1] {
-                let mut r = self.rows.get(i);
-                r.start(r.sign * y[r.col], f, keep);
-                self.rows.put(i, &r);
-            }
-        }
+        self.gather(y);
+        start_sweep(&mut self.rows, &self.stages, f, reuse);
     }
 
     fn shift(&mut self) {
@@ -880,28 +904,6 @@ impl SoftRow {
         let hard = max(-dt * self.inv_t, -dlam * self.inv_lam);
         let soft = max(-ds * self.inv_s, -dlam_s * self.inv_lam_s);
         max(hard, soft)
-    }
-
-    /// The start point's slack, violation and multipliers at `ay = a'y` (see
-    /// [`Rows::start_point`]); `keep`: reuse the row's multipliers.
-    #[inline(always)]
-    fn start(&mut self, ay: f64, f: Floors, keep: bool) {
-        let lift = if self.bound - ay < self.near {
-            f.violation.max(f.near_violation)
-        } else {
-            f.violation
-        };
-        self.s = (ay - self.bound).max(0.0) + lift;
-        self.t = (self.bound - ay + self.s).max(f.slack);
-        if keep {
-            self.lam = f.multiplier(self.lam, self.t);
-            self.lam_s = f.multiplier(self.lam_s, self.s);
-        } else {
-            // Cold: the soft stationarity `l1 + l2 s - lam - lam_s` starts at zero (with
-            // lam_s = 1 it starts near l1, and the first steps only shrink it).
-            self.lam = 1.0;
-            self.lam_s = (self.l1 + self.l2 * self.s - self.lam).max(1.0);
-        }
     }
 
     fn role(&self) -> SoftRole {
