@@ -242,6 +242,7 @@ impl RiccatiIpm {
         let warm = self.settings.warm_start;
         self.setup(qp, sol, warm);
         let first = if warm { Attempt::Warm } else { Attempt::Cold };
+        self.kkt.transpose_dynamics(sz, qp);
         let mut info = self.iterate(sz, qp, first);
         // A warm start can leave the iterate badly centred (it stalls, or does not converge):
         // go on from its iterate recentred, then fall back to a cold start (documented on

@@ -238,13 +238,15 @@ pub(super) struct Riccati {
     pvec: Vec<f64>,
     /// Feed-forward steps `k` per stage.
     kff: Vec<f64>,
+    /// `M' = [B A]'` per stage (ny x nx, column by column), formed once per QP
+    /// ([`transpose_dynamics`](Self::transpose_dynamics)): every factorisation reads it.
+    mt: Vec<f64>,
     /// Scratch: the stage block, `D1` and the factorisation's column, `L11^-1 S_bar`
-    /// (nu x nx), `M' = [B A]'` (ny x nx), `P+ M` (nx x ny), `pe`, `r_bar`.
+    /// (nu x nx), `P+ M` (nx x ny), `pe`, `r_bar`.
     blk: Vec<f64>,
     d1: Vec<f64>,
     col: Vec<f64>,
     w: Vec<f64>,
-    mt: Vec<f64>,
     xm: Vec<f64>,
     pe: Vec<f64>,
     rbar: Vec<f64>,
@@ -267,10 +269,32 @@ impl Riccati {
             d1: zeros(nu),
             col: zeros(nu),
             w: zeros(nu * nx),
-            mt: zeros(ny * nx),
+            mt: zeros(n * ny * nx),
             xm: zeros(nx * ny),
             pe: zeros(nx),
             rbar: zeros(nu),
+        }
+    }
+
+    /// Forms `M' = [B A]'` of every stage of `qp` (once per QP: the factorisations of its
+    /// interior-point iterations and of its polish all read the same dynamics).
+    pub fn transpose_dynamics<const NX: usize, const NU: usize>(
+        &mut self,
+        sz: Sz<NX, NU>,
+        qp: &OcpQp,
+    ) {
+        let (nx, nu, ny) = (sz.nx(), sz.nu(), sz.ny());
+        let n = qp.dims.n;
+        for (st, mt) in qp.stages[..n].iter().zip(self.mt.chunks_exact_mut(ny * nx)) {
+            let (a, b) = (st.a.as_slice(), st.b.as_slice());
+            for l in 0..nx {
+                for i in 0..nu {
+                    mt[i + l * ny] = b[l + i * nx];
+                }
+                for i in 0..nx {
+                    mt[nu + i + l * ny] = a[l + i * nx];
+                }
+            }
         }
     }
 
@@ -333,18 +357,11 @@ impl Riccati {
             }
             rows.add_general_hessian(k, blk, ny);
             // + M' P+ M for M = [B A] (nx x ny): X = P+ M and the lower triangle of M' X,
-            // both as sums of scaled columns ([`combine`]) (`Mt` = M' column by column, so that every inner
-            // loop runs down a contiguous column and vectorises; the dot products of rows this
-            // replaced made the paper's saturating solves ~5 % slower).
-            let (mt, xm) = (&mut self.mt[..ny * nx], &mut self.xm[..nx * ny]);
-            for l in 0..nx {
-                for i in 0..nu {
-                    mt[i + l * ny] = b[l + i * nx];
-                }
-                for i in 0..nx {
-                    mt[nu + i + l * ny] = a[l + i * nx];
-                }
-            }
+            // both as sums of scaled columns ([`combine`]) (`mt` = M' column by column, so
+            // that every inner loop runs down a contiguous column and vectorises; the dot
+            // products of rows this replaced made the paper's saturating solves ~5 % slower).
+            let mt = &self.mt[k * ny * nx..(k + 1) * ny * nx];
+            let xm = &mut self.xm[..nx * ny];
             mul_into(pnext, b, nx, &mut xm[..nx * nu]);
             mul_into(pnext, a, nx, &mut xm[nx * nu..]);
             for j in 0..ny {
