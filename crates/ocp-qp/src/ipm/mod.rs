@@ -83,19 +83,20 @@ pub struct RiccatiIpm {
 }
 
 /// A warm start that stalls — a step shorter than `STALL_STEP` — is abandoned, and so is one
-/// whose mean complementarity exceeds `STALL_MU` (a cold start's is about 1: multipliers 1,
-/// slacks at least 1) before its first iteration. A warm start that meets a changed active set
-/// blocks on rows whose slacks or multipliers it kept near zero, or starts from the
-/// multipliers of rows the new QP moves far from their bounds: on the paper's saturating
+/// whose mean complementarity exceeds `STALL_MU` (what a cold start gives a hard row:
+/// multiplier 1, slack at least 1) before its first iteration. A warm start that meets a
+/// changed active set blocks on rows whose slacks or multipliers it kept near zero, or starts
+/// from the multipliers of rows the new QP moves far from their bounds: on the paper's saturating
 /// sequence such solves took 20-42 iterations (steps of 1e-3 and below for ten iterations at
-/// a time) where a cold start takes 11-13. An abandoned warm start goes on from its own
-/// iterate, recentred ([`Attempt::Recentred`]), and only if that fails too restarts cold.
+/// a time) where a cold start took 11-13 (the cold start has improved since: see
+/// `Floors::COLD`). An abandoned warm start goes on from its own iterate, recentred
+/// ([`Attempt::Recentred`]), and only if that fails too restarts cold.
 const STALL_STEP: f64 = 0.01;
 const STALL_MU: f64 = 1.0;
 
 /// Iterations a recentred warm start may take before the solve restarts cold: a cold start
-/// takes 11-18 on the paper's saturating sequences, so a recentred start that has not
-/// converged by then is no better than one.
+/// takes 5-17 on the paper's saturating sequences (median 9-10), so a recentred start that
+/// has not converged by then is no better than one.
 const RECENTRE_BUDGET: usize = 16;
 
 /// Which start an interior-point run begins from; it decides the run's safeguards.

@@ -367,7 +367,8 @@ impl StepRow for SoftRow {
     #[inline(always)]
     fn start(&mut self, f: Floors, keep: bool) {
         let ay = self.ay;
-        let lift = if self.bound - ay < self.near {
+        let near = self.bound - ay < self.near;
+        let lift = if near {
             f.violation.max(f.near_violation)
         } else {
             f.violation
@@ -379,9 +380,14 @@ impl StepRow for SoftRow {
             self.lam_s = f.multiplier(self.lam_s, self.s);
         } else {
             // Cold: the soft stationarity `l1 + l2 s - lam - lam_s` starts at zero (with
-            // lam_s = 1 it starts near l1, and the first steps only shrink it).
-            self.lam = 1.0;
-            self.lam_s = (self.l1 + self.l2 * self.s - self.lam).max(1.0);
+            // lam_s = 1 it starts near l1, and the first steps only shrink it). A row whose
+            // start is near or past its bound shares the penalty's slope evenly between
+            // `lam` and `lam_s` (at the optimum such a row is often at its bound, `lam` in
+            // `(0, l1)`, or violated, `lam = l1 + l2 s`); any other row starts as an
+            // inactive one ends, `lam` small and `lam_s` near `l1` (see `Floors::COLD`).
+            let slope = self.l1 + self.l2 * self.s;
+            self.lam = if near { (0.5 * slope).max(1.0) } else { 1.0 };
+            self.lam_s = (slope - self.lam).max(1.0);
         }
     }
 }
@@ -938,10 +944,14 @@ pub(super) struct Floors {
 
 impl Floors {
     /// A cold start: slacks at least 1, soft violations 0.1 above the actual; multipliers 1
-    /// (a soft row's `lam_s` such that its stationarity residual is zero). With these the
-    /// paper's QP sequences take 4 (tracking) and 13 (saturating) iterations, with violations
-    /// at +1 and `lam_s = 1` 9 and 13 (and 30 on one QP of another seed); +0.3 fails to
-    /// converge on one saturating QP, so 0.1 keeps a margin.
+    /// (a soft row's `lam_s` such that its stationarity residual is zero), but a soft row
+    /// within its `near` distance of its bound (or past it) splits `l1 + l2 s` evenly
+    /// between `lam` and `lam_s`. With these the paper's QP sequences (1000 QPs) take 4
+    /// (tracking) and median 10 / mean 9.5 (saturating; seeds 2026, 1, 3: mean 9.49, 9.63,
+    /// 9.48, p99 13-14) iterations; with `lam = 1` for every soft row 4 and median 13 / mean
+    /// 12.3-12.7 (p99 16), splitting every row's slope evenly 6 and 9; with violations at +1
+    /// and `lam_s = 1` 9 and 13 (and 30 on one QP of another seed); +0.3 fails to converge
+    /// on one saturating QP, so 0.1 keeps a margin.
     pub const COLD: Floors = Floors {
         slack: 1.0,
         violation: 0.1,
