@@ -93,10 +93,9 @@ fn warm_started_ipm_agrees_with_cold_and_tracks_in_one_iteration() {
             "{kind:?}: warm start iterations up to {}, cold {cold_max}",
             its[its.len() - 1]
         );
-        // ... and the abandoned ones are few and cheap: the p99 of the warm iterations at
-        // most one above the cold starts' (saturating, these 300 QPs: warm median 7, p99 15;
-        // cold median 10, p99 14; with a cold restart in place of the recentred start the
-        // warm p99 is 18).
+        // ... and the abandoned ones are few and cheap: the p99 of the warm iterations below
+        // the cold starts' (saturating, these 300 QPs: warm median 6, p99 12; cold median 10,
+        // p99 14; with a cold restart in place of the recentred start the warm p99 is 17).
         let p99 = |v: &mut Vec<usize>| {
             v.sort_unstable();
             v[v.len() * 99 / 100]
@@ -104,10 +103,14 @@ fn warm_started_ipm_agrees_with_cold_and_tracks_in_one_iteration() {
         let mut cold_its: Vec<usize> = cold_infos.iter().map(|i| i.iterations).collect();
         let (warm_p99, cold_p99) = (p99(&mut its), p99(&mut cold_its));
         assert!(
-            warm_p99 <= cold_p99 + 1,
+            warm_p99 < cold_p99,
             "{kind:?}: warm iterations p99 {warm_p99}, cold {cold_p99}"
         );
         if kind == Kind::Saturating {
+            // Soft rows near their bounds start with both multipliers off zero
+            // (`Floors::WARM`'s `near_share`): without, the median was 7 (p99 14).
+            let warm_median = its[its.len() / 2];
+            assert!(warm_median <= 6, "saturating, warm: median {warm_median}");
             // The cold start splits the slope of soft rows near or past their bounds between
             // `lam` and `lam_s` (`Floors::COLD`): with `lam = 1` for every soft row the median
             // was 13.

@@ -114,7 +114,9 @@ enum Attempt {
     /// sequence (1000 QPs, seed 2026; four other seeds alike) the warm iterations were median
     /// 7, p99 18, max 21 with a cold restart in its place, and are median 7, p99 14, max 20
     /// with it (p99 14-15, max 19-31 over the seeds): of the ~11 % of warm starts abandoned,
-    /// seven in eight converge recentred in 5-12 iterations.
+    /// seven in eight converge recentred in 5-12 iterations. (With the warm start's floors
+    /// of now, `Floors::WARM`: median 5, p99 12, max 16; a cold restart in its place p99 17
+    /// on the first 300 QPs, against 12.)
     Recentred,
 }
 

@@ -378,6 +378,14 @@ impl StepRow for SoftRow {
         if keep {
             self.lam = f.multiplier(self.lam, self.t);
             self.lam_s = f.multiplier(self.lam_s, self.s);
+            let slope = self.l1 + self.l2 * self.s;
+            let least = f.near_share * slope;
+            if near && least > f.multiplier {
+                // Each of `lam`, `lam_s` at least `least`, their sum the slope (written with
+                // `max`/`min`: no panic on a NaN start).
+                self.lam = self.lam.max(least).min(slope - least);
+                self.lam_s = slope - self.lam;
+            }
         } else {
             // Cold: the soft stationarity `l1 + l2 s - lam - lam_s` starts at zero (with
             // lam_s = 1 it starts near l1, and the first steps only shrink it). A row whose
@@ -936,6 +944,9 @@ pub(super) struct Floors {
     pub violation: f64,
     /// Added instead (if larger) where the row is within its `near` distance of its bound.
     pub near_violation: f64,
+    /// Where a row is near its bound and keeps its multipliers, the least share (at most
+    /// 1/2) of its slope `l1 + l2 s` each of `lam` and `lam_s` gets; they sum to the slope.
+    pub near_share: f64,
     /// Least reused multiplier, and least product `lam t` (`lam_s s`) a reused multiplier
     /// makes with its slack.
     pub multiplier: f64,
@@ -956,6 +967,7 @@ impl Floors {
         slack: 1.0,
         violation: 0.1,
         near_violation: 0.0,
+        near_share: 0.0,
         multiplier: 1.0,
         product: 0.0,
     };
@@ -971,12 +983,25 @@ impl Floors {
     /// penalty `l1`, and the first steps, blocked by `lam_s` falling to zero (step lengths
     /// 0.2 and 0.4), do little else. Measured on the paper's saturating sequences (1000 QPs,
     /// seeds 2026, 1, 3): mean warm iterations 7.36, 7.19, 7.45 -> 6.55, 6.43, 6.47, median
-    /// 7 -> 6; 1e-4 and 1e-3 gain less (7.1, 6.7), 10 % of the width instead of 5 % the same,
-    /// 20 % costs the tracking sequence (whose rows keep away from their bounds) iterations.
+    /// 7 -> 6 (with `near_violation` 5e-4; 1e-4 and 1e-3 gained less, 7.1 and 6.7); 10 % of
+    /// the width instead of 5 % the same, 20 % costs the tracking sequence (whose rows keep
+    /// away from their bounds) iterations.
+    ///
+    /// Such rows also split their slope `l1 + l2 s` between `lam` and `lam_s` with at least
+    /// `near_share` of it to each. A row at its bound (kink) or just past it ended the
+    /// previous solve with one of the two near zero; where the new QP moves it the other
+    /// way, the pair with the vanishing multiplier carries no weight in the Newton system,
+    /// its step overshoots and blocks the step length (the first step 0.21 on most QPs).
+    /// With both multipliers off zero, and `near_violation` raised from 5e-4 to 1e-3 with
+    /// them: mean warm iterations 6.55, 6.43, 6.47 -> 5.69, 5.56, 5.51, median 6 -> 5, p99
+    /// 14, 13, 12 -> 12, 10, 7, max 20, 18, 15 -> 16, 17, 15 (seeds 4-6: means 6.39, 6.58,
+    /// 6.07 -> 5.64, 5.84, 5.33, medians 5, 6, 5); tracking unchanged. Shares of 0.07-0.15 and violations of 7e-4-1.5e-3 give means within 2 %;
+    /// 0.1 had one QP at 29-36 iterations on two of six seeds.
     pub const WARM: Floors = Floors {
         slack: 1e-3,
         violation: 1e-8,
-        near_violation: 5e-4,
+        near_violation: 1e-3,
+        near_share: 0.15,
         multiplier: 1e-6,
         product: 1e-6,
     };
@@ -989,6 +1014,7 @@ impl Floors {
         slack: 1.0,
         violation: 1.0,
         near_violation: 0.0,
+        near_share: 0.0,
         multiplier: 1.0,
         product: 1.0,
     };
