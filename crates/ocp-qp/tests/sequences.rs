@@ -128,6 +128,22 @@ fn warm_started_ipm_agrees_with_cold_and_tracks_in_one_iteration() {
     }
 }
 
+/// A cold start on QP 21 of the saturating sequence of seed 5 alternated between blocked
+/// predictor steps and centring steps at `mu` ~5e-6 until the iteration limit, before the
+/// corrector weighted Mehrotra's second-order term by the squared predictor step where that
+/// step is short (`SHORT_AFFINE`).
+#[test]
+fn a_cold_start_does_not_stall_on_a_short_predictor_step() {
+    let qps = closed_loop(Kind::Saturating, 20, 22, 5);
+    let mut cold = RiccatiIpm::new(&qps[0].dims, IpmSettings::realtime()).unwrap();
+    let mut sol = OcpQpSol::new(&qps[0].dims);
+    for (k, qp) in qps.iter().enumerate() {
+        let info = cold.solve(qp, &mut sol).unwrap();
+        assert_eq!(info.status, SolveStatus::Solved, "QP {k}: {info:?}");
+        assert!(info.iterations <= 16, "QP {k}: {info:?}");
+    }
+}
+
 #[test]
 fn active_set_follows_both_sequences_exactly_and_its_capped_mode_never_lies() {
     use ocp_qp::{ActiveSetSettings, ActiveSetSolver};

@@ -99,6 +99,18 @@ const STALL_MU: f64 = 1.0;
 /// has not converged by then is no better than one.
 const RECENTRE_BUDGET: usize = 16;
 
+/// A predictor step shorter than this makes the corrector weight Mehrotra's second-order
+/// term `dlam dt` (the complementarity the full predictor step would leave) by the squared
+/// predictor step: at a step of a few per cent that term is the error of a step the iterate
+/// cannot take, and it can make iterations alternate between a centring step and a blocked
+/// predictor for good. On the paper's saturating sequences (cold starts, twelve seeds, 12000
+/// QPs) one QP stalled so at `mu` ~5e-6 and ended at the iteration limit; with this none,
+/// and the mean iterations fall by 0.7-1.8 % (dropping the term instead does the same; 0.2
+/// instead of 0.1 the same). Warm starts go without: their short steps are what marks a
+/// stalled warm start (`STALL_STEP`); with the weighting such starts crawl on (warm
+/// iterations max 15-19 -> 24-25 on three seeds of twelve).
+const SHORT_AFFINE: f64 = 0.1;
+
 /// Which start an interior-point run begins from; it decides the run's safeguards.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Attempt {
@@ -598,7 +610,13 @@ impl RiccatiIpm {
             }
             // Predictor (affine scaling).
             self.newton_step(sz, qp, None);
-            let (_, mu_aff) = self.rows.predictor_step(&self.dy, &mut self.grad_c0);
+            let (alpha_aff, mu_aff) = self.rows.predictor_step(&self.dy, &mut self.grad_c0, 1.0);
+            if attempt != Attempt::Warm && alpha_aff < SHORT_AFFINE {
+                // Mehrotra's second-order term at the step the predictor can take.
+                self.rows.restore_predictor();
+                self.rows
+                    .predictor_step(&self.dy, &mut self.grad_c0, alpha_aff * alpha_aff);
+            }
             let sigma = if r.mu > 0.0 {
                 let ratio = mu_aff / r.mu;
                 (ratio * ratio * ratio).clamp(0.0, 1.0)

@@ -217,8 +217,12 @@ trait StepRow: Copy {
     /// Sweep 2 at the row's gathered `a'dy` (`ay`): the predictor's steps; returns their
     /// rate (see [`step_from_rate`]) and the row's terms of the complementarity sums
     /// `[sum lam t, sum (lam dt + t dlam), sum dlam dt]` over its pairs. Leaves the
-    /// corrector's right-hand side less its centring term (`rc = lam t + dlam dt`) in the row.
-    fn predict(&mut self) -> (f64, [f64; 3]);
+    /// corrector's right-hand side less its centring term (`rc = lam t + c dlam dt`, `c` the
+    /// weight `second_order` of Mehrotra's second-order term) in the row.
+    fn predict(&mut self, second_order: f64) -> (f64, [f64; 3]);
+    /// Puts back the predictor's right-hand side of sweep 1 (which sweep 2 replaces), so that
+    /// sweep 2 can run again.
+    fn restore_predictor(&mut self);
     /// Sweep 3 at the row's gathered `a'dy`: adds the centring `target`'s terms to the
     /// right-hand side and keeps the corrector's steps; returns their rate.
     fn correct(&mut self, target: f64) -> f64;
@@ -249,14 +253,14 @@ where
 
 /// Sweep 2 over `rows` ([`StepRow::predict`]), the rates folded with `rate`.
 #[inline(always)]
-fn predictor_sweep<B: Block>(rows: &mut Blocks<B>, rate: f64) -> (f64, [f64; 3])
+fn predictor_sweep<B: Block>(rows: &mut Blocks<B>, rate: f64, c: f64) -> (f64, [f64; 3])
 where
     B::Row: StepRow,
 {
     let mut rates = [rate; LANES];
     let mut sums = [[0.0; LANES]; 3];
     sweep!(rows, |r, l| {
-        let (rt, terms) = r.predict();
+        let (rt, terms) = r.predict(c);
         rates[l] = max(rates[l], rt);
         for (sum, term) in sums.iter_mut().zip(terms) {
             sum[l] += term;
@@ -289,12 +293,17 @@ where
 
 impl StepRow for HardRow {
     #[inline(always)]
-    fn predict(&mut self) -> (f64, [f64; 3]) {
+    fn predict(&mut self, second_order: f64) -> (f64, [f64; 3]) {
         let (dt, dlam) = self.steps(self.ay);
         let rate = self.rate(dt, dlam);
         let terms = [self.lam * self.t, self.lam * dt + self.t * dlam, dlam * dt];
-        self.set_rhs(self.lam * self.t + dlam * dt);
+        self.set_rhs(self.lam * self.t + second_order * dlam * dt);
         (rate, terms)
+    }
+
+    #[inline(always)]
+    fn restore_predictor(&mut self) {
+        self.set_rhs(self.lam * self.t);
     }
 
     #[inline(always)]
@@ -327,7 +336,7 @@ impl StepRow for SoftRow {
     /// As for a hard row, over both complementarity pairs; also keeps the row's term of the
     /// Newton right-hand side in `to_grad`.
     #[inline(always)]
-    fn predict(&mut self) -> (f64, [f64; 3]) {
+    fn predict(&mut self, second_order: f64) -> (f64, [f64; 3]) {
         let (dt, dlam, ds, dlam_s) = self.steps(self.ay);
         let rate = self.rate(dt, dlam, ds, dlam_s);
         let terms = [
@@ -336,11 +345,16 @@ impl StepRow for SoftRow {
             dlam * dt + dlam_s * ds,
         ];
         self.set_rhs(
-            self.lam * self.t + dlam * dt,
-            self.lam_s * self.s + dlam_s * ds,
+            self.lam * self.t + second_order * dlam * dt,
+            self.lam_s * self.s + second_order * dlam_s * ds,
         );
         self.to_grad = self.rhs_gradient();
         (rate, terms)
+    }
+
+    #[inline(always)]
+    fn restore_predictor(&mut self) {
+        self.set_rhs(self.lam * self.t, self.lam_s * self.s);
     }
 
     #[inline(always)]
@@ -508,9 +522,15 @@ impl<S: Shape> Hard<S> {
     /// sum dlam dt]`. Leaves in `vh` the corrector's right-hand side less its centring term
     /// (`rc = lam t + dlam dt`) and adds it to `g0`.
     #[inline(always)]
-    fn predictor_steps(&mut self, dy: &[f64], rate: f64, g0: &mut [f64]) -> (f64, [f64; 3]) {
+    fn predictor_steps(
+        &mut self,
+        dy: &[f64],
+        rate: f64,
+        g0: &mut [f64],
+        second_order: f64,
+    ) -> (f64, [f64; 3]) {
         self.gather(dy);
-        let out = predictor_sweep(&mut self.rows, rate);
+        let out = predictor_sweep(&mut self.rows, rate, second_order);
         let shape = &self.shape;
         self.rows
             .lanes(|b, l| shape.add(b.col[l], b.sign[l], b.vh[l], g0));
@@ -762,9 +782,15 @@ impl Soft {
 
     /// Sweep 2, as [`Hard::predictor_steps`] (the sums over both complementarity pairs).
     #[inline(always)]
-    fn predictor_steps(&mut self, dy: &[f64], rate: f64, g0: &mut [f64]) -> (f64, [f64; 3]) {
+    fn predictor_steps(
+        &mut self,
+        dy: &[f64],
+        rate: f64,
+        g0: &mut [f64],
+        second_order: f64,
+    ) -> (f64, [f64; 3]) {
         self.gather(dy);
-        let out = predictor_sweep(&mut self.rows, rate);
+        let out = predictor_sweep(&mut self.rows, rate, second_order);
         self.rows.lanes(|b, l| g0[b.col[l]] += b.to_grad[l]);
         out
     }
@@ -1217,18 +1243,27 @@ impl Rows {
 
     /// Sweep 2: the predictor's steps from the primal step `dy`; returns their step length
     /// (capped at 1) and the mean complementarity after it, and writes the rows' part of the
-    /// corrector's right-hand side less its centring term into `g0`.
+    /// corrector's right-hand side less its centring term into `g0`, with Mehrotra's
+    /// second-order term weighted by `second_order` (normally 1). Runs again (on the same
+    /// `dy`, for another weight) after [`restore_predictor`](Self::restore_predictor).
     #[inline(always)]
-    pub fn predictor_step(&mut self, dy: &[f64], g0: &mut [f64]) -> (f64, f64) {
+    pub fn predictor_step(&mut self, dy: &[f64], g0: &mut [f64], second_order: f64) -> (f64, f64) {
         g0.fill(0.0);
-        let (rate, s1) = self.hard.predictor_steps(dy, 0.0, g0);
-        let (rate, s2) = self.soft.predictor_steps(dy, rate, g0);
-        let (rate, s3) = self.general.predictor_steps(dy, rate, g0);
+        let (rate, s1) = self.hard.predictor_steps(dy, 0.0, g0, second_order);
+        let (rate, s2) = self.soft.predictor_steps(dy, rate, g0, second_order);
+        let (rate, s3) = self.general.predictor_steps(dy, rate, g0, second_order);
         let alpha = step_from_rate(rate).min(1.0);
         let sum = |j: usize| s1[j] + s2[j] + s3[j];
         let comp = sum(0) + alpha * sum(1) + alpha * alpha * sum(2);
         let pairs = self.pairs();
         (alpha, if pairs > 0 { comp / pairs as f64 } else { 0.0 })
+    }
+
+    /// Puts back every row's predictor right-hand side of sweep 1, which sweep 2 replaced.
+    pub fn restore_predictor(&mut self) {
+        sweep!(self.hard.rows, |r, _l| { r.restore_predictor() });
+        sweep!(self.soft.rows, |r, _l| { r.restore_predictor() });
+        sweep!(self.general.rows, |r, _l| { r.restore_predictor() });
     }
 
     /// Sweep 3: the final steps from `dy` (the corrector's, with the centring `target`);
