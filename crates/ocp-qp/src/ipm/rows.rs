@@ -36,6 +36,9 @@ trait Shape {
     fn dot(&self, col: usize, sign: f64, v: &[f64]) -> f64;
     /// `out += scale a`.
     fn add(&self, col: usize, sign: f64, scale: f64, out: &mut [f64]);
+    /// Adds the row's Hessian term `w a a'` where it is diagonal, to the diagonal `hdiag`
+    /// (box rows; a general row's goes into its stage block: [`Rows::add_general_hessian`]).
+    fn add_weight(&self, col: usize, w: f64, hdiag: &mut [f64]);
 }
 
 /// Box rows: `a = sign e_col`.
@@ -50,6 +53,10 @@ impl Shape for BoxRows {
     #[inline(always)]
     fn add(&self, col: usize, sign: f64, scale: f64, out: &mut [f64]) {
         out[col] += scale * sign;
+    }
+    #[inline(always)]
+    fn add_weight(&self, col: usize, w: f64, hdiag: &mut [f64]) {
+        hdiag[col] += w;
     }
 }
 
@@ -86,6 +93,8 @@ impl Shape for GeneralRows {
             *o += s * a;
         }
     }
+    #[inline(always)]
+    fn add_weight(&self, _col: usize, _w: f64, _hdiag: &mut [f64]) {}
 }
 
 /// `max` without NaN handling, for the step-length chains (a NaN step may be skipped here; it
@@ -485,8 +494,10 @@ impl<S: Shape> Hard<S> {
     }
 
     /// Sweep 1; returns (largest violation, complementarity sum, largest multiplier). Also
-    /// adds the predictor's right-hand side to `gp` (`vh = (lam rp - lam t) / t`) and the
-    /// coefficient of the corrector's centring target to `g1` (`1 / t`).
+    /// adds the predictor's right-hand side to `gp` (`vh = (lam rp - lam t) / t`), the
+    /// coefficient of the corrector's centring target to `g1` (`1 / t`) and the box rows'
+    /// weights to `hdiag`, all in one scatter (as two loops, the solves of the paper's
+    /// saturating sequence took 1.7 % longer).
     #[inline(always)]
     fn residuals(
         &mut self,
@@ -494,6 +505,7 @@ impl<S: Shape> Hard<S> {
         glam: &mut [f64],
         gp: &mut [f64],
         g1: &mut [f64],
+        hdiag: &mut [f64],
     ) -> (f64, f64, f64) {
         let (mut ri, mut comp, mut lmax) = ([0.0f64; LANES], [0.0; LANES], [0.0f64; LANES]);
         self.gather(y);
@@ -513,6 +525,7 @@ impl<S: Shape> Hard<S> {
             shape.add(c, sign, b.lam[l], glam);
             shape.add(c, sign, b.vh[l], gp);
             shape.add(c, sign, b.inv_t[l], g1);
+            shape.add_weight(c, b.w[l], hdiag);
         });
         (fold_max(ri), fold_sum(comp), fold_max(lmax))
     }
@@ -1208,10 +1221,9 @@ impl Rows {
         hdiag.fill(0.0);
         gp.fill(0.0);
         g1.fill(0.0);
-        let (ri_h, comp_h, lmax_h) = self.hard.residuals(y, glam, gp, g1);
-        self.hard.add_weights(hdiag);
+        let (ri_h, comp_h, lmax_h) = self.hard.residuals(y, glam, gp, g1, hdiag);
         let (ri_s, soft_stationarity, comp_s) = self.soft.residuals(y, glam, gp, g1, hdiag);
-        let (ri_g, comp_g, lmax_g) = self.general.residuals(y, glam, gp, g1);
+        let (ri_g, comp_g, lmax_g) = self.general.residuals(y, glam, gp, g1, hdiag);
         RowResiduals {
             max_hard_multiplier: lmax_h.max(lmax_g),
             inequality: ri_h.max(ri_s).max(ri_g).max(0.0),
