@@ -15,7 +15,8 @@ pub struct IpmSettings {
     pub tol_complementarity: f64,
     /// Iteration limit (default 50).
     pub max_iterations: usize,
-    /// Fraction of the distance to the boundary a step may take (default 0.995).
+    /// Fraction of the distance to the boundary a step may take (default 0.995); a warm
+    /// start's steps go five times closer (`1 - (1 - f) / 5`: 0.999 at the default).
     pub step_fraction: f64,
     /// Start from the primal solution already in the solution struct and from the
     /// multipliers of the previous solve kept in the workspace (default false). If the warm

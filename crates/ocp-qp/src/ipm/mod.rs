@@ -94,6 +94,23 @@ pub struct RiccatiIpm {
 const STALL_STEP: f64 = 0.01;
 const STALL_MU: f64 = 1.0;
 
+/// Iterations a warm start may take before it goes on recentred: a warm start on the paper's
+/// saturating sequences converges in 3-9 iterations (p99) where it has not stalled, so one that
+/// has not converged by then is meeting a changed active set with little room. Without the
+/// budget (and with the warm steps of `WARM_STEP_CLOSER`), one QP in 1000 on two of twelve
+/// seeds crawled on for 35-36 iterations at steps just over `STALL_STEP`; 10 and 8 gain
+/// nothing over 12.
+const WARM_BUDGET: usize = 12;
+
+/// How many times closer to the boundary than [`IpmSettings::step_fraction`] a warm start's
+/// steps go (at the default 0.995: 0.999). A warm start is near the optimum, and where its
+/// steps get stuck at the boundary its fallbacks (`STALL_STEP`, `WARM_BUDGET`) catch it.
+/// On the paper's saturating sequences (1000 QPs, thirteen seeds) warm iterations mean -1.3
+/// to -3.7 %, median 5 on every seed (6 on two before), p99 within one of before; 0.999 for
+/// every start also saves cold starts 1-1.5 % there, but then some cold solves of random QPs
+/// (the Clarabel comparisons) fail to converge.
+const WARM_STEP_CLOSER: f64 = 5.0;
+
 /// Iterations a recentred warm start may take before the solve restarts cold: a cold start
 /// takes 5-17 on the paper's saturating sequences (median 9-10), so a recentred start that
 /// has not converged by then is no better than one.
@@ -555,9 +572,14 @@ impl RiccatiIpm {
         let s = self.settings;
         let cap = match attempt {
             Attempt::Recentred => s.max_iterations.min(RECENTRE_BUDGET),
-            Attempt::Cold | Attempt::Warm => s.max_iterations,
+            Attempt::Warm => s.max_iterations.min(WARM_BUDGET),
+            Attempt::Cold => s.max_iterations,
         };
         let stall_check = attempt != Attempt::Cold;
+        let fraction = match attempt {
+            Attempt::Warm => 1.0 - (1.0 - s.step_fraction) / WARM_STEP_CLOSER,
+            Attempt::Cold | Attempt::Recentred => s.step_fraction,
+        };
         let mut info = SolveInfo {
             status: SolveStatus::MaxIterations,
             iterations: 0,
@@ -627,7 +649,7 @@ impl RiccatiIpm {
             // tolerance: pushing mu further only ill-conditions the Newton systems.
             let target = (sigma * r.mu).max(0.1 * s.tol_complementarity);
             self.newton_step(sz, qp, Some(target));
-            let alpha = (s.step_fraction * self.rows.corrector_step(&self.dy, target)).min(1.0);
+            let alpha = (fraction * self.rows.corrector_step(&self.dy, target)).min(1.0);
             if alpha.is_nan() || alpha <= 0.0 {
                 info.status = SolveStatus::NumericalError;
                 return info;
