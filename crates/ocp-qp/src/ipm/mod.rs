@@ -94,9 +94,9 @@ pub struct RiccatiIpm {
 const STALL_STEP: f64 = 0.01;
 const STALL_MU: f64 = 1.0;
 
-/// Iterations a warm start may take before it goes on recentred: a warm start on the paper's
-/// saturating sequences converges in 3-9 iterations (p99) where it has not stalled, so one that
-/// has not converged by then is meeting a changed active set with little room. Without the
+/// Iterations a warm start may take before it goes on recentred: the p99 of the warm solves
+/// on the paper's saturating sequences is 7-12 iterations (thirteen seeds), so a warm start
+/// that has not converged by then is meeting a changed active set with little room. Without the
 /// budget (and with the warm steps of `WARM_STEP_CLOSER`), one QP in 1000 on two of twelve
 /// seeds crawled on for 35-36 iterations at steps just over `STALL_STEP`; 10 and 8 gain
 /// nothing over 12.
@@ -125,7 +125,7 @@ const RECENTRE_BUDGET: usize = 16;
 /// and the mean iterations fall by 0.7-1.8 % (dropping the term instead does the same; 0.2
 /// instead of 0.1 the same). Warm starts go without: their short steps are what marks a
 /// stalled warm start (`STALL_STEP`); with the weighting such starts crawl on (warm
-/// iterations max 15-19 -> 24-25 on three seeds of twelve).
+/// iterations max 16-17 -> 24-25 on each of the three seeds tried).
 const SHORT_AFFINE: f64 = 0.1;
 
 /// Which start an interior-point run begins from; it decides the run's safeguards.
@@ -144,8 +144,8 @@ enum Attempt {
     /// 7, p99 18, max 21 with a cold restart in its place, and are median 7, p99 14, max 20
     /// with it (p99 14-15, max 19-31 over the seeds): of the ~11 % of warm starts abandoned,
     /// seven in eight converge recentred in 5-12 iterations. (With the warm start's floors
-    /// of now, `Floors::WARM`: median 5, p99 12, max 16; a cold restart in its place p99 17
-    /// on the first 300 QPs, against 12.)
+    /// of now, `Floors::WARM`, and `WARM_STEP_CLOSER`: median 5, p99 12, max 14; a cold
+    /// restart in its place p99 17 on the first 300 QPs, against 12.)
     Recentred,
 }
 

@@ -1034,8 +1034,9 @@ impl Floors {
     /// With both multipliers off zero, and `near_violation` raised from 5e-4 to 1e-3 with
     /// them: mean warm iterations 6.55, 6.43, 6.47 -> 5.69, 5.56, 5.51, median 6 -> 5, p99
     /// 14, 13, 12 -> 12, 10, 7, max 20, 18, 15 -> 16, 17, 15 (seeds 4-6: means 6.39, 6.58,
-    /// 6.07 -> 5.64, 5.84, 5.33, medians 5, 6, 5); tracking unchanged. Shares of 0.07-0.15 and violations of 7e-4-1.5e-3 give means within 2 %;
-    /// 0.1 had one QP at 29-36 iterations on two of six seeds.
+    /// 6.07 -> 5.64, 5.84, 5.33, medians 5, 6, 5); tracking unchanged. Shares of 0.07-0.15
+    /// and violations of 7e-4 to 1.5e-3 give means within 2 %; a share of 0.1 had one QP at
+    /// 29-36 iterations on two of six seeds.
     pub const WARM: Floors = Floors {
         slack: 1e-3,
         violation: 1e-8,
