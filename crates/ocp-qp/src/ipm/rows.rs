@@ -533,7 +533,7 @@ impl<S: Shape> Hard<S> {
     /// Sweep 2: the predictor's steps from `dy`; returns the largest rate (see
     /// [`step_from_rate`]) and the complementarity sums `[sum lam t, sum (lam dt + t dlam),
     /// sum dlam dt]`. Leaves in `vh` the corrector's right-hand side less its centring term
-    /// (`rc = lam t + dlam dt`) and adds it to `g0`.
+    /// (`rc = lam t + c dlam dt`, `c` = `second_order`) and adds it to `g0`.
     #[inline(always)]
     fn predictor_steps(
         &mut self,
