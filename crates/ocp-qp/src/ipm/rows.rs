@@ -229,9 +229,9 @@ trait StepRow: Copy {
     /// corrector's right-hand side less its centring term (`rc = lam t + c dlam dt`, `c` the
     /// weight `second_order` of Mehrotra's second-order term) in the row.
     fn predict(&mut self, second_order: f64) -> (f64, [f64; 3]);
-    /// Puts back the predictor's right-hand side of sweep 1 (which sweep 2 replaces), so that
-    /// sweep 2 can run again.
-    fn restore_predictor(&mut self);
+    /// Sets the predictor's right-hand side (`rc = lam t`) from the row's iterate: sweep 1
+    /// does, and sweep 2 replaces it, so setting it again lets sweep 2 run again.
+    fn predictor_rhs(&mut self);
     /// Sweep 3 at the row's gathered `a'dy`: adds the centring `target`'s terms to the
     /// right-hand side and keeps the corrector's steps; returns their rate.
     fn correct(&mut self, target: f64) -> f64;
@@ -311,7 +311,7 @@ impl StepRow for HardRow {
     }
 
     #[inline(always)]
-    fn restore_predictor(&mut self) {
+    fn predictor_rhs(&mut self) {
         self.set_rhs(self.lam * self.t);
     }
 
@@ -362,7 +362,7 @@ impl StepRow for SoftRow {
     }
 
     #[inline(always)]
-    fn restore_predictor(&mut self) {
+    fn predictor_rhs(&mut self) {
         self.set_rhs(self.lam * self.t, self.lam_s * self.s);
     }
 
@@ -398,10 +398,11 @@ impl StepRow for SoftRow {
         };
         self.s = (ay - self.bound).max(0.0) + lift;
         self.t = (self.bound - ay + self.s).max(f.slack);
+        // The penalty's slope at `s`: the sum of `lam` and `lam_s` at zero soft stationarity.
+        let slope = self.l1 + self.l2 * self.s;
         if keep {
             self.lam = f.multiplier(self.lam, self.t);
             self.lam_s = f.multiplier(self.lam_s, self.s);
-            let slope = self.l1 + self.l2 * self.s;
             let least = f.near_share * slope;
             if near && least > f.multiplier {
                 // Each of `lam`, `lam_s` at least `least`, their sum the slope (written with
@@ -416,7 +417,6 @@ impl StepRow for SoftRow {
             // `lam` and `lam_s` (at the optimum such a row is often at its bound, `lam` in
             // `(0, l1)`, or violated, `lam = l1 + l2 s`); any other row starts as an
             // inactive one ends, `lam` small and `lam_s` near `l1` (see `Floors::COLD`).
-            let slope = self.l1 + self.l2 * self.s;
             self.lam = if near { (0.5 * slope).max(1.0) } else { 1.0 };
             self.lam_s = (slope - self.lam).max(1.0);
         }
@@ -517,7 +517,7 @@ impl<S: Shape> Hard<S> {
             r.inv_t = 1.0 / r.t;
             r.inv_lam = 1.0 / r.lam;
             r.w = r.lam * r.inv_t;
-            r.set_rhs(r.lam * r.t);
+            r.predictor_rhs();
         });
         let shape = &self.shape;
         self.rows.lanes(|b, l| {
@@ -778,7 +778,7 @@ impl Soft {
             r.inv_d = 1.0 / (r.l2 + r.w + ws);
             r.to_glam = r.lam * r.sign;
             r.to_hdiag = r.w * (r.l2 + ws) * r.inv_d;
-            r.set_rhs(r.lam * r.t, r.lam_s * r.s);
+            r.predictor_rhs();
             r.to_grad = r.rhs_gradient();
             let wd = r.w * r.inv_d;
             r.to_g1 = (r.inv_t - wd * (r.inv_t + r.inv_s)) * r.sign;
@@ -1274,9 +1274,9 @@ impl Rows {
 
     /// Puts back every row's predictor right-hand side of sweep 1, which sweep 2 replaced.
     pub fn restore_predictor(&mut self) {
-        sweep!(self.hard.rows, |r, _l| { r.restore_predictor() });
-        sweep!(self.soft.rows, |r, _l| { r.restore_predictor() });
-        sweep!(self.general.rows, |r, _l| { r.restore_predictor() });
+        sweep!(self.hard.rows, |r, _l| { r.predictor_rhs() });
+        sweep!(self.soft.rows, |r, _l| { r.predictor_rhs() });
+        sweep!(self.general.rows, |r, _l| { r.predictor_rhs() });
     }
 
     /// Sweep 3: the final steps from `dy` (the corrector's, with the centring `target`);
