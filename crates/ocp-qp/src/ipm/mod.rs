@@ -128,13 +128,14 @@ const RECENTRE_BUDGET: usize = 16;
 /// iterations max 16-17 -> 24-25 on each of the three seeds tried).
 const SHORT_AFFINE: f64 = 0.1;
 
-/// Which start an interior-point run begins from; it decides the run's safeguards.
+/// Which start an interior-point run begins from; it decides the run's [`Rules`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Attempt {
-    /// The cold start: no safeguard, up to `max_iterations`.
+    /// The cold start: up to `max_iterations`, never abandoned.
     Cold,
-    /// The warm start: abandoned if it starts less centred than a cold start (`STALL_MU`) or
-    /// stalls (`STALL_STEP`).
+    /// The warm start: abandoned if it starts less centred than a cold start (`STALL_MU`),
+    /// stalls (`STALL_STEP`) or has not converged within `WARM_BUDGET` iterations; its steps
+    /// go closer to the boundary (`WARM_STEP_CLOSER`).
     Warm,
     /// An abandoned warm start's iterate with every slack, soft violation and multiplier
     /// lifted to at least 1 ([`Floors::RECENTRE`]): it keeps the warm start's primal point
@@ -147,6 +148,52 @@ enum Attempt {
     /// of now, `Floors::WARM`, and `WARM_STEP_CLOSER`: median 5, p99 12, max 14; a cold
     /// restart in its place p99 17 on the first 300 QPs, against 12.)
     Recentred,
+}
+
+/// How an interior-point run goes, by its [`Attempt`]: every difference between the starts
+/// is here.
+#[derive(Debug, Clone, Copy)]
+struct Rules {
+    /// Iteration cap.
+    cap: usize,
+    /// Whether a step under `STALL_STEP` abandons the run.
+    stall_check: bool,
+    /// Whether a start less centred than `STALL_MU` abandons the run.
+    centring_check: bool,
+    /// Fraction of the distance to the boundary a step takes.
+    fraction: f64,
+    /// Whether a predictor step under `SHORT_AFFINE` weights the second-order term down.
+    short_affine_guard: bool,
+}
+
+impl Attempt {
+    /// The run's rules under the settings `s`.
+    fn rules(self, s: &IpmSettings) -> Rules {
+        let closer = 1.0 - (1.0 - s.step_fraction) / WARM_STEP_CLOSER;
+        match self {
+            Attempt::Cold => Rules {
+                cap: s.max_iterations,
+                stall_check: false,
+                centring_check: false,
+                fraction: s.step_fraction,
+                short_affine_guard: true,
+            },
+            Attempt::Warm => Rules {
+                cap: s.max_iterations.min(WARM_BUDGET),
+                stall_check: true,
+                centring_check: true,
+                fraction: closer,
+                short_affine_guard: false,
+            },
+            Attempt::Recentred => Rules {
+                cap: s.max_iterations.min(RECENTRE_BUDGET),
+                stall_check: true,
+                centring_check: false,
+                fraction: s.step_fraction,
+                short_affine_guard: true,
+            },
+        }
+    }
 }
 
 /// The polish's equation weight, relative to `1 +` the largest diagonal entry of the QP's
@@ -570,16 +617,7 @@ impl RiccatiIpm {
         attempt: Attempt,
     ) -> SolveInfo {
         let s = self.settings;
-        let cap = match attempt {
-            Attempt::Recentred => s.max_iterations.min(RECENTRE_BUDGET),
-            Attempt::Warm => s.max_iterations.min(WARM_BUDGET),
-            Attempt::Cold => s.max_iterations,
-        };
-        let stall_check = attempt != Attempt::Cold;
-        let fraction = match attempt {
-            Attempt::Warm => 1.0 - (1.0 - s.step_fraction) / WARM_STEP_CLOSER,
-            Attempt::Cold | Attempt::Recentred => s.step_fraction,
-        };
+        let rules = attempt.rules(&s);
         let mut info = SolveInfo {
             status: SolveStatus::MaxIterations,
             iterations: 0,
@@ -590,7 +628,7 @@ impl RiccatiIpm {
             objective: f64::NAN,
             solve_time_us: 0.0,
         };
-        for it in 0..=cap {
+        for it in 0..=rules.cap {
             let r = self.residuals(sz, qp);
             info.res_stationarity = r.stationarity;
             info.res_dynamics = r.dynamics;
@@ -608,7 +646,7 @@ impl RiccatiIpm {
                 info.status = SolveStatus::Solved;
                 return info;
             }
-            if attempt == Attempt::Warm && it == 0 && r.mu > STALL_MU {
+            if rules.centring_check && it == 0 && r.mu > STALL_MU {
                 // A warm start less centred than a cold one: abandoned.
                 return info;
             }
@@ -620,7 +658,7 @@ impl RiccatiIpm {
                 info.status = SolveStatus::DualInfeasible;
                 return info;
             }
-            if it == cap {
+            if it == rules.cap {
                 break;
             }
             if !self
@@ -633,7 +671,7 @@ impl RiccatiIpm {
             // Predictor (affine scaling).
             self.newton_step(sz, qp, None);
             let (alpha_aff, mu_aff) = self.rows.predictor_step(&self.dy, &mut self.grad_c0, 1.0);
-            if attempt != Attempt::Warm && alpha_aff < SHORT_AFFINE {
+            if rules.short_affine_guard && alpha_aff < SHORT_AFFINE {
                 // Mehrotra's second-order term at the step the predictor can take.
                 self.rows.restore_predictor();
                 self.rows
@@ -649,12 +687,12 @@ impl RiccatiIpm {
             // tolerance: pushing mu further only ill-conditions the Newton systems.
             let target = (sigma * r.mu).max(0.1 * s.tol_complementarity);
             self.newton_step(sz, qp, Some(target));
-            let alpha = (fraction * self.rows.corrector_step(&self.dy, target)).min(1.0);
+            let alpha = (rules.fraction * self.rows.corrector_step(&self.dy, target)).min(1.0);
             if alpha.is_nan() || alpha <= 0.0 {
                 info.status = SolveStatus::NumericalError;
                 return info;
             }
-            if stall_check && alpha < STALL_STEP {
+            if rules.stall_check && alpha < STALL_STEP {
                 // A stalled warm start ends like a capped one: the caller starts again.
                 info.iterations = it + 1;
                 return info;
