@@ -507,6 +507,7 @@ impl RiccatiIpm {
             let re = dynamics_residual(
                 sz,
                 &qp.stages[k],
+                self.kkt.dynamics_transposed(k, ny, nx),
                 &self.pi[k * nx..(k + 1) * nx],
                 &self.y[k * ny..(k + 2) * ny],
                 &mut self.res[k * ny..(k + 2) * ny],

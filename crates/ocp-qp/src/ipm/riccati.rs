@@ -139,13 +139,18 @@ pub(super) fn hessian_times<const NX: usize, const NU: usize>(
     }
 }
 
-/// Adds the dynamics terms of stage `k` to the stationarity residual (`B' pi` and `A' pi` to
-/// stage `k`, `-pi` to the next state) and writes the defect `e = A x + B u + c - x+`;
-/// returns `max |e|`. `y_k`, `res_k` start at stage `k` and run into stage `k + 1`.
+/// Adds the dynamics terms of stage `k` to the stationarity residual (`[B A]' pi` to stage
+/// `k`, from the stage's `mt` = `[B A]'` of [`Riccati::dynamics_transposed`] as one sum of
+/// scaled columns, and `-pi` to the next state) and writes the defect
+/// `e = A x + B u + c - x+`; returns `max |e|`. `y_k`, `res_k` start at stage `k` and run into
+/// stage `k + 1`. (With `B' pi` and `A' pi` as dot products of the columns of `B` and `A`, the
+/// solves of the paper's saturating sequence took 2.5-5 % longer: the same binary switching
+/// between the two, per-QP floor medians, three runs.)
 #[inline(always)]
 pub(super) fn dynamics_residual<const NX: usize, const NU: usize>(
     sz: Sz<NX, NU>,
     st: &Stage,
+    mt: &[f64],
     pi: &[f64],
     y_k: &[f64],
     res_k: &mut [f64],
@@ -155,11 +160,13 @@ pub(super) fn dynamics_residual<const NX: usize, const NU: usize>(
     let a = &st.a.as_slice()[..nx * nx];
     let b = &st.b.as_slice()[..nx * nu];
     let pi = &pi[..nx];
-    for i in 0..nu {
-        res_k[i] += dot(&b[i * nx..(i + 1) * nx], pi);
+    let mt = &mt[..ny * nx];
+    for r0 in (0..ny).step_by(CHUNK) {
+        let len = CHUNK.min(ny - r0);
+        let acc = combine(mt, ny, pi, r0, len, Some(&res_k[r0..]));
+        res_k[r0..r0 + len].copy_from_slice(&acc[..len]);
     }
     for i in 0..nx {
-        res_k[nu + i] += dot(&a[i * nx..(i + 1) * nx], pi);
         res_k[ny + nu + i] -= pi[i];
     }
     let (u, x, xn) = (&y_k[..nu], &y_k[nu..ny], &y_k[ny + nu..ny + nu + nx]);
@@ -274,6 +281,13 @@ impl Riccati {
             pe: zeros(nx),
             rbar: zeros(nu),
         }
+    }
+
+    /// Stage `k`'s `M' = [B A]'` (ny x nx, column-major), as formed by
+    /// [`transpose_dynamics`](Self::transpose_dynamics).
+    #[inline(always)]
+    pub fn dynamics_transposed(&self, k: usize, ny: usize, nx: usize) -> &[f64] {
+        &self.mt[k * ny * nx..(k + 1) * ny * nx]
     }
 
     /// Forms `M' = [B A]'` of every stage of `qp` (once per QP: the factorisations of its
