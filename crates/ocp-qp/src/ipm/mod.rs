@@ -321,7 +321,7 @@ impl RiccatiIpm {
         let warm = self.settings.warm_start;
         self.setup(qp, sol, warm);
         let first = if warm { Attempt::Warm } else { Attempt::Cold };
-        self.kkt.transpose_dynamics(sz, qp);
+        self.kkt.prepare(sz, qp);
         let mut info = self.iterate(sz, qp, first);
         // A warm start can leave the iterate badly centred (it stalls, or does not converge):
         // go on from its iterate recentred, then fall back to a cold start (documented on
@@ -487,9 +487,10 @@ impl RiccatiIpm {
         qp: &OcpQp,
     ) -> Residuals {
         let (n, nx, ny) = (self.dims.n, sz.nx(), sz.ny());
-        for (k, st) in qp.stages.iter().enumerate() {
+        for k in 0..=n {
             let blk = k * ny..(k + 1) * ny;
-            hessian_times(sz, st, k == n, &self.y[blk.clone()], &mut self.hyg[blk]);
+            let (h, g) = self.kkt.stage_cost(k, ny);
+            hessian_times(sz, h, g, &self.y[blk.clone()], &mut self.hyg[blk]);
         }
         self.glam.fill(0.0);
         let rr = self.rows.residuals(

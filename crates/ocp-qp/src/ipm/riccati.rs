@@ -25,8 +25,9 @@
 //! construction; the property tests and the random-QP sweeps find no case where the direct
 //! Schur complement loses to it, and it is 12 % faster per solve.) The stacked vectors have
 //! one block `[u_k; x_k]` of `nu + nx` entries per stage, the terminal one too (its `u` part
-//! is padding). All data is flat, column-major, sized once; the stage matrices are read in
-//! place from the [`OcpQp`]. Every kernel takes its loop lengths from [`Sz`], so the common
+//! is padding). All data is flat, column-major, sized once; `A` and `B` are read in place
+//! from the [`OcpQp`], `[B A]'` and the full stage Hessians `[R S; S' Q]` are formed once per
+//! QP ([`Riccati::prepare`]). Every kernel takes its loop lengths from [`Sz`], so the common
 //! sizes run with compile-time lengths (unrolled, no bounds checks) and all others on the
 //! same code with run-time lengths.
 
@@ -101,41 +102,25 @@ fn mul_into(p: &[f64], m: &[f64], nx: usize, out: &mut [f64]) {
     }
 }
 
-/// `out = H y + g` of one stage block `[u; x]` (`H = [R S; S' Q]`, `g = [r; q]`; the terminal
-/// stage has only its `x` part, its `u` part is padding).
+/// `out = H y + g` of one stage block `[u; x]`, from the stage's full Hessian `h` (`ny x ny`,
+/// column-major) and gradient `g` of [`Riccati::stage_cost`]: one sum of scaled columns.
+/// (Summed from `R`, `S` and `Q` in place, with `S' u` as dot products, the paper's saturating
+/// solves took longer: see [`Riccati::prepare`].) The terminal stage's `u` part is padding:
+/// its rows and columns of `h` and entries of `g` are zero.
 #[inline(always)]
 pub(super) fn hessian_times<const NX: usize, const NU: usize>(
     sz: Sz<NX, NU>,
-    st: &Stage,
-    terminal: bool,
+    h: &[f64],
+    g: &[f64],
     y: &[f64],
     out: &mut [f64],
 ) {
-    let (nx, nu) = (sz.nx(), sz.nu());
-    let qm = &st.q_mat.as_slice()[..nx * nx];
-    let (u, x) = (&y[..nu], &y[nu..nu + nx]);
-    let (hu, hx) = out[..nu + nx].split_at_mut(nu);
-    for r0 in (0..nx).step_by(CHUNK) {
-        let len = CHUNK.min(nx - r0);
-        let mut acc = combine(qm, nx, x, r0, len, Some(&st.q.as_slice()[r0..]));
-        if !terminal {
-            let sm = &st.s_mat.as_slice()[..nu * nx];
-            for (i, a) in acc[..len].iter_mut().enumerate() {
-                *a += dot(&sm[(r0 + i) * nu..(r0 + i + 1) * nu], u);
-            }
-        }
-        hx[r0..r0 + len].copy_from_slice(&acc[..len]);
-    }
-    if terminal {
-        return;
-    }
-    let rm = &st.r_mat.as_slice()[..nu * nu];
-    let sm = &st.s_mat.as_slice()[..nu * nx];
-    for r0 in (0..nu).step_by(CHUNK) {
-        let len = CHUNK.min(nu - r0);
-        let acc = combine(rm, nu, u, r0, len, Some(&st.r.as_slice()[r0..]));
-        let acc = combine(sm, nu, x, r0, len, Some(&acc[..len]));
-        hu[r0..r0 + len].copy_from_slice(&acc[..len]);
+    let ny = sz.ny();
+    let (h, y) = (&h[..ny * ny], &y[..ny]);
+    for r0 in (0..ny).step_by(CHUNK) {
+        let len = CHUNK.min(ny - r0);
+        let acc = combine(h, ny, y, r0, len, Some(&g[r0..]));
+        out[r0..r0 + len].copy_from_slice(&acc[..len]);
     }
 }
 
@@ -246,8 +231,14 @@ pub(super) struct Riccati {
     /// Feed-forward steps `k` per stage.
     kff: Vec<f64>,
     /// `M' = [B A]'` per stage (ny x nx, column by column), formed once per QP
-    /// ([`transpose_dynamics`](Self::transpose_dynamics)): every factorisation reads it.
+    /// ([`prepare`](Self::prepare)): every factorisation reads it.
     mt: Vec<f64>,
+    /// The full stage Hessians `H_k = [R S; S' Q]` (ny x ny, column-major, both triangles;
+    /// the terminal one `[0 0; 0 Q_N]`) and gradients `[r; q]` (terminal `[0; q_N]`), formed
+    /// once per QP ([`prepare`](Self::prepare)): the residuals' `H y + g` and the
+    /// factorisations read them.
+    hfull: Vec<f64>,
+    gfull: Vec<f64>,
     /// Scratch: the stage block, `D1` and the factorisation's column, `L11^-1 S_bar`
     /// (nu x nx), `P+ M` (nx x ny), `pe`, `r_bar`.
     blk: Vec<f64>,
@@ -277,6 +268,8 @@ impl Riccati {
             col: zeros(nu),
             w: zeros(nu * nx),
             mt: zeros(n * ny * nx),
+            hfull: zeros((n + 1) * ny * ny),
+            gfull: zeros((n + 1) * ny),
             xm: zeros(nx * ny),
             pe: zeros(nx),
             rbar: zeros(nu),
@@ -290,13 +283,24 @@ impl Riccati {
         &self.mt[k * ny * nx..(k + 1) * ny * nx]
     }
 
-    /// Forms `M' = [B A]'` of every stage of `qp` (once per QP: the factorisations of its
-    /// interior-point iterations and of its polish all read the same dynamics).
-    pub fn transpose_dynamics<const NX: usize, const NU: usize>(
-        &mut self,
-        sz: Sz<NX, NU>,
-        qp: &OcpQp,
-    ) {
+    /// Stage `k`'s full Hessian `H_k` (ny x ny, column-major) and gradient `[r; q]`, as
+    /// formed by [`prepare`](Self::prepare).
+    #[inline(always)]
+    pub fn stage_cost(&self, k: usize, ny: usize) -> (&[f64], &[f64]) {
+        (
+            &self.hfull[k * ny * ny..(k + 1) * ny * ny],
+            &self.gfull[k * ny..(k + 1) * ny],
+        )
+    }
+
+    /// Forms, once per QP, what every factorisation and residual of its interior-point
+    /// iterations and of its polish reads: `M' = [B A]'` of every stage, and the full stage
+    /// Hessians and gradients (see `hfull`). With the stage blocks assembled from `R`, `S`
+    /// and `Q` in every factorisation (the lower triangle, element by element, and only it
+    /// updated by `M' P+ M`) and `H y + g` summed from them in place, the solves of the
+    /// paper's saturating sequence took 4 % longer (the same binary switching between the
+    /// two: per-QP floor medians 30.5 and 31.3 us against 29.2 and 30.0, two runs).
+    pub fn prepare<const NX: usize, const NU: usize>(&mut self, sz: Sz<NX, NU>, qp: &OcpQp) {
         let (nx, nu, ny) = (sz.nx(), sz.nu(), sz.ny());
         let n = qp.dims.n;
         for (st, mt) in qp.stages[..n].iter().zip(self.mt.chunks_exact_mut(ny * nx)) {
@@ -309,6 +313,32 @@ impl Riccati {
                     mt[nu + i + l * ny] = a[l + i * nx];
                 }
             }
+        }
+        let blocks = self.hfull.chunks_exact_mut(ny * ny);
+        let grads = self.gfull.chunks_exact_mut(ny);
+        for (k, ((st, h), g)) in qp.stages[..=n].iter().zip(blocks).zip(grads).enumerate() {
+            h.fill(0.0);
+            g.fill(0.0);
+            let qm = &st.q_mat.as_slice()[..nx * nx];
+            for j in 0..nx {
+                let col = nu + (nu + j) * ny;
+                h[col..col + nx].copy_from_slice(&qm[j * nx..(j + 1) * nx]);
+            }
+            g[nu..].copy_from_slice(&st.q.as_slice()[..nx]);
+            if k == n {
+                continue;
+            }
+            let rm = &st.r_mat.as_slice()[..nu * nu];
+            let sm = &st.s_mat.as_slice()[..nu * nx];
+            for j in 0..nu {
+                h[j * ny..j * ny + nu].copy_from_slice(&rm[j * nu..(j + 1) * nu]);
+                for i in 0..nx {
+                    // S' below R, S right of it.
+                    h[nu + i + j * ny] = sm[j + i * nu];
+                    h[j + (nu + i) * ny] = sm[j + i * nu];
+                }
+            }
+            g[..nu].copy_from_slice(&st.r.as_slice()[..nu]);
         }
     }
 
@@ -350,30 +380,14 @@ impl Riccati {
             let (pcur, pnext) = self.pmat[k * nx * nx..(k + 2) * nx * nx].split_at_mut(nx * nx);
             let blk = &mut self.blk[..ny * ny];
             let hd = &hdiag[k * ny..(k + 1) * ny];
-            // Lower triangle of H_k + W_k.
-            let rm = &st.r_mat.as_slice()[..nu * nu];
-            let sm = &st.s_mat.as_slice()[..nu * nx];
-            let qm = &st.q_mat.as_slice()[..nx * nx];
-            for j in 0..nu {
-                for i in j..nu {
-                    blk[i + j * ny] = rm[i + j * nu];
-                }
-                blk[j + j * ny] += hd[j];
-                for i in 0..nx {
-                    blk[nu + i + j * ny] = sm[j + i * nu];
-                }
-            }
-            for j in 0..nx {
-                for i in j..nx {
-                    blk[nu + i + (nu + j) * ny] = qm[i + j * nx];
-                }
-                blk[nu + j + (nu + j) * ny] += hd[nu + j];
-            }
-            rows.add_general_hessian(k, blk, ny);
-            // + M' P+ M for M = [B A] (nx x ny): X = P+ M and the lower triangle of M' X,
-            // both as sums of scaled columns ([`combine`]) (`mt` = M' column by column, so
-            // that every inner loop runs down a contiguous column and vectorises; the dot
-            // products of rows this replaced made the paper's saturating solves ~5 % slower).
+            // H_k + M' P+ M + W_k for M = [B A] (nx x ny): X = P+ M, and each column of
+            // H_k + M' X as a sum of scaled columns ([`combine`]) starting from H_k's (`mt` =
+            // M' column by column, so that every inner loop runs down a contiguous column
+            // and vectorises; the dot products of rows this replaced made the paper's
+            // saturating solves ~5 % slower), then the box rows' weights on the diagonal and
+            // the general rows' in the lower triangle, the only one the factorisation reads.
+            // Whole columns are formed: fewer instructions than picking out the triangle.
+            let h = &self.hfull[k * ny * ny..(k + 1) * ny * ny];
             let mt = &self.mt[k * ny * nx..(k + 1) * ny * nx];
             let xm = &mut self.xm[..nx * ny];
             mul_into(pnext, b, nx, &mut xm[..nx * nu]);
@@ -383,14 +397,12 @@ impl Riccati {
                 let col = &mut blk[j * ny..(j + 1) * ny];
                 for r0 in (0..ny).step_by(CHUNK) {
                     let len = CHUNK.min(ny - r0);
-                    let acc = combine(mt, ny, xj, r0, len, Some(&col[r0..]));
-                    for (i, a) in acc[..len].iter().enumerate() {
-                        if r0 + i >= j {
-                            col[r0 + i] = *a;
-                        }
-                    }
+                    let acc = combine(mt, ny, xj, r0, len, Some(&h[j * ny + r0..]));
+                    col[r0..r0 + len].copy_from_slice(&acc[..len]);
                 }
+                col[j] += hd[j];
             }
+            rows.add_general_hessian(k, blk, ny);
             // R_bar = L11 D1 L11'. Only this block is factored: the Schur complement P comes
             // out directly, so the recursion's chain of dependent divisions per stage is nu
             // long, not nu + nx.
