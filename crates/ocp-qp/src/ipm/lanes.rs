@@ -167,6 +167,17 @@ impl<B: Block> Blocks<B> {
         (head, last)
     }
 
+    /// `f(block, lane)` on every row in use, in order, reading only: the fields `f` reads,
+    /// not copies of whole rows as [`rows`](Self::rows) makes.
+    #[inline(always)]
+    pub fn each(&self, mut f: impl FnMut(&B, usize)) {
+        for (i, b) in self.blocks[..self.len.div_ceil(LANES)].iter().enumerate() {
+            for l in 0..LANES.min(self.len - i * LANES) {
+                f(b, l);
+            }
+        }
+    }
+
     /// `f(block, lane)` on every row in use, in order: the full blocks with a lane loop of
     /// constant length (which the compiler vectorises), then the rows of the last block.
     #[inline(always)]
@@ -248,6 +259,9 @@ mod tests {
             assert_eq!(seen.len(), len);
             assert!(seen.iter().enumerate().all(|(k, &l)| l == k % LANES));
             assert!(b.rows().enumerate().all(|(k, r)| r.i == k && r.v == 1.0));
+            let mut read = Vec::new();
+            b.each(|blk, l| read.push(blk.i[l]));
+            assert_eq!(read, (0..len).collect::<Vec<_>>());
             // Rows past `len` are untouched.
             assert!((len..12).all(|k| b.get(k).v == 0.0));
         }

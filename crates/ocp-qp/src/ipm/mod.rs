@@ -303,8 +303,7 @@ impl RiccatiIpm {
             (4, 2) => self.solve_sized(Sz::<4, 2>::new(4, 2), qp, sol),
             (nx, nu) => self.solve_sized(Sz::<0, 0>::new(nx, nu), qp, sol),
         };
-        self.write_solution(sol);
-        info.objective = self.objective(qp);
+        info.objective = self.objective();
         #[cfg(feature = "std")]
         {
             info.solve_time_us = start.elapsed().as_secs_f64() * 1e6;
@@ -312,14 +311,16 @@ impl RiccatiIpm {
         Ok(info)
     }
 
+    /// The solve with the stage sizes `sz`: its result in `sol`, its objective left to the
+    /// caller.
     fn solve_sized<const NX: usize, const NU: usize>(
         &mut self,
         sz: Sz<NX, NU>,
         qp: &OcpQp,
-        sol: &OcpQpSol,
+        sol: &mut OcpQpSol,
     ) -> SolveInfo {
         let warm = self.settings.warm_start;
-        self.setup(qp, sol, warm);
+        self.setup(sz, qp, sol, warm);
         let first = if warm { Attempt::Warm } else { Attempt::Cold };
         self.kkt.prepare(sz, qp);
         let mut info = self.iterate(sz, qp, first);
@@ -341,7 +342,7 @@ impl RiccatiIpm {
                 }
                 self.rows.start_point(&self.y, Floors::RECENTRE, true);
             } else {
-                self.setup(qp, sol, false);
+                self.setup(sz, qp, sol, false);
             }
             info = self.iterate(sz, qp, next);
             info.iterations += spent;
@@ -349,6 +350,7 @@ impl RiccatiIpm {
         if self.settings.polish && info.status == SolveStatus::Solved {
             self.polish(sz, qp, &mut info);
         }
+        self.write_solution(sz, sol);
         info
     }
 
@@ -447,9 +449,14 @@ impl RiccatiIpm {
     }
 
     /// Builds the rows, the start point and the multipliers.
-    fn setup(&mut self, qp: &OcpQp, sol: &OcpQpSol, warm: bool) {
-        let (n, nx, nu) = (self.dims.n, self.dims.nx, self.dims.nu);
-        let ny = nx + nu;
+    fn setup<const NX: usize, const NU: usize>(
+        &mut self,
+        sz: Sz<NX, NU>,
+        qp: &OcpQp,
+        sol: &OcpQpSol,
+        warm: bool,
+    ) {
+        let (n, nx, nu, ny) = (self.dims.n, sz.nx(), sz.nu(), sz.ny());
         self.rows.build(qp, ny);
         self.y[nu..ny].copy_from_slice(qp.x0.as_slice());
         // Primal start: the warm start, or zero inputs rolled out through the dynamics.
@@ -457,9 +464,9 @@ impl RiccatiIpm {
             let (cur, next) = self.y[k * ny..(k + 2) * ny].split_at_mut(ny);
             let pi = &mut self.pi[k * nx..(k + 1) * nx];
             if warm {
-                cur[..nu].copy_from_slice(sol.u[k].as_slice());
-                next[nu..].copy_from_slice(sol.x[k + 1].as_slice());
-                pi.copy_from_slice(sol.pi[k].as_slice());
+                cur[..nu].copy_from_slice(&sol.u[k].as_slice()[..nu]);
+                next[nu..ny].copy_from_slice(&sol.x[k + 1].as_slice()[..nx]);
+                pi.copy_from_slice(&sol.pi[k].as_slice()[..nx]);
             } else {
                 cur[..nu].fill(0.0);
                 let st = &qp.stages[k];
@@ -711,37 +718,41 @@ impl RiccatiIpm {
     }
 
     /// The objective at the iterate, from `H y + g` of the last residuals (always evaluated at
-    /// the iterate returned): `1/2 y'H y + g'y = 1/2 y'(H y + g) + 1/2 g'y` per stage, plus the
-    /// soft rows' penalties.
-    fn objective(&self, qp: &OcpQp) -> f64 {
-        let (n, nx, nu) = (self.dims.n, self.dims.nx, self.dims.nu);
-        let ny = nx + nu;
-        let mut j = 0.0;
-        for (k, st) in qp.stages.iter().enumerate() {
-            let blk = k * ny;
-            let half = |i: usize, g: f64| 0.5 * self.y[blk + i] * (self.hyg[blk + i] + g);
-            if k < n {
-                j += (0..nu).map(|i| half(i, st.r[i])).sum::<f64>();
+    /// the iterate returned): `1/2 y'H y + g'y = 1/2 y'(H y + g) + 1/2 g'y` (the terminal
+    /// stage's padding adds zeros), plus the soft rows' penalties.
+    fn objective(&self) -> f64 {
+        let g = self.kkt.gradients();
+        let mut acc = [0.0f64; 4];
+        let (yc, hc, gc) = (
+            self.y.chunks_exact(4),
+            self.hyg.chunks_exact(4),
+            g.chunks_exact(4),
+        );
+        let rest = yc
+            .remainder()
+            .iter()
+            .zip(hc.remainder())
+            .zip(gc.remainder());
+        for ((y, h), g) in yc.zip(hc).zip(gc) {
+            for l in 0..4 {
+                acc[l] += y[l] * (h[l] + g[l]);
             }
-            j += (0..nx).map(|i| half(nu + i, st.q[i])).sum::<f64>();
         }
-        j + self.rows.soft_penalty(&self.y)
+        for ((y, h), g) in rest {
+            acc[0] += y * (h + g);
+        }
+        0.5 * acc.iter().sum::<f64>() + self.rows.soft_penalty(&self.y)
     }
 
-    fn write_solution(&self, sol: &mut OcpQpSol) {
-        let (n, nx, nu) = (self.dims.n, self.dims.nx, self.dims.nu);
-        let ny = nx + nu;
+    /// Copies the iterate into `sol` (with the loop lengths of `sz`).
+    fn write_solution<const NX: usize, const NU: usize>(&self, sz: Sz<NX, NU>, sol: &mut OcpQpSol) {
+        let (n, nx, nu, ny) = (self.dims.n, sz.nx(), sz.nu(), sz.ny());
         for (k, x) in sol.x.iter_mut().enumerate() {
-            x.as_mut_slice()
-                .copy_from_slice(&self.y[k * ny + nu..(k + 1) * ny]);
+            x.as_mut_slice()[..nx].copy_from_slice(&self.y[k * ny + nu..(k + 1) * ny]);
         }
         for k in 0..n {
-            sol.u[k]
-                .as_mut_slice()
-                .copy_from_slice(&self.y[k * ny..k * ny + nu]);
-            sol.pi[k]
-                .as_mut_slice()
-                .copy_from_slice(&self.pi[k * nx..(k + 1) * nx]);
+            sol.u[k].as_mut_slice()[..nu].copy_from_slice(&self.y[k * ny..k * ny + nu]);
+            sol.pi[k].as_mut_slice()[..nx].copy_from_slice(&self.pi[k * nx..(k + 1) * nx]);
         }
     }
 }

@@ -293,6 +293,11 @@ impl Riccati {
         )
     }
 
+    /// The stage gradients `[r; q]` of every stage, as `y` is laid out (see `gfull`).
+    pub fn gradients(&self) -> &[f64] {
+        &self.gfull
+    }
+
     /// Forms, once per QP, what every factorisation and residual of its interior-point
     /// iterations and of its polish reads: `M' = [B A]'` of every stage, and the full stage
     /// Hessians and gradients (see `hfull`). With the stage blocks assembled from `R`, `S`

@@ -1381,14 +1381,12 @@ impl Rows {
 
     /// The soft rows' penalties `l1 v + 1/2 l2 v^2` at `y` (`v` the violation).
     pub fn soft_penalty(&self, y: &[f64]) -> f64 {
-        self.soft
-            .rows
-            .rows()
-            .map(|r| {
-                let v = (r.sign * y[r.col] - r.bound).max(0.0);
-                r.l1 * v + 0.5 * r.l2 * v * v
-            })
-            .sum()
+        let mut sum = 0.0;
+        self.soft.rows.each(|b, l| {
+            let v = (b.sign[l] * y[b.col[l]] - b.bound[l]).max(0.0);
+            sum += b.l1[l] * v + 0.5 * b.l2[l] * v * v;
+        });
+        sum
     }
 
     /// `sum b lam` over the hard rows, with the fixed `x_0` part of the stage-0 rows moved to
