@@ -31,8 +31,10 @@ pub struct IpmSettings {
     /// Threshold of the primal-infeasibility certificate test (default 1e-7).
     pub tol_infeasibility: f64,
     /// Polish a solved iterate (default false; on in [`accurate`](Self::accurate)): one more
-    /// Riccati factorisation and solve, for the QP whose rows keep the roles the iterate gives
-    /// them (active rows as equations, violated soft rows with their penalties), accepted
+    /// Riccati factorisation (one per role change, at most three) and a few solves with it (up
+    /// to 30 where the active rows are nearly dependent), for the QP whose rows keep the roles
+    /// the iterate gives them (active rows as equations, violated soft rows with their
+    /// penalties), accepted
     /// only if the polished point is primal and dual feasible and meets every tolerance
     /// again. An interior point stops at a distance `O(sqrt(mu))` from the optimum where a
     /// row is weakly active (multiplier and slack both near zero): on random QPs solved to

@@ -103,11 +103,6 @@ proptest! {
     }
 }
 
-/// The unconstrained QP's KKT system, assembled densely and solved by LU.
-/// QPs of the random generator on which the interior point, solved to complementarity 1e-11,
-/// stops 2e-6 to 2e-5 away from the optimum (weakly active rows: found by a 3000-QP sweep,
-/// seed 7): polished, it matches the exact active-set solution to round-off. The second needs
-/// the polish to change the role of a row the iterate misjudged.
 /// More than eight states or inputs: the column kernels (`riccati::combine`, eight rows at a
 /// time) take several chunks per column, a path the property tests' sizes (up to eight)
 /// do not reach.
@@ -129,6 +124,13 @@ fn more_than_eight_states_or_inputs_match_clarabel() {
     }
 }
 
+/// QPs of the random generator on which the interior point, solved to complementarity 1e-11,
+/// stops 2e-6 to 2e-5 away from the optimum (weakly active rows: found by a 3000-QP sweep,
+/// seed 7): polished, it matches the exact active-set solution to round-off. The second needs
+/// the polish to change the role of a row the iterate misjudged. On the last (3000-QP sweep,
+/// seed 11) the active rows are nearly dependent and the polish's method of multipliers
+/// converges slowly: with 6 rounds (`POLISH_ROUNDS`) the polish was dropped and the solution
+/// stayed 2.6e-8 from the exact one.
 #[test]
 fn polish_makes_degenerate_qps_exact() {
     let cases = [
@@ -176,6 +178,17 @@ fn polish_makes_degenerate_qps_exact() {
             },
             13077808099874369167,
         ),
+        (
+            Spec {
+                n: 18,
+                nx: 6,
+                nu: 1,
+                active: true,
+                general: false,
+                soft: true,
+            },
+            3954595851556577513,
+        ),
     ];
     for (spec, seed) in cases {
         let qp = random_qp(spec, seed);
@@ -206,6 +219,7 @@ fn polish_makes_degenerate_qps_exact() {
     }
 }
 
+/// The unconstrained QP's KKT system, assembled densely and solved by LU.
 #[test]
 fn unconstrained_case_matches_a_dense_kkt_solve() {
     let spec = Spec {

@@ -202,9 +202,15 @@ impl Attempt {
 /// `vh + rho (a'y - b)` carry no more than `rho` times the round-off of `a'y`.
 const POLISH_WEIGHT: f64 = 1e3;
 
-/// Rounds of the polish's method of multipliers (each one Riccati solve), and the equation
-/// residual (relative to `1 + |b|`) that ends them early.
-const POLISH_ROUNDS: usize = 6;
+/// Rounds of the polish's method of multipliers (each one Riccati solve with the same
+/// factorisation), and the equation residual (relative to `1 + |b|`) that ends them early.
+/// Where the equations are well conditioned a round shrinks the residual about a thousandfold
+/// and two or three rounds do; where the active rows are nearly dependent it shrinks only by
+/// 0.4-0.6 per round (a random QP of the property tests, N 18, nx 6: 1e-8 to 1e-14 in 18 and
+/// 28 rounds). With 6 rounds that polish ended at residuals of 2e-10, above the tight
+/// tolerances, and was dropped, leaving the interior point's solution 2.6e-8 from the exact
+/// one (1e-13 polished).
+const POLISH_ROUNDS: usize = 30;
 const POLISH_EXACT: f64 = 1e-14;
 
 /// Role changes the polish tries before it keeps the interior point's solution.
