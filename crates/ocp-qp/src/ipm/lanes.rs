@@ -3,8 +3,8 @@
 //! run the same arithmetic on all lanes of a block at once: the compiler turns the
 //! constant-length lane loop of [`Blocks::lanes`] into vector instructions, which a vector of
 //! row structs (one row's fields side by side) defeats. Only the sweeps' gathers from and
-//! scatters into the stage vectors (`y[col]`) stay one row at a time, in passes of their
-//! own. The sweeps ([`sweep!`]) and the cold code read and write whole rows
+//! scatters into the stage vectors (`y[col]`) stay one row (or one pair of rows,
+//! [`Blocks::pairs`]) at a time, in passes of their own. The sweeps ([`sweep!`]) and the cold code read and write whole rows
 //! ([`Blocks::get`], [`Blocks::put`]), as copies of the row struct; the per-solve setup
 //! writes the fields it sets in place ([`Blocks::at_mut`], [`Blocks::describe`]).
 //!
@@ -173,6 +173,25 @@ impl<B: Block> Blocks<B> {
     pub fn each(&self, mut f: impl FnMut(&B, usize)) {
         for (i, b) in self.blocks[..self.len.div_ceil(LANES)].iter().enumerate() {
             for l in 0..LANES.min(self.len - i * LANES) {
+                f(b, l);
+            }
+        }
+    }
+
+    /// `f(block, lane)` on the first row `lane` of every pair of rows `2i, 2i + 1` in use (the
+    /// pair is lanes `lane`, `lane + 1` of `block`), in order; the number of rows in use must
+    /// be even.
+    #[inline(always)]
+    pub fn pairs(&mut self, mut f: impl FnMut(&mut B, usize)) {
+        debug_assert!(self.len.is_multiple_of(2));
+        let (head, last) = self.split_full();
+        for b in head {
+            for l in (0..LANES).step_by(2) {
+                f(b, l);
+            }
+        }
+        if let Some((b, rem)) = last {
+            for l in (0..rem).step_by(2) {
                 f(b, l);
             }
         }
