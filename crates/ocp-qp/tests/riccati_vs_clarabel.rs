@@ -6,8 +6,8 @@ use common::{max_diff, random_qp, specs, warm_resolves_match_cold, Spec};
 use nalgebra::{DMatrix, DVector};
 use ocp_qp::clarabel_backend::ClarabelBackend;
 use ocp_qp::{
-    ActiveSetSettings, ActiveSetSolver, Backend, IpmSettings, OcpQpSol, OcpSolver, RiccatiIpm,
-    SolveStatus, SolverKind,
+    ActiveSetSettings, ActiveSetSolver, Backend, IpmSettings, OcpQp, OcpQpSol, OcpSolver,
+    RiccatiIpm, SolveStatus, SolverKind,
 };
 use proptest::prelude::*;
 
@@ -24,15 +24,19 @@ fn tight() -> IpmSettings {
 }
 
 fn compare(spec: Spec, seed: u64) -> Result<(), TestCaseError> {
-    let qp = random_qp(spec, seed);
+    compare_qp(&random_qp(spec, seed), spec, seed)
+}
+
+/// [`compare`] on a given QP (`spec` and `seed` name it in the messages).
+fn compare_qp(qp: &OcpQp, spec: Spec, seed: u64) -> Result<(), TestCaseError> {
     let mut ipm = RiccatiIpm::new(&qp.dims, tight()).unwrap();
     let mut sol = OcpQpSol::new(&qp.dims);
-    let info = ipm.solve(&qp, &mut sol).unwrap();
+    let info = ipm.solve(qp, &mut sol).unwrap();
     let (ref_sol, ref_info) = ClarabelBackend {
         tolerance: 1e-12,
         max_iterations: 500,
     }
-    .solve(&qp)
+    .solve(qp)
     .unwrap();
     prop_assert_eq!(
         ref_info.status,
@@ -64,7 +68,7 @@ fn compare(spec: Spec, seed: u64) -> Result<(), TestCaseError> {
         // and Clarabel's point must be no better.
         let mut exact = ActiveSetSolver::new(&qp.dims, ActiveSetSettings::default()).unwrap();
         let mut ex = OcpQpSol::new(&qp.dims);
-        let ex_info = exact.solve(&qp, &mut ex).unwrap();
+        let ex_info = exact.solve(qp, &mut ex).unwrap();
         prop_assert_eq!(ex_info.status, SolveStatus::Solved);
         let d = max_diff(&sol.x, &ex.x).max(max_diff(&sol.u, &ex.u));
         prop_assert!(
@@ -100,6 +104,36 @@ proptest! {
         };
         let make = |d: &_| RiccatiIpm::new(d, settings).unwrap();
         warm_resolves_match_cold(spec, seed, make, 1e-6, 1e-9)?;
+    }
+}
+
+/// General rows with one finite side (the random QPs' are two-sided, which the rows handle in
+/// pairs): every other row's lower bound dropped, and the upper of the rest.
+#[test]
+fn one_sided_general_rows_match_clarabel() {
+    for seed in 0..8 {
+        let spec = Spec {
+            n: 12,
+            nx: 3,
+            nu: 2,
+            active: seed % 2 == 0,
+            general: true,
+            soft: seed >= 4,
+        };
+        let mut qp = random_qp(spec, 9200 + seed);
+        let mut dropped = 0;
+        for st in qp.stages.iter_mut() {
+            for i in 0..st.lg.len() {
+                if (i + dropped) % 2 == 0 {
+                    st.lg[i] = f64::NEG_INFINITY;
+                } else {
+                    st.ug[i] = f64::INFINITY;
+                }
+            }
+            dropped += st.lg.len();
+        }
+        assert!(dropped > 0, "seed {seed}: no general rows");
+        compare_qp(&qp, spec, 9200 + seed).unwrap();
     }
 }
 

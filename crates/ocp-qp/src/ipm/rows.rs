@@ -60,8 +60,9 @@ impl Shape for BoxRows {
     }
 }
 
-/// General rows: row `col` is `sign [D C]_col`, stored row-major at `off[col]` in `g`, over the
-/// `len[col]` entries of `y` from `stage_off[col]`.
+/// General rows: a row with `col` is `sign [D C]_col`, `[D C]_col` stored row-major at
+/// `off[col]` in `g`, over the `len[col]` entries of `y` from `stage_off[col]` (the two sides
+/// of `lg <= [D C]_col y <= ug` share their `col`).
 #[derive(Debug, Clone)]
 struct GeneralRows {
     off: Vec<usize>,
@@ -449,7 +450,8 @@ struct Hard<S> {
     shape: S,
     stages: Stages,
     rows: Blocks<HardBlock>,
-    /// As [`Soft::paired`] (general rows never are: each side has a `col` of its own).
+    /// As [`Soft::paired`] (for general rows: every row two-sided; then also
+    /// [`Rows::add_general_hessian`] adds each pair's rank-one term once).
     paired: bool,
 }
 
@@ -1197,7 +1199,9 @@ impl Rows {
         let (mut nh, mut ns, mut ng) = (0, 0, 0);
         let mut goff = 0;
         // Box rows come in pairs (see `Soft::paired`) unless some bound has one finite side.
-        let (mut hard_paired, mut soft_paired) = (true, true);
+        let (mut hard_paired, mut soft_paired, mut general_paired) = (true, true, true);
+        // General rows' `col`: the index of their `[D C]` row.
+        let mut gi = 0;
         for (k, st) in qp.stages.iter().enumerate() {
             hard.stages.start[k] = nh;
             soft.stages.start[k] = ns;
@@ -1243,13 +1247,15 @@ impl Rows {
                 for j in 0..nx {
                     g[nu_k + j] = st.cg[(i, j)];
                 }
-                sides(st.lg[i], st.ug[i], |sign, b| {
-                    general.shape.off[ng] = goff;
-                    general.shape.stage_off[ng] = stage_off;
-                    general.shape.len[ng] = len;
-                    general.set(ng, ng, sign, b);
+                general.shape.off[gi] = goff;
+                general.shape.stage_off[gi] = stage_off;
+                general.shape.len[gi] = len;
+                let pushed = sides(st.lg[i], st.ug[i], |sign, b| {
+                    general.set(ng, gi, sign, b);
                     ng += 1;
                 });
+                general_paired &= pushed != 1;
+                gi += 1;
                 goff += len;
             }
         }
@@ -1261,6 +1267,7 @@ impl Rows {
         general.rows.set_len(ng);
         hard.paired = hard_paired;
         soft.paired = soft_paired;
+        general.paired = general_paired;
     }
 
     /// Slacks and multipliers at the start point `y`, kept off zero by `floors`; multipliers
@@ -1315,16 +1322,27 @@ impl Rows {
     #[inline(always)]
     pub fn add_general_hessian(&self, k: usize, blk: &mut [f64], ld: usize) {
         let gr = &self.general;
-        for i in gr.stages.start[k]..gr.stages.start[k + 1] {
-            let r = gr.rows.get(i);
-            let (g, len) = (gr.shape.row(r.col), gr.shape.len[r.col]);
+        let mut add = |col: usize, w: f64| {
+            let (g, len) = (gr.shape.row(col), gr.shape.len[col]);
             for (b, &gb) in g.iter().enumerate() {
-                let gbw = gb * r.w;
+                let gbw = gb * w;
                 if gbw != 0.0 {
                     for a in b..len {
                         blk[a + b * ld] += g[a] * gbw;
                     }
                 }
+            }
+        };
+        let rows = gr.stages.start[k]..gr.stages.start[k + 1];
+        if gr.paired {
+            for i in rows.step_by(2) {
+                let ((b0, l0), (b1, l1)) = (gr.rows.at(i), gr.rows.at(i + 1));
+                add(b0.col[l0], b0.w[l0] + b1.w[l1]);
+            }
+        } else {
+            for i in rows {
+                let (b, l) = gr.rows.at(i);
+                add(b.col[l], b.w[l]);
             }
         }
     }
@@ -1545,5 +1563,52 @@ mod tests {
         qp.stages[5].ubx[2] = f64::INFINITY;
         rows.build(&qp, ny);
         assert!(!rows.hard.paired && !rows.soft.paired);
+    }
+
+    /// The same for general rows (two-sided in the random QPs), and their Hessian terms.
+    #[test]
+    fn paired_general_rows_match_the_row_by_row_ones() {
+        use crate::test_fixtures::{random_qp, Spec};
+        let spec = Spec {
+            n: 9,
+            nx: 3,
+            nu: 2,
+            active: true,
+            general: true,
+            soft: true,
+        };
+        let mut qp = random_qp(spec, 77);
+        let (n, nx, nu) = (qp.dims.n, qp.dims.nx, qp.dims.nu);
+        let ny = nx + nu;
+        let mut rows = Rows::new(n, nx, nu, &qp.dims.ng);
+        rows.build(&qp, ny);
+        assert!(rows.general.paired && rows.general.rows.len() > 0);
+        let len = (n + 1) * ny;
+        let y: Vec<f64> = (0..len)
+            .map(|i| ((i * 7) % 13) as f64 * 0.2 - 1.2)
+            .collect();
+        let dy: Vec<f64> = (0..len)
+            .map(|i| ((i * 5) % 11) as f64 * 0.1 - 0.5)
+            .collect();
+        rows.start_point(&y, Floors::COLD, false);
+        let mut unpaired = rows.clone();
+        unpaired.general.paired = false;
+        let (a, step_a) = sweeps(&mut rows, &y, &dy);
+        let (b, step_b) = sweeps(&mut unpaired, &y, &dy);
+        let close = |x: f64, z: f64| (x - z).abs() <= 1e-13 * (1.0 + x.abs());
+        for (va, vb) in a.iter().zip(&b) {
+            assert!(va.iter().zip(vb).all(|(x, z)| close(*x, *z)));
+        }
+        assert!(close(step_a.0, step_b.0) && close(step_a.1, step_b.1));
+        for k in 0..=n {
+            let (mut ha, mut hb) = (vec![0.0; ny * ny], vec![0.0; ny * ny]);
+            rows.add_general_hessian(k, &mut ha, ny);
+            unpaired.add_general_hessian(k, &mut hb, ny);
+            assert!(ha.iter().zip(&hb).all(|(x, z)| close(*x, *z)), "stage {k}");
+            assert!(qp.dims.ng[k] == 0 || ha.iter().any(|v| *v != 0.0));
+        }
+        qp.stages[2].ug[0] = f64::INFINITY;
+        rows.build(&qp, ny);
+        assert!(!rows.general.paired);
     }
 }
