@@ -62,7 +62,8 @@ impl Shape for BoxRows {
 
 /// General rows: a row with `col` is `sign [D C]_col`, `[D C]_col` stored row-major at
 /// `off[col]` in `g`, over the `len[col]` entries of `y` from `stage_off[col]` (the two sides
-/// of `lg <= [D C]_col y <= ug` share their `col`).
+/// of `lg <= [D C]_col y <= ug` share their `col`; `len` ends at the row's last non-zero
+/// coefficient).
 #[derive(Debug, Clone)]
 struct GeneralRows {
     off: Vec<usize>,
@@ -1249,7 +1250,9 @@ impl Rows {
                 }
                 general.shape.off[gi] = goff;
                 general.shape.stage_off[gi] = stage_off;
-                general.shape.len[gi] = len;
+                // Up to its last non-zero coefficient: an MPC's rows on the inputs alone
+                // (`C = 0`) then cost `nu` entries, not `nu + nx`.
+                general.shape.len[gi] = g.iter().rposition(|v| *v != 0.0).map_or(0, |p| p + 1);
                 let pushed = sides(st.lg[i], st.ug[i], |sign, b| {
                     general.set(ng, gi, sign, b);
                     ng += 1;
@@ -1496,11 +1499,7 @@ impl Rows {
         for i in g.stages.start[0]..g.stages.start[1] {
             let r = g.rows.get(i);
             let row = g.shape.row(r.col);
-            let fixed: f64 = row[nu..]
-                .iter()
-                .zip(&y[nu..row.len()])
-                .map(|(a, x)| a * x)
-                .sum();
+            let fixed: f64 = row.iter().zip(y).skip(nu).map(|(a, x)| a * x).sum();
             value -= r.sign * fixed * r.lam;
         }
         value
