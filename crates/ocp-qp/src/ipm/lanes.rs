@@ -4,7 +4,7 @@
 //! constant-length lane loop of [`Blocks::lanes`] into vector instructions, which a vector of
 //! row structs (one row's fields side by side) defeats. Only the sweeps' gathers from and
 //! scatters into the stage vectors (`y[col]`) stay one row (or one pair of rows,
-//! [`Blocks::pairs`]) at a time, in passes of their own. The sweeps ([`sweep!`]) and the cold code read and write whole rows
+//! [`Blocks::groups`]) at a time, in passes of their own. The sweeps ([`sweep!`]) and the cold code read and write whole rows
 //! ([`Blocks::get`], [`Blocks::put`]), as copies of the row struct; the per-solve setup
 //! writes the fields it sets in place ([`Blocks::at_mut`], [`Blocks::describe`]).
 //!
@@ -178,21 +178,29 @@ impl<B: Block> Blocks<B> {
         }
     }
 
-    /// `f(block, lane)` on the first row `lane` of every pair of rows `2i, 2i + 1` in use (the
-    /// pair is lanes `lane`, `lane + 1` of `block`), in order; the number of rows in use must
-    /// be even.
+    /// `f(block, lane, width)` on every row in use, in order: one row at a time (`width` 1,
+    /// as [`lanes`](Self::lanes)), or with `paired` one pair of rows `2i, 2i + 1` at a time
+    /// (lanes `lane`, `lane + 1` of `block`, `width` 2; the number of rows in use must be
+    /// even).
+    /// The gathers and scatters of rows that come in pairs (the two sides of a bound, which
+    /// share their entry of `y`) read and write that entry once per pair; each copy of `f`
+    /// is compiled with its constant number of lanes.
     #[inline(always)]
-    pub fn pairs(&mut self, mut f: impl FnMut(&mut B, usize)) {
+    pub fn groups(&mut self, paired: bool, mut f: impl FnMut(&mut B, usize, usize)) {
+        if !paired {
+            self.lanes(|b, l| f(b, l, 1));
+            return;
+        }
         debug_assert!(self.len.is_multiple_of(2));
         let (head, last) = self.split_full();
         for b in head {
             for l in (0..LANES).step_by(2) {
-                f(b, l);
+                f(b, l, 2);
             }
         }
         if let Some((b, rem)) = last {
             for l in (0..rem).step_by(2) {
-                f(b, l);
+                f(b, l, 2);
             }
         }
     }

@@ -728,26 +728,10 @@ impl RiccatiIpm {
     /// stage's padding adds zeros), plus the soft rows' penalties.
     fn objective(&self) -> f64 {
         let g = self.kkt.gradients();
-        let mut acc = [0.0f64; 4];
-        let (yc, hc, gc) = (
-            self.y.chunks_exact(4),
-            self.hyg.chunks_exact(4),
-            g.chunks_exact(4),
-        );
-        let rest = yc
-            .remainder()
-            .iter()
-            .zip(hc.remainder())
-            .zip(gc.remainder());
-        for ((y, h), g) in yc.zip(hc).zip(gc) {
-            for l in 0..4 {
-                acc[l] += y[l] * (h[l] + g[l]);
-            }
-        }
-        for ((y, h), g) in rest {
-            acc[0] += y * (h + g);
-        }
-        0.5 * acc.iter().sum::<f64>() + self.rows.soft_penalty(&self.y)
+        let quad: f64 = (self.y.iter().zip(&self.hyg).zip(g))
+            .map(|((y, h), g)| y * (h + g))
+            .sum();
+        0.5 * quad + self.rows.soft_penalty(&self.y)
     }
 
     /// Copies the iterate into `sol` (with the loop lengths of `sz`).

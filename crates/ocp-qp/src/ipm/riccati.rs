@@ -277,7 +277,7 @@ impl Riccati {
     }
 
     /// Stage `k`'s `M' = [B A]'` (ny x nx, column-major), as formed by
-    /// [`transpose_dynamics`](Self::transpose_dynamics).
+    /// [`prepare`](Self::prepare).
     #[inline(always)]
     pub fn dynamics_transposed(&self, k: usize, ny: usize, nx: usize) -> &[f64] {
         &self.mt[k * ny * nx..(k + 1) * ny * nx]

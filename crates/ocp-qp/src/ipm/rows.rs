@@ -125,6 +125,14 @@ fn step_from_rate(rate: f64) -> f64 {
     }
 }
 
+/// `f(l) + ... + f(l + w - 1)` over a group of `w` lanes ([`Blocks::groups`]), summed from
+/// the first term: a sum from `0.0` keeps an addition the compiler may not drop (`0.0 + -0.0`
+/// is `0.0`), and the row-by-row passes ran 2-2.5 % slower with it.
+#[inline(always)]
+fn lane_sum(l: usize, w: usize, f: impl Fn(usize) -> f64) -> f64 {
+    (l + 1..l + w).fold(f(l), |a, i| a + f(i))
+}
+
 /// The largest of lane-wise maxima (at least 0; NaN ignored, as by `f64::max`).
 #[inline(always)]
 fn fold_max(v: [f64; LANES]) -> f64 {
@@ -495,16 +503,12 @@ impl<S: Shape> Hard<S> {
     #[inline(always)]
     fn gather(&mut self, v: &[f64]) {
         let shape = &self.shape;
-        if self.paired {
-            self.rows.pairs(|b, l| {
-                let x = shape.dot(b.col[l], 1.0, v);
-                b.ay[l] = b.sign[l] * x;
-                b.ay[l + 1] = b.sign[l + 1] * x;
-            });
-        } else {
-            self.rows
-                .lanes(|b, l| b.ay[l] = shape.dot(b.col[l], b.sign[l], v));
-        }
+        self.rows.groups(self.paired, |b, l, w| {
+            let x = shape.dot(b.col[l], 1.0, v);
+            for i in l..l + w {
+                b.ay[i] = b.sign[i] * x;
+            }
+        });
     }
 
     /// Sweep 1; returns (largest violation, complementarity sum, largest multiplier). Also
@@ -534,23 +538,14 @@ impl<S: Shape> Hard<S> {
             r.predictor_rhs();
         });
         let shape = &self.shape;
-        if self.paired {
-            self.rows.pairs(|b, l| {
-                let (c, s0, s1) = (b.col[l], b.sign[l], b.sign[l + 1]);
-                shape.add(c, 1.0, s0 * b.lam[l] + s1 * b.lam[l + 1], glam);
-                shape.add(c, 1.0, s0 * b.vh[l] + s1 * b.vh[l + 1], gp);
-                shape.add(c, 1.0, s0 * b.inv_t[l] + s1 * b.inv_t[l + 1], g1);
-                shape.add_weight(c, b.w[l] + b.w[l + 1], hdiag);
-            });
-        } else {
-            self.rows.lanes(|b, l| {
-                let (c, sign) = (b.col[l], b.sign[l]);
-                shape.add(c, sign, b.lam[l], glam);
-                shape.add(c, sign, b.vh[l], gp);
-                shape.add(c, sign, b.inv_t[l], g1);
-                shape.add_weight(c, b.w[l], hdiag);
-            });
-        }
+        self.rows.groups(self.paired, |b, l, w| {
+            let c = b.col[l];
+            let signed = |v: &[f64; LANES]| lane_sum(l, w, |i| b.sign[i] * v[i]);
+            shape.add(c, 1.0, signed(&b.lam), glam);
+            shape.add(c, 1.0, signed(&b.vh), gp);
+            shape.add(c, 1.0, signed(&b.inv_t), g1);
+            shape.add_weight(c, lane_sum(l, w, |i| b.w[i]), hdiag);
+        });
         (fold_max(ri), fold_sum(comp), fold_max(lmax))
     }
 
@@ -569,15 +564,10 @@ impl<S: Shape> Hard<S> {
         self.gather(dy);
         let out = predictor_sweep(&mut self.rows, rate, second_order);
         let shape = &self.shape;
-        if self.paired {
-            self.rows.pairs(|b, l| {
-                let v = b.sign[l] * b.vh[l] + b.sign[l + 1] * b.vh[l + 1];
-                shape.add(b.col[l], 1.0, v, g0);
-            });
-        } else {
-            self.rows
-                .lanes(|b, l| shape.add(b.col[l], b.sign[l], b.vh[l], g0));
-        }
+        self.rows.groups(self.paired, |b, l, w| {
+            let v = lane_sum(l, w, |i| b.sign[i] * b.vh[i]);
+            shape.add(b.col[l], 1.0, v, g0);
+        });
         out
     }
 
@@ -785,15 +775,12 @@ impl Soft {
     /// Gathers `sign v[col]` of every row into its `ay`.
     #[inline(always)]
     fn gather(&mut self, v: &[f64]) {
-        if self.paired {
-            self.rows.pairs(|b, l| {
-                let x = v[b.col[l]];
-                b.ay[l] = b.sign[l] * x;
-                b.ay[l + 1] = b.sign[l + 1] * x;
-            });
-        } else {
-            self.rows.lanes(|b, l| b.ay[l] = b.sign[l] * v[b.col[l]]);
-        }
+        self.rows.groups(self.paired, |b, l, w| {
+            let x = v[b.col[l]];
+            for i in l..l + w {
+                b.ay[i] = b.sign[i] * x;
+            }
+        });
     }
 
     /// Sweep 1; returns (largest violation, largest `|rs|`, complementarity sum) and adds the
@@ -831,23 +818,14 @@ impl Soft {
             let wd = r.w * r.inv_d;
             r.to_g1 = (r.inv_t - wd * (r.inv_t + r.inv_s)) * r.sign;
         });
-        if self.paired {
-            self.rows.pairs(|b, l| {
-                let c = b.col[l];
-                glam[c] += b.to_glam[l] + b.to_glam[l + 1];
-                hdiag[c] += b.to_hdiag[l] + b.to_hdiag[l + 1];
-                gp[c] += b.to_grad[l] + b.to_grad[l + 1];
-                g1[c] += b.to_g1[l] + b.to_g1[l + 1];
-            });
-        } else {
-            self.rows.lanes(|b, l| {
-                let c = b.col[l];
-                glam[c] += b.to_glam[l];
-                hdiag[c] += b.to_hdiag[l];
-                gp[c] += b.to_grad[l];
-                g1[c] += b.to_g1[l];
-            });
-        }
+        self.rows.groups(self.paired, |b, l, w| {
+            let c = b.col[l];
+            let sum = |v: &[f64; LANES]| lane_sum(l, w, |i| v[i]);
+            glam[c] += sum(&b.to_glam);
+            hdiag[c] += sum(&b.to_hdiag);
+            gp[c] += sum(&b.to_grad);
+            g1[c] += sum(&b.to_g1);
+        });
         (fold_max(ri), fold_max(rsmax), fold_sum(comp))
     }
 
@@ -862,12 +840,9 @@ impl Soft {
     ) -> (f64, [f64; 3]) {
         self.gather(dy);
         let out = predictor_sweep(&mut self.rows, rate, second_order);
-        if self.paired {
-            self.rows
-                .pairs(|b, l| g0[b.col[l]] += b.to_grad[l] + b.to_grad[l + 1]);
-        } else {
-            self.rows.lanes(|b, l| g0[b.col[l]] += b.to_grad[l]);
-        }
+        self.rows.groups(self.paired, |b, l, w| {
+            g0[b.col[l]] += lane_sum(l, w, |i| b.to_grad[i]);
+        });
         out
     }
 
@@ -1336,17 +1311,12 @@ impl Rows {
                 }
             }
         };
-        let rows = gr.stages.start[k]..gr.stages.start[k + 1];
-        if gr.paired {
-            for i in rows.step_by(2) {
-                let ((b0, l0), (b1, l1)) = (gr.rows.at(i), gr.rows.at(i + 1));
-                add(b0.col[l0], b0.w[l0] + b1.w[l1]);
-            }
-        } else {
-            for i in rows {
-                let (b, l) = gr.rows.at(i);
-                add(b.col[l], b.w[l]);
-            }
+        // One term per row, or per pair of rows (the two sides of a general row: lanes `l`,
+        // `l + 1` of one block, as in `Blocks::groups`).
+        let width = if gr.paired { 2 } else { 1 };
+        for i in (gr.stages.start[k]..gr.stages.start[k + 1]).step_by(width) {
+            let (b, l) = gr.rows.at(i);
+            add(b.col[l], lane_sum(l, width, |j| b.w[j]));
         }
     }
 
@@ -1512,9 +1482,12 @@ mod tests {
     use crate::test_fixtures::paper::paper_qp_soft;
     use nalgebra::DVector;
 
-    /// Sweeps 1 and 2 at `y`, `dy`: `[G' lam, Hessian diagonal, predictor rhs, centring
+    /// What [`sweeps`] gives: `[G' lam, Hessian diagonal, predictor rhs, centring
     /// coefficient, corrector rhs]` and the predictor's step and complementarity.
-    fn sweeps(rows: &mut Rows, y: &[f64], dy: &[f64]) -> (Vec<Vec<f64>>, (f64, f64)) {
+    type Swept = (Vec<Vec<f64>>, (f64, f64));
+
+    /// Sweeps 1 and 2 at `y`, `dy`.
+    fn sweeps(rows: &mut Rows, y: &[f64], dy: &[f64]) -> Swept {
         let mut v = vec![vec![0.0; y.len()]; 5];
         let [glam, hdiag, gp, g1, g0] = &mut v[..] else {
             unreachable!()
@@ -1522,6 +1495,27 @@ mod tests {
         rows.residuals(y, glam, hdiag, gp, g1);
         let step = rows.predictor_step(dy, g0, 1.0);
         (v, step)
+    }
+
+    /// The rows of `qp` started cold at a trial point `y`, and a copy of them with `unpair`
+    /// applied; [`sweeps`] of both at `y` and a trial step `dy` (paired first).
+    fn paired_and_unpaired(qp: &OcpQp, unpair: impl Fn(&mut Rows)) -> (Rows, Rows, [Swept; 2]) {
+        let (n, nx, nu) = (qp.dims.n, qp.dims.nx, qp.dims.nu);
+        let ny = nx + nu;
+        let mut rows = Rows::new(n, nx, nu, &qp.dims.ng);
+        rows.build(qp, ny);
+        let len = (n + 1) * ny;
+        let y: Vec<f64> = (0..len)
+            .map(|i| ((i * 7) % 13) as f64 * 0.2 - 1.2)
+            .collect();
+        let dy: Vec<f64> = (0..len)
+            .map(|i| ((i * 5) % 11) as f64 * 0.1 - 0.5)
+            .collect();
+        rows.start_point(&y, Floors::COLD, false);
+        let mut unpaired = rows.clone();
+        unpair(&mut unpaired);
+        let sw = [sweeps(&mut rows, &y, &dy), sweeps(&mut unpaired, &y, &dy)];
+        (rows, unpaired, sw)
     }
 
     /// The paired gathers and scatters (both sides of a bound read and written once) give what
@@ -1533,23 +1527,9 @@ mod tests {
         let x0 = DVector::from_vec(vec![0.3, -1.2, 2.0, -1.0]);
         let refs = vec![DVector::from_vec(vec![-1.0, 1.6, 0.0, 0.0]); n + 1];
         let mut qp = paper_qp_soft(n, &x0, &refs);
-        let (nx, nu) = (qp.dims.nx, qp.dims.nu);
-        let ny = nx + nu;
-        let mut rows = Rows::new(n, nx, nu, &qp.dims.ng);
-        rows.build(&qp, ny);
+        let unpair = |r: &mut Rows| (r.hard.paired, r.soft.paired) = (false, false);
+        let (mut rows, _, [(a, step_a), (b, step_b)]) = paired_and_unpaired(&qp, unpair);
         assert!(rows.hard.paired && rows.soft.paired);
-        let len = (n + 1) * ny;
-        let y: Vec<f64> = (0..len)
-            .map(|i| ((i * 7) % 13) as f64 * 0.2 - 1.2)
-            .collect();
-        let dy: Vec<f64> = (0..len)
-            .map(|i| ((i * 5) % 11) as f64 * 0.1 - 0.5)
-            .collect();
-        rows.start_point(&y, Floors::COLD, false);
-        let mut unpaired = rows.clone();
-        (unpaired.hard.paired, unpaired.soft.paired) = (false, false);
-        let (a, step_a) = sweeps(&mut rows, &y, &dy);
-        let (b, step_b) = sweeps(&mut unpaired, &y, &dy);
         for (va, vb) in a.iter().zip(&b) {
             for (x, z) in va.iter().zip(vb) {
                 assert!((x - z).abs() <= 1e-14 * (1.0 + x.abs()), "{x} vs {z}");
@@ -1560,7 +1540,7 @@ mod tests {
         // One one-sided bound (an input's, a state's): no pairing in that group.
         qp.stages[3].lbu[1] = f64::NEG_INFINITY;
         qp.stages[5].ubx[2] = f64::INFINITY;
-        rows.build(&qp, ny);
+        rows.build(&qp, qp.dims.nx + qp.dims.nu);
         assert!(!rows.hard.paired && !rows.soft.paired);
     }
 
@@ -1577,23 +1557,10 @@ mod tests {
             soft: true,
         };
         let mut qp = random_qp(spec, 77);
-        let (n, nx, nu) = (qp.dims.n, qp.dims.nx, qp.dims.nu);
-        let ny = nx + nu;
-        let mut rows = Rows::new(n, nx, nu, &qp.dims.ng);
-        rows.build(&qp, ny);
+        let (n, ny) = (qp.dims.n, qp.dims.nx + qp.dims.nu);
+        let unpair = |r: &mut Rows| r.general.paired = false;
+        let (mut rows, unpaired, [(a, step_a), (b, step_b)]) = paired_and_unpaired(&qp, unpair);
         assert!(rows.general.paired && rows.general.rows.len() > 0);
-        let len = (n + 1) * ny;
-        let y: Vec<f64> = (0..len)
-            .map(|i| ((i * 7) % 13) as f64 * 0.2 - 1.2)
-            .collect();
-        let dy: Vec<f64> = (0..len)
-            .map(|i| ((i * 5) % 11) as f64 * 0.1 - 0.5)
-            .collect();
-        rows.start_point(&y, Floors::COLD, false);
-        let mut unpaired = rows.clone();
-        unpaired.general.paired = false;
-        let (a, step_a) = sweeps(&mut rows, &y, &dy);
-        let (b, step_b) = sweeps(&mut unpaired, &y, &dy);
         let close = |x: f64, z: f64| (x - z).abs() <= 1e-13 * (1.0 + x.abs());
         for (va, vb) in a.iter().zip(&b) {
             assert!(va.iter().zip(vb).all(|(x, z)| close(*x, *z)));
