@@ -45,13 +45,22 @@ fn load(arg: &str) -> Result<Scenario> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
     let mut scenario = Scenario::from_toml(&text, &path.display().to_string())?;
-    if let TremorSpec::Recorded {
-        file,
-        has_time,
-        rate_hz,
-        ..
-    } = &scenario.tremor
-    {
+    let recorded = match &scenario.tremor {
+        TremorSpec::Recorded {
+            file,
+            has_time,
+            rate_hz,
+            ..
+        }
+        | TremorSpec::RecordedMotion {
+            file,
+            has_time,
+            rate_hz,
+            ..
+        } if !file.starts_with("builtin:") => Some((file, has_time, rate_hz)),
+        _ => None,
+    };
+    if let Some((file, has_time, rate_hz)) = recorded {
         // Relative to the scenario file.
         let csv = path.parent().unwrap_or(Path::new(".")).join(file);
         let data = std::fs::read_to_string(&csv).with_context(|| {
@@ -90,6 +99,8 @@ pub fn summary(result: &ScenarioResult) -> Value {
                 "tremor_band_power_rad2": m.band_power.map_or(Value::Null, pair),
                 "tremor_band_power_reduction": result.band_reduction(&run.key).map_or(Value::Null, pair),
                 "tremor_band_power_reduction_db": result.band_reduction(&run.key).map_or(Value::Null, |r| pair(r.map(|f| 10.0 * (1.0 - f).log10()))),
+                "voluntary_band_amplitude_rad": m.voluntary_amplitude.map_or(Value::Null, pair),
+                "voluntary_band_amplitude_ratio": result.voluntary_ratio(&run.key).map_or(Value::Null, pair),
                 "rms_wrist_torque_nm": pair(m.rms_wrist_torque),
                 "max_abs_wrist_torque_nm": pair(m.max_abs_wrist_torque),
                 "fallbacks": m.fallbacks,

@@ -257,6 +257,16 @@ impl<P: Plant> Mpc<P> {
         &self.plant
     }
 
+    /// The stage model of the first stage (the latest linearisation), e.g. for an observer.
+    pub fn stage(&self) -> &StageModel {
+        &self.stages[0]
+    }
+
+    /// The device-to-wrist torque map `B` at the latest linearisation point.
+    pub fn wrist_map(&self) -> &nalgebra::Matrix2<f64> {
+        &self.wrist_map
+    }
+
     /// Prepares the next step at the predicted state `x_pred` with references `x_ref[0..=N]`
     /// and predicted human torques `h_pred[0..N]`: re-linearises when due and writes the QP.
     pub fn prepare(
@@ -265,7 +275,28 @@ impl<P: Plant> Mpc<P> {
         x_ref: &[Vector4<f64>],
         h_pred: &[Vector2<f64>],
     ) -> Result<(), ControlError> {
+        self.prepare_tracking(x_pred, x_ref, None, h_pred)
+    }
+
+    /// [`Mpc::prepare`] with input references `u_ref[0..N]` (device torques, N m): the input
+    /// cost becomes `|u_k - u_ref_k|_R^2` (see [`transcribe_into`]).
+    pub fn prepare_tracking(
+        &mut self,
+        x_pred: &Vector4<f64>,
+        x_ref: &[Vector4<f64>],
+        u_ref: Option<&[Vector2<f64>]>,
+        h_pred: &[Vector2<f64>],
+    ) -> Result<(), ControlError> {
         let n = self.settings.horizon;
+        if u_ref.is_some_and(|u| u.len() != n) {
+            return Err(ControlError::Dimension(format!(
+                "prepare needs {n} input references (got {})",
+                u_ref.map_or(0, <[_]>::len)
+            )));
+        }
+        if u_ref.is_some_and(|u| u.iter().flat_map(|v| v.iter()).any(|v| !v.is_finite())) {
+            return Err(ControlError::NonFinite("input reference"));
+        }
         if x_ref.len() != n + 1 || h_pred.len() != n {
             return Err(ControlError::Dimension(format!(
                 "prepare needs {} references and {n} predicted torques (got {} and {})",
@@ -337,6 +368,7 @@ impl<P: Plant> Mpc<P> {
             &self.stages,
             &self.wrist_map,
             x_ref,
+            u_ref,
             h_pred,
             &self.settings.weights,
             &self.settings.limits,

@@ -7,13 +7,19 @@
 //! which wrist it controls.
 //!
 //! [`Mpc`] is the receding-horizon controller with its prepare/feedback split, warm start and
-//! fallback.
+//! fallback. [`ActiveMpc`] (module [`active`]) is the active tremor suppression built on it:
+//! an observer of the wearer's torque, tremor estimators forecasting it over the horizon, and
+//! the voluntary motion let through.
 
+pub mod active;
+mod bmflc_paper;
 mod controller;
 mod discretize;
 mod pd;
 mod transcribe;
 
+pub use active::{ActiveMpc, ActiveSettings, ActiveStats, EstimatorKind};
+pub use bmflc_paper::{BmflcPaperSettings, MpcBmflcPaper, MAX_BMFLC_FREQUENCIES};
 pub use controller::{ControlError, ControlOutput, Mpc, MpcSettings, MpcStats};
 pub use discretize::{Discretization, StageModel};
 pub use pd::pd_gravity_input;

@@ -7,7 +7,9 @@
 //!
 //! The paper's weights have no 1/2; the QP format's do: `Q_qp = 2 Q`, `q = -2 Q x^des`,
 //! `R_qp = 2 R`. The predicted human torque `h_k` (zero, or a tremor estimate) enters the
-//! affine term. State bounds may be soft (exact penalty): with Euler the angles at k = 1 do not
+//! affine term. An optional input reference `u_k^ref` turns the input cost into
+//! `|u_k - u_k^ref|_R^2` (`r = -2 R u^ref`): the active controller's feed-forward (gravity hold
+//! plus the forecast tremor's cancellation) then costs nothing, only departures from it do. State bounds may be soft (exact penalty): with Euler the angles at k = 1 do not
 //! depend on `u_0`, so hard angle bounds make the QP infeasible whenever the wrist is pushed past
 //! a limit.
 
@@ -115,7 +117,8 @@ pub fn allocate(n: usize, limits: &Limits) -> Result<OcpQp, OcpError> {
 
 /// Writes the MPC problem into `qp` (from [`allocate`] with the same limits) in place, without
 /// allocating: initial state `x0`, stage models, the device-to-wrist torque map `wrist_map`
-/// (used by wrist limits), references `x_ref[0..=N]` and predicted human torques `h[0..N]`.
+/// (used by wrist limits), references `x_ref[0..=N]`, input references `u_ref[0..N]` (`None`:
+/// zero, the paper's `|u|_R^2`) and predicted human torques `h[0..N]`.
 #[allow(clippy::too_many_arguments)]
 pub fn transcribe_into(
     qp: &mut OcpQp,
@@ -123,6 +126,7 @@ pub fn transcribe_into(
     stages: &[StageModel],
     wrist_map: &Matrix2<f64>,
     x_ref: &[Vector4<f64>],
+    u_ref: Option<&[Vector2<f64>]>,
     h: &[Vector2<f64>],
     weights: &Weights,
     limits: &Limits,
@@ -133,11 +137,13 @@ pub fn transcribe_into(
         || stages.len() != n
         || x_ref.len() != n + 1
         || h.len() != n
+        || u_ref.is_some_and(|u| u.len() != n)
     {
         return Err(OcpError::Dimension(format!(
-            "transcription needs N = {n} stages and human torques and N + 1 references (got {}, {}, {})",
+            "transcription needs N = {n} stages, human torques and input references (if any) and N + 1 references (got {}, {}, {}, {})",
             stages.len(),
             h.len(),
+            u_ref.map_or(n, <[_]>::len),
             x_ref.len()
         )));
     }
@@ -173,6 +179,7 @@ pub fn transcribe_into(
                 for j in 0..NU {
                     st.r_mat[(i, j)] = if i == j { 2.0 * weights.r[i] } else { 0.0 };
                 }
+                st.r[i] = u_ref.map_or(0.0, |u| -2.0 * weights.r[i] * u[k][i]);
                 st.lbu[i] = limits.u_min[i];
                 st.ubu[i] = limits.u_max[i];
             }

@@ -94,7 +94,7 @@ fn transcribed_objective_is_the_papers_cost() {
     );
     let mut qp = allocate(n, &lim).unwrap();
     let identity = nalgebra::Matrix2::identity();
-    transcribe_into(&mut qp, &x0, &stages, &identity, &x_ref, &h, &w, &lim).unwrap();
+    transcribe_into(&mut qp, &x0, &stages, &identity, &x_ref, None, &h, &w, &lim).unwrap();
     qp.validate().unwrap();
     // A trajectory of the dynamics with arbitrary inputs.
     let u: Vec<nalgebra::DVector<f64>> = (0..n)
@@ -134,6 +134,36 @@ fn transcribed_objective_is_the_papers_cost() {
         paper,
         max_relative = 1e-12
     );
+    // With an input reference the input cost is |u - u_ref|_R^2 (its constant u_ref' R u_ref
+    // aside): the objectives differ by sum_k -2 u_ref' R u + u_ref' R u_ref.
+    let u_ref: Vec<Vector2<f64>> = (0..n)
+        .map(|k| Vector2::new(0.3 - 0.02 * k as f64, 0.7))
+        .collect();
+    let base = qp.objective(&xd, &u);
+    transcribe_into(
+        &mut qp,
+        &x0,
+        &stages,
+        &identity,
+        &x_ref,
+        Some(&u_ref),
+        &h,
+        &w,
+        &lim,
+    )
+    .unwrap();
+    let (mut shifted, mut offset) = (0.0, 0.0);
+    for k in 0..n {
+        for i in 0..2 {
+            shifted += w.r[i] * (u[k][i] - u_ref[k][i]).powi(2) - w.r[i] * u[k][i].powi(2);
+            offset += w.r[i] * u_ref[k][i].powi(2);
+        }
+    }
+    assert_relative_eq!(
+        qp.objective(&xd, &u) + offset,
+        base + shifted,
+        max_relative = 1e-12
+    );
     // Wrong lengths are an error.
     assert!(transcribe_into(
         &mut qp,
@@ -141,6 +171,7 @@ fn transcribed_objective_is_the_papers_cost() {
         &stages[..3],
         &nalgebra::Matrix2::identity(),
         &x_ref,
+        None,
         &h,
         &w,
         &lim
@@ -173,6 +204,7 @@ fn linearise_discretise_transcribe_solve_holds_a_pose() {
             &vec![stage; n],
             &m.wrist_terms(&x).unwrap().b,
             &vec![target; n + 1],
+            None,
             &vec![zero; n],
             &Weights::paper(),
             &Limits::paper(),

@@ -3,7 +3,7 @@
 //! Every torque returned is clamped to the device input limits.
 
 use crate::reference::Reference;
-use mpc::{pd_gravity_input, ControlError, Limits, Mpc, MpcSettings};
+use mpc::{pd_gravity_input, ControlError, ControlOutput, Limits, Mpc, MpcSettings, MpcStats};
 use multibody::Plant;
 use nalgebra::{Vector2, Vector4};
 
@@ -32,6 +32,36 @@ pub struct QpStats {
     pub fallbacks: usize,
     /// Every QP solved, with its time \[s\], when recording was asked for (`--dump-qp`).
     pub qps: Vec<(f64, ocp_qp::OcpQp)>,
+}
+
+impl QpStats {
+    /// Empty statistics with room for `steps` steps.
+    pub fn with_capacity(steps: usize) -> Self {
+        Self {
+            solve_times_us: Vec::with_capacity(steps),
+            prepare_times_us: Vec::with_capacity(steps),
+            feedback_times_us: Vec::with_capacity(steps),
+            iterations: Vec::with_capacity(steps),
+            ..Self::default()
+        }
+    }
+
+    /// Records one step: its output, the wall times of its prepare and feedback phases \[us\],
+    /// and the MPC's counters after it.
+    pub fn record(
+        &mut self,
+        out: &ControlOutput,
+        prepare_us: f64,
+        feedback_us: f64,
+        mpc: &MpcStats,
+    ) {
+        self.prepare_times_us.push(prepare_us);
+        self.feedback_times_us.push(feedback_us);
+        self.solve_times_us.push(out.solve_time_us);
+        self.iterations.push(out.iterations);
+        self.failures = mpc.qp_failures;
+        self.fallbacks = mpc.fallbacks;
+    }
 }
 
 /// A controller: device torque from a measurement.
@@ -133,13 +163,7 @@ impl<P: Plant> MpcController<P> {
             mpc: Mpc::new(model, settings)?,
             refs: vec![Vector4::zeros(); n + 1],
             h_pred: vec![Vector2::zeros(); n],
-            stats: QpStats {
-                solve_times_us: Vec::with_capacity(steps),
-                prepare_times_us: Vec::with_capacity(steps),
-                feedback_times_us: Vec::with_capacity(steps),
-                iterations: Vec::with_capacity(steps),
-                ..QpStats::default()
-            },
+            stats: QpStats::with_capacity(steps),
             record_qps: false,
         })
     }
@@ -165,19 +189,15 @@ impl<P: Plant> Controller for MpcController<P> {
         let prepared = std::time::Instant::now();
         let out = self.mpc.feedback(&m.x)?;
         let done = std::time::Instant::now();
-        self.stats
-            .prepare_times_us
-            .push((prepared - start).as_secs_f64() * 1e6);
-        self.stats
-            .feedback_times_us
-            .push((done - prepared).as_secs_f64() * 1e6);
+        self.stats.record(
+            &out,
+            (prepared - start).as_secs_f64() * 1e6,
+            (done - prepared).as_secs_f64() * 1e6,
+            self.mpc.stats(),
+        );
         if self.record_qps {
             self.stats.qps.push((t, self.mpc.qp().clone()));
         }
-        self.stats.solve_times_us.push(out.solve_time_us);
-        self.stats.iterations.push(out.iterations);
-        self.stats.failures = self.mpc.stats().qp_failures;
-        self.stats.fallbacks = self.mpc.stats().fallbacks;
         Ok(out.u)
     }
 

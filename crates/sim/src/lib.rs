@@ -3,14 +3,17 @@
 //! Closed-loop simulation of wrist-exoskeleton controllers on any [`multibody::Plant`]: RK4
 //! plant integration with a zero-order hold of the device torque and a continuous human
 //! (tremor) torque, controllers behind one [`Controller`] trait ([`PdGravity`] (also `passive`),
-//! [`MpcController`]), a [`Trace`] recorder and [`metrics`].
+//! [`MpcController`], [`MpcActiveController`]), a [`Trace`] recorder and [`metrics`].
 //!
 //! [`Scenario`]s (TOML or built-in) are run by [`run_scenario`].
 //!
 //! Measurements can carry noise, quantisation and delay ([`SensorSettings`]).
 
+mod active_controller;
+mod bmflc_paper_controller;
 mod controllers;
 mod metrics;
+mod recorded;
 mod reference;
 mod run;
 mod runner;
@@ -18,8 +21,11 @@ pub mod scenario;
 mod sensor;
 pub mod sweep;
 
+pub use active_controller::MpcActiveController;
+pub use bmflc_paper_controller::MpcBmflcPaperController;
 pub use controllers::{Controller, Measurement, MpcController, PdGravity, QpStats};
 pub use metrics::{metrics, MetricSettings, Metrics, Percentiles};
+pub use recorded::*;
 pub use reference::{Hold, Quasiperiodic, Reference};
 pub use run::{simulate, RunError, RunSettings, Trace};
 pub use runner::{

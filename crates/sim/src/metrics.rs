@@ -15,6 +15,8 @@ pub struct MetricSettings {
     pub band: (f64, f64),
     /// Welch segment length in samples (default 500 = 1 s at 500 Hz).
     pub segment: usize,
+    /// The wearer's voluntary band \[Hz\] (default 0.1-1).
+    pub voluntary_band: (f64, f64),
 }
 
 impl Default for MetricSettings {
@@ -23,6 +25,7 @@ impl Default for MetricSettings {
             settle: 1.0,
             band: (3.0, 6.0),
             segment: 500,
+            voluntary_band: (0.1, 1.0),
         }
     }
 }
@@ -49,6 +52,9 @@ pub struct Metrics {
     pub max_error: [f64; 2],
     /// Tremor-band power of the angle error [rad^2] (`None` if the run is too short).
     pub band_power: Option<[f64; 2]>,
+    /// RMS of the angles' content in the voluntary band \[rad\] (one Hann-windowed
+    /// periodogram of the whole run after settling, mean removed; `None` if too short).
+    pub voluntary_amplitude: Option<[f64; 2]>,
     /// RMS device torque [N m].
     pub rms_torque: [f64; 2],
     /// Peak |device torque| [N m].
@@ -112,6 +118,7 @@ pub fn metrics(
         rms_error: [0.0; 2],
         max_error: [0.0; 2],
         band_power: None,
+        voluntary_amplitude: None,
         rms_torque: [0.0; 2],
         max_abs_torque: [0.0; 2],
         torque_limit_violations: 0,
@@ -141,7 +148,13 @@ pub fn metrics(
     };
     let mut band = [0.0; 2];
     let mut have_band = true;
+    let mut voluntary = [0.0; 2];
     for a in 0..2 {
+        let angle: Vec<f64> = (start..trace.t.len()).map(|k| trace.x[k][a]).collect();
+        if let Some(psd) = welch(&angle, rate, angle.len()) {
+            let (lo, hi) = settings.voluntary_band;
+            voluntary[a] = psd.band_power(lo, hi).sqrt();
+        }
         let e: Vec<f64> = (start..trace.t.len())
             .map(|k| trace.x_ref[k][a] - trace.x[k][a])
             .collect();
@@ -160,6 +173,7 @@ pub fn metrics(
     }
     if have_band {
         m.band_power = Some(band);
+        m.voluntary_amplitude = Some(voluntary);
     }
     for k in 0..trace.t.len() {
         let u = &trace.u[k];

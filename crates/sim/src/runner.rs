@@ -1,8 +1,10 @@
 //! Runs a [`Scenario`]: builds the plant, the reference, the tremor and each controller, and
 //! simulates them one after the other with the same inputs.
 
+use crate::active_controller::MpcActiveController;
 use crate::controllers::{Controller, MpcController, PdGravity};
 use crate::metrics::{metrics, MetricSettings, Metrics};
+use crate::recorded::{builtin_recording, motion_torque, RecordedMotion};
 use crate::reference::{Hold, Quasiperiodic, Reference};
 use crate::run::{simulate, RunError, RunSettings, Trace};
 use crate::scenario::{
@@ -10,10 +12,11 @@ use crate::scenario::{
 };
 use crate::sensor::SensorSettings;
 use exo_models::{ForearmModel, TaweModel, TaweParams};
-use mpc::{Discretization, Limits, MpcSettings};
+use mpc::{ActiveSettings, BmflcPaperSettings, Discretization, MpcSettings};
 use multibody::Plant;
 use rayon::prelude::*;
 use std::time::Instant;
+use tremor::recording::Recording;
 use tremor::{band_limited, HarmonicSum, Signal, TremorPreset, Zero};
 
 /// A controller to run, with its parameters.
@@ -30,6 +33,10 @@ pub enum ControllerConfig {
     },
     /// The MPC with these settings.
     Mpc(Box<MpcSettings>),
+    /// The active MPC with these MPC and estimation settings.
+    MpcActive(Box<MpcSettings>, ActiveSettings),
+    /// The paper's BMFLC variant with these settings.
+    MpcBmflcPaper(Box<BmflcPaperSettings>),
 }
 
 /// One controller's run.
@@ -84,6 +91,21 @@ impl ScenarioResult {
     }
 }
 
+impl ScenarioResult {
+    /// Amplitude of the motion in the voluntary band with `key`'s controller over the same with
+    /// `passive`, per axis (`None` without a passive run, or where passive's is 0).
+    pub fn voluntary_ratio(&self, key: &str) -> Option<[f64; 2]> {
+        let amplitude = |k: &str| {
+            self.runs
+                .iter()
+                .find(|r| r.key == k)
+                .and_then(|r| r.metrics.voluntary_amplitude)
+        };
+        let (passive, this) = (amplitude("passive")?, amplitude(key)?);
+        (passive.iter().all(|p| *p > 0.0)).then(|| [this[0] / passive[0], this[1] / passive[1]])
+    }
+}
+
 fn params(p: ParamSet) -> TaweParams {
     match p {
         ParamSet::Simulation => TaweParams::simulation(),
@@ -112,6 +134,16 @@ pub fn run_scenario_with_progress(
                     kd: scenario.pd.kd,
                 },
                 ControllerKind::Mpc => ControllerConfig::Mpc(Box::new(mpc_settings(scenario))),
+                ControllerKind::MpcActive => ControllerConfig::MpcActive(
+                    Box::new(mpc_settings(scenario)),
+                    scenario.active_settings(),
+                ),
+                ControllerKind::MpcBmflcPaper => {
+                    ControllerConfig::MpcBmflcPaper(Box::new(BmflcPaperSettings {
+                        mpc: mpc_settings(scenario),
+                        ..BmflcPaperSettings::default()
+                    }))
+                }
             };
             (kind.key().to_string(), config)
         })
@@ -143,7 +175,8 @@ pub fn mpc_settings(s: &Scenario) -> MpcSettings {
             DiscretizationSpec::Euler => Discretization::Euler,
             DiscretizationSpec::Zoh => Discretization::ZeroOrderHold,
         },
-        limits: Limits::paper(),
+        weights: s.mpc.weights(),
+        limits: s.mpc.limits(),
         along_prediction: s.mpc.along_prediction,
         qp_solver: s.mpc.solver.kind(),
         ..base
@@ -166,18 +199,29 @@ pub fn run_configs_with_progress(
 ) -> Result<Vec<ControllerRun>, RunError> {
     s.validate("scenario")
         .map_err(|e| RunError::Settings(e.0))?;
-    let p = params(s.params);
+    let model = params(s.params);
+    // The plant's hand may be heavier or lighter than the controllers' model.
+    let mut plant = model;
+    plant.hand.mass *= s.plant.mass_scale;
     // Each task builds its own plant: the models keep a Newton warm start in a `Cell`.
     configs
         .par_iter()
         .map(|(key, c)| {
             let run = match s.model {
-                ModelKind::Forearm => {
-                    run_config(s, &ForearmModel::new(&p).map_err(RunError::Plant)?, key, c)
-                }
-                ModelKind::Tawe => {
-                    run_config(s, &TaweModel::new(&p).map_err(RunError::Plant)?, key, c)
-                }
+                ModelKind::Forearm => run_config(
+                    s,
+                    &ForearmModel::new(&plant).map_err(RunError::Plant)?,
+                    &ForearmModel::new(&model).map_err(RunError::Plant)?,
+                    key,
+                    c,
+                ),
+                ModelKind::Tawe => run_config(
+                    s,
+                    &TaweModel::new(&plant).map_err(RunError::Plant)?,
+                    &TaweModel::new(&model).map_err(RunError::Plant)?,
+                    key,
+                    c,
+                ),
             };
             done(key);
             run
@@ -188,7 +232,7 @@ pub fn run_configs_with_progress(
 /// The scenario's reference.
 fn reference(s: &Scenario) -> Box<dyn Reference> {
     match &s.reference {
-        ReferenceSpec::Hold { pose } => Box::new(Hold(*pose)),
+        ReferenceSpec::Hold { pose } | ReferenceSpec::Free { pose } => Box::new(Hold(*pose)),
         ReferenceSpec::Quasiperiodic { offset } => Box::new(Quasiperiodic {
             offset: *offset,
             signal: HarmonicSum::reference(s.seed),
@@ -196,8 +240,53 @@ fn reference(s: &Scenario) -> Box<dyn Reference> {
     }
 }
 
-/// The scenario's human torque.
-fn human(s: &Scenario) -> Result<Box<dyn Signal>, RunError> {
+/// The sum of the tremor and the voluntary torque.
+struct Sum(Box<dyn Signal>, HarmonicSum);
+
+impl Signal for Sum {
+    fn value(&self, t: f64) -> [f64; 2] {
+        let (a, b) = (self.0.value(t), self.1.value(t));
+        [a[0] + b[0], a[1] + b[1]]
+    }
+}
+
+/// The scenario's human torque on `plant`: its tremor plus its voluntary torque, if any.
+fn human<P: Plant>(s: &Scenario, plant: &P) -> Result<Box<dyn Signal>, RunError> {
+    let tremor = tremor_torque(s, plant)?;
+    Ok(match &s.voluntary {
+        None => tremor,
+        Some(v) => Box::new(Sum(
+            tremor,
+            HarmonicSum::random(
+                v.band[0],
+                v.band[1],
+                v.harmonics,
+                v.amplitude,
+                s.seed.wrapping_add(1),
+            ),
+        )),
+    })
+}
+
+/// The recording a scenario's tremor names: an embedded one (`builtin:NAME`) or the one the
+/// caller loaded.
+fn recording<'a>(s: &'a Scenario, file: &str) -> Result<std::borrow::Cow<'a, Recording>, RunError> {
+    if let Some(name) = file.strip_prefix("builtin:") {
+        return builtin_recording(name)
+            .map(std::borrow::Cow::Owned)
+            .ok_or_else(|| {
+                RunError::Settings(format!("`tremor.file`: no built-in recording `{name}`"))
+            });
+    }
+    s.recording
+        .as_ref()
+        .map(std::borrow::Cow::Borrowed)
+        .ok_or_else(|| RunError::Settings(format!("the recording `{file}` was not loaded")))
+}
+
+/// The scenario's tremor torque on `plant` (a recorded motion becomes the torque that
+/// reproduces it there).
+fn tremor_torque<P: Plant>(s: &Scenario, plant: &P) -> Result<Box<dyn Signal>, RunError> {
     Ok(match s.tremor {
         TremorSpec::None => Box::new(Zero),
         TremorSpec::Parkinsonian { amplitude } => Box::new(HarmonicSum::tremor(
@@ -220,20 +309,43 @@ fn human(s: &Scenario) -> Result<Box<dyn Signal>, RunError> {
             gain,
             ..
         } => {
-            let rec = s.recording.as_ref().ok_or_else(|| {
-                RunError::Settings(format!("the recording `{file}` was not loaded"))
-            })?;
+            let rec = recording(s, file)?;
             Box::new(
                 rec.signal([rud_channel, fe_channel], [gain; 2])
                     .map_err(|e| RunError::Settings(e.to_string()))?,
             )
         }
+        TremorSpec::RecordedMotion {
+            ref file,
+            rud_channel,
+            fe_channel,
+            gain,
+            band,
+            start,
+            ..
+        } => {
+            let rec = recording(s, file)?;
+            let motion = RecordedMotion {
+                channels: [rud_channel, fe_channel],
+                gain,
+                band_hz: (band[0], band[1]),
+                start_s: start,
+                scale: 1.0,
+            };
+            let pose = s.reference_pose();
+            Box::new(
+                motion_torque(plant, pose, &rec, &motion, s.duration, s.dt)
+                    .map_err(|e| RunError::Settings(format!("`tremor`: {e}")))?,
+            )
+        }
     })
 }
 
+/// Runs one controller (built on the nominal `model`) on `plant`.
 fn run_config<P: Plant + Clone>(
     s: &Scenario,
     plant: &P,
+    model: &P,
     key: &str,
     config: &ControllerConfig,
 ) -> Result<ControllerRun, RunError> {
@@ -250,22 +362,31 @@ fn run_config<P: Plant + Clone>(
         seed: s.seed,
     };
     let steps = (s.duration / s.dt).round() as usize;
-    let limits = Limits::paper();
+    let limits = s.mpc.limits();
     let mut controller: Box<dyn Controller> = match config {
-        ControllerConfig::Passive => Box::new(PdGravity::passive(plant.clone(), limits)),
+        ControllerConfig::Passive => Box::new(PdGravity::passive(model.clone(), limits)),
         ControllerConfig::Pd { kp, kd } => {
-            let mut pd = PdGravity::new(plant.clone(), limits);
+            let mut pd = PdGravity::new(model.clone(), limits);
             pd.kp = *kp;
             pd.kd = *kd;
             Box::new(pd)
         }
         ControllerConfig::Mpc(ms) => Box::new(
-            MpcController::new(plant.clone(), **ms, steps)
+            MpcController::new(model.clone(), **ms, steps)
                 .map_err(RunError::Control)?
                 .record_qps(s.record_qps),
         ),
+        ControllerConfig::MpcActive(ms, active) => Box::new(
+            MpcActiveController::new(model.clone(), **ms, *active, steps)
+                .map_err(RunError::Control)?,
+        ),
+        ControllerConfig::MpcBmflcPaper(_) => {
+            return Err(RunError::Settings(
+                "mpc_bmflc_paper is not wired yet".into(),
+            ))
+        }
     };
-    let (reference, human) = (reference(s), human(s)?);
+    let (reference, human) = (reference(s), human(s, plant)?);
     let start = Instant::now();
     let trace = simulate(
         plant,

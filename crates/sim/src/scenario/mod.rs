@@ -9,15 +9,23 @@
 //! dt = 0.002                     # control period, s
 //! substeps = 1                   # RK4 steps per control period
 //! seed = 2026
-//! controllers = ["passive", "pd", "mpc"]
+//! controllers = ["passive", "pd", "mpc"]   # also mpc_active, mpc_bmflc_paper
 //!
-//! [reference]                    # hold: pose; quasiperiodic: offset + the authors' generator
-//! kind = "hold"
+//! [reference]                    # hold: pose; quasiperiodic: offset + the authors' generator;
+//! kind = "hold"                  #   free: pose, no known reference (the wearer moves)
 //! pose = [-0.1, 0.3]             # RUD, FE (rad)
 //!
-//! [tremor]                       # none | parkinsonian | essential | noise
-//! kind = "parkinsonian"
+//! [tremor]                       # none | parkinsonian | essential | noise | recorded |
+//! kind = "parkinsonian"          #   recorded-motion (see TremorSpec)
 //! amplitude = 0.1                # N m (harmonic coefficients; noise: RMS)
+//!
+//! [voluntary]                    # optional: the wearer's own slow torque, added to the tremor
+//! amplitude = [0.05, 0.02]       # N m per axis (harmonic coefficients)
+//! band = [0.2, 0.5]              # Hz
+//! harmonics = 4
+//!
+//! [plant]                        # optional: the plant departs from the controllers' model
+//! mass_scale = 1.0               # hand mass and inertia scale
 //!
 //! [pd]
 //! kp = [10.0, 10.0]              # N m/rad
@@ -36,9 +44,31 @@
 //! solver = "active-set"          # active-set | riccati | clarabel
 //! max_iterations = 1000          # QP iteration cap (bounded-time mode; capped = fallback)
 //! gram_in_prepare = false        # active set: every row's Gram column in the prepare phase
+//! q = [200.0, 1000.0, 0.1, 0.1]  # weights (paper's convention), also mpc_active's
+//! p = [200.0, 1000.0, 0.1, 0.1]
+//! r = [0.4, 0.4]
+//! x_min = [-0.79, -1.31, -4.71, -4.71]  # state limits (rad, rad/s), soft in the QP
+//! x_max = [0.44, 1.31, 4.71, 4.71]
+//! u_min = [-9.5, -12.0]          # torque limits (N m) of every controller
+//! u_max = [11.0, 7.0]
+//!
+//! [active]                       # mpc_active (all optional; see mpc::ActiveSettings)
+//! estimator = "bmflc"            # bmflc | wflc | kalman
+//! band = [2.5, 13.0]             # Hz
+//! spacing = 0.25                 # Hz
+//! mu = 0.004                     # adaptation gain per sample (BMFLC)
+//! voluntary_hz = 1.0             # Hz, voluntary low-pass
+//! hold = 1.0                     # 0 follow the wearer .. 1 hold the reference (free: 0)
+//! max_torque = 5.0               # N m, forecast bound
 //! ```
 
 use serde::Deserialize;
+
+mod builtins;
+mod specs;
+
+pub use builtins::BUILTINS;
+pub use specs::{ActiveSpec, DiscretizationSpec, EstimatorSpec, MpcSpec, PdSpec, SolverSpec};
 
 /// A scenario could not be read or is out of range.
 #[derive(Debug, Clone, PartialEq)]
@@ -82,6 +112,12 @@ pub enum ControllerKind {
     Pd,
     /// The paper's MPC.
     Mpc,
+    /// The active controller: tremor forecast and cancellation, voluntary motion let through.
+    #[serde(rename = "mpc_active")]
+    MpcActive,
+    /// The paper's BMFLC variant (eq. 13-18): amplitudes as decision variables.
+    #[serde(rename = "mpc_bmflc_paper")]
+    MpcBmflcPaper,
 }
 
 impl ControllerKind {
@@ -91,6 +127,8 @@ impl ControllerKind {
             ControllerKind::Passive => "passive",
             ControllerKind::Pd => "pd",
             ControllerKind::Mpc => "mpc",
+            ControllerKind::MpcActive => "mpc_active",
+            ControllerKind::MpcBmflcPaper => "mpc_bmflc_paper",
         }
     }
 }
@@ -108,6 +146,13 @@ pub enum ReferenceSpec {
     Quasiperiodic {
         /// Mean pose `[RUD, FE]` (rad).
         offset: [f64; 2],
+    },
+    /// No known reference: the wearer moves as they wish from `pose`. Controllers that need a
+    /// reference (`passive`'s gravity hold, `pd`, `mpc`) hold `pose`; `mpc_active` follows
+    /// the wearer (its `active.hold` defaults to 0 here, 1 otherwise).
+    Free {
+        /// The starting pose `[RUD, FE]` (rad).
+        pose: [f64; 2],
     },
 }
 
@@ -150,84 +195,72 @@ pub enum TremorSpec {
         /// N m per recorded unit (deg/s), in [0, 1].
         gain: f64,
     },
+    /// A recorded tremor motion (gyroscope rates, integrated and band-passed to `band`) turned
+    /// into the human torque that reproduces it on the wrist model under `passive` (see
+    /// `sim::motion_torque`). `file = "builtin:chfig7"` names the copy embedded in the crate.
+    #[serde(rename = "recorded-motion")]
+    RecordedMotion {
+        /// The CSV file, or `builtin:NAME`.
+        file: String,
+        /// Whether the first column is time (s).
+        #[serde(default)]
+        has_time: bool,
+        /// Sampling rate (Hz), in [1, 1e5].
+        rate_hz: f64,
+        /// Channel driving RUD (none: zero).
+        rud_channel: Option<usize>,
+        /// Channel driving FE (none: zero).
+        fe_channel: Option<usize>,
+        /// rad per recorded unit integrated, per axis (`-pi/180` for a deg/s channel with
+        /// flexion positive: the model's +FE is extension), each in [-1, 1].
+        gain: [f64; 2],
+        /// The tremor band kept \[Hz\] (default 3-7, where the shared recordings' tremor lies).
+        #[serde(default = "default_recorded_band")]
+        band: [f64; 2],
+        /// Where in the recording the run starts (s, default 0).
+        #[serde(default)]
+        start: f64,
+    },
 }
 
-/// PD gains.
+fn default_recorded_band() -> [f64; 2] {
+    let (lo, hi) = crate::recorded::DEFAULT_BAND_HZ;
+    [lo, hi]
+}
+
+/// The wearer's voluntary torque, added to the tremor: a seeded sum of harmonics in a slow
+/// band (the authors' generator, [`tremor::HarmonicSum::random`], seeded with `seed + 1`).
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct PdSpec {
-    /// Proportional gains (N m/rad).
-    pub kp: [f64; 2],
-    /// Derivative gains (N m s/rad).
-    pub kd: [f64; 2],
+pub struct VoluntarySpec {
+    /// Coefficient bound per axis `[RUD, FE]` (N m), each in [0, 5].
+    pub amplitude: [f64; 2],
+    /// Band \[Hz\], within [0.01, 2] (default 0.2-0.5).
+    #[serde(default = "default_voluntary_band")]
+    pub band: [f64; 2],
+    /// Number of harmonics, 1..=50 (default 4).
+    #[serde(default = "default_voluntary_harmonics")]
+    pub harmonics: usize,
 }
 
-impl Default for PdSpec {
-    fn default() -> Self {
-        Self {
-            kp: [10.0; 2],
-            kd: [0.1; 2],
-        }
-    }
+fn default_voluntary_band() -> [f64; 2] {
+    [0.2, 0.5]
+}
+fn default_voluntary_harmonics() -> usize {
+    4
 }
 
-/// MPC options.
+/// The plant's departures from the controllers' model (the controllers keep the nominal one).
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-pub struct MpcSpec {
-    /// Horizon (1..=200).
-    pub horizon: usize,
-    /// Re-linearise every this many steps (>= 1).
-    pub linearize_every: usize,
-    /// `euler` or `zoh`.
-    pub discretization: DiscretizationSpec,
-    /// Re-linearise along the predicted trajectory (default false).
-    pub along_prediction: bool,
-    /// The QP solver (default `active-set`).
-    pub solver: SolverSpec,
-    /// The QP solver's iteration cap, 1..=100000 (default: the solver's own). A capped solve
-    /// is a failed one: the MPC applies its documented fallback and counts it.
-    pub max_iterations: Option<usize>,
-    /// The active set computes every row's Gram column in the MPC's prepare phase instead of
-    /// when a row is first met (default false; see `ocp_qp::ActiveSetSettings::gram_in_prepare`):
-    /// a costlier prepare for a feedback step that never runs a Riccati solve for a row.
-    pub gram_in_prepare: bool,
+pub struct PlantSpec {
+    /// Scale of the hand's mass (and with it its inertia), in [0.1, 5] (default 1).
+    pub mass_scale: f64,
 }
 
-impl Default for MpcSpec {
+impl Default for PlantSpec {
     fn default() -> Self {
-        Self {
-            horizon: 20,
-            linearize_every: 5,
-            discretization: DiscretizationSpec::Euler,
-            along_prediction: false,
-            solver: SolverSpec::ActiveSet,
-            max_iterations: None,
-            gram_in_prepare: false,
-        }
-    }
-}
-
-/// QP solver names of a scenario.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum SolverSpec {
-    /// The dual active-set solver.
-    ActiveSet,
-    /// The Riccati interior-point solver.
-    Riccati,
-    /// Clarabel (for validation: allocates every step).
-    Clarabel,
-}
-
-impl SolverSpec {
-    /// The solver it names.
-    pub fn kind(&self) -> ocp_qp::SolverKind {
-        match self {
-            SolverSpec::ActiveSet => ocp_qp::SolverKind::ActiveSet,
-            SolverSpec::Riccati => ocp_qp::SolverKind::Riccati,
-            SolverSpec::Clarabel => ocp_qp::SolverKind::Clarabel,
-        }
+        Self { mass_scale: 1.0 }
     }
 }
 
@@ -241,16 +274,6 @@ pub struct MeasurementSpec {
     pub quantization: f64,
     /// Delay in control periods, 0..=50.
     pub delay_steps: usize,
-}
-
-/// Discretisation names.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum DiscretizationSpec {
-    /// Forward Euler (the paper's eq. 4).
-    Euler,
-    /// Exact zero-order hold.
-    Zoh,
 }
 
 fn default_dt() -> f64 {
@@ -296,6 +319,15 @@ pub struct Scenario {
     /// MPC options.
     #[serde(default)]
     pub mpc: MpcSpec,
+    /// `mpc_active`'s own settings (every key optional).
+    #[serde(default)]
+    pub active: ActiveSpec,
+    /// The wearer's voluntary torque (default none).
+    #[serde(default)]
+    pub voluntary: Option<VoluntarySpec>,
+    /// The plant's departures from the controllers' model (default none).
+    #[serde(default)]
+    pub plant: PlantSpec,
     /// The measurement model (default ideal).
     #[serde(default)]
     pub measurement: MeasurementSpec,
@@ -333,13 +365,18 @@ impl Scenario {
         range(source, "substeps", self.substeps as f64, 1.0, 100.0)?;
         if self.controllers.is_empty() {
             return Err(ScenarioError(format!(
-                "{source}: `controllers` must name at least one of passive, pd, mpc"
+                "{source}: `controllers` must name at least one of passive, pd, mpc, mpc_active, mpc_bmflc_paper"
             )));
         }
-        let pose = match &self.reference {
-            ReferenceSpec::Hold { pose } => pose,
-            ReferenceSpec::Quasiperiodic { offset } => offset,
-        };
+        for (i, c) in self.controllers.iter().enumerate() {
+            if self.controllers[..i].contains(c) {
+                return Err(ScenarioError(format!(
+                    "{source}: `controllers` names `{}` twice",
+                    c.key()
+                )));
+            }
+        }
+        let pose = self.reference_pose();
         range(source, "reference RUD", pose[0], -0.79, 0.44)?;
         range(source, "reference FE", pose[1], -1.31, 1.31)?;
         match self.tremor {
@@ -353,12 +390,37 @@ impl Scenario {
                 range(source, "tremor.rate_hz", rate_hz, 1.0, 1e5)?;
                 range(source, "tremor.gain", gain, 0.0, 1.0)?;
             }
+            TremorSpec::RecordedMotion {
+                rate_hz,
+                gain,
+                band,
+                start,
+                ..
+            } => {
+                range(source, "tremor.rate_hz", rate_hz, 1.0, 1e5)?;
+                for g in gain {
+                    range(source, "tremor.gain", g, -1.0, 1.0)?;
+                }
+                range(source, "tremor.band[0]", band[0], 0.1, 0.45 * rate_hz)?;
+                range(source, "tremor.band[1]", band[1], band[0], 0.45 * rate_hz)?;
+                range(source, "tremor.start", start, 0.0, 1e5)?;
+            }
         }
+        if let Some(v) = &self.voluntary {
+            for a in v.amplitude {
+                range(source, "voluntary.amplitude", a, 0.0, 5.0)?;
+            }
+            range(source, "voluntary.band[0]", v.band[0], 0.01, 2.0)?;
+            range(source, "voluntary.band[1]", v.band[1], v.band[0], 2.0)?;
+            range(source, "voluntary.harmonics", v.harmonics as f64, 1.0, 50.0)?;
+        }
+        range(source, "plant.mass_scale", self.plant.mass_scale, 0.1, 5.0)?;
+        self.mpc.validate(source)?;
+        self.active.validate(source, self.dt)?;
         for a in 0..2 {
             range(source, "pd.kp", self.pd.kp[a], 0.0, 1e4)?;
             range(source, "pd.kd", self.pd.kd[a], 0.0, 1e3)?;
         }
-        range(source, "mpc.horizon", self.mpc.horizon as f64, 1.0, 200.0)?;
         for v in self.measurement.noise_std {
             range(source, "measurement.noise_std", v, 0.0, 1.0)?;
         }
@@ -376,23 +438,33 @@ impl Scenario {
             0.0,
             50.0,
         )?;
-        if let Some(it) = self.mpc.max_iterations {
-            range(source, "mpc.max_iterations", it as f64, 1.0, 1e5)?;
-        }
-        range(
-            source,
-            "mpc.linearize_every",
-            self.mpc.linearize_every as f64,
-            1.0,
-            1000.0,
-        )?;
         Ok(())
     }
 
-    /// The tremor band \[Hz\] of the metrics: 4-12 for essential tremor, 3-6 otherwise.
+    /// The reference's pose `[RUD, FE]` (rad): the held pose, or the quasi-periodic offset.
+    pub fn reference_pose(&self) -> [f64; 2] {
+        match &self.reference {
+            ReferenceSpec::Hold { pose } | ReferenceSpec::Free { pose } => *pose,
+            ReferenceSpec::Quasiperiodic { offset } => *offset,
+        }
+    }
+
+    /// `mpc_active`'s settings: `[active]` with `hold` 0 for a free reference and 1 otherwise
+    /// unless set.
+    pub fn active_settings(&self) -> mpc::ActiveSettings {
+        let free = matches!(self.reference, ReferenceSpec::Free { .. });
+        mpc::ActiveSettings {
+            hold: self.active.hold.unwrap_or(if free { 0.0 } else { 1.0 }),
+            ..self.active.settings()
+        }
+    }
+
+    /// The tremor band \[Hz\] of the metrics: 4-12 for essential tremor, a recorded motion's
+    /// own band, 3-6 otherwise.
     pub fn tremor_band(&self) -> (f64, f64) {
         match self.tremor {
             TremorSpec::Essential { .. } => (4.0, 12.0),
+            TremorSpec::RecordedMotion { band, .. } => (band[0], band[1]),
             _ => (3.0, 6.0),
         }
     }
@@ -413,50 +485,3 @@ impl Scenario {
         Self::builtins().into_iter().find(|s| s.name == name)
     }
 }
-
-/// The built-in scenarios as TOML (also the examples of the format).
-pub const BUILTINS: [(&str, &str); 3] = [
-    (
-        "tawe-tremor",
-        r#"name = "tawe-tremor"
-model = "tawe"
-duration = 5.0
-seed = 2026
-controllers = ["passive", "pd", "mpc"]
-[reference]
-kind = "hold"
-pose = [-0.1, 0.3]
-[tremor]
-kind = "parkinsonian"
-amplitude = 0.1
-"#,
-    ),
-    (
-        "tawe-tracking",
-        r#"name = "tawe-tracking"
-model = "tawe"
-duration = 10.0
-seed = 2026
-controllers = ["pd", "mpc"]
-[reference]
-kind = "quasiperiodic"
-offset = [-0.1, 0.2]
-[tremor]
-kind = "none"
-"#,
-    ),
-    (
-        "forearm-tracking",
-        r#"name = "forearm-tracking"
-model = "forearm"
-duration = 10.0
-seed = 2026
-controllers = ["pd", "mpc"]
-[reference]
-kind = "quasiperiodic"
-offset = [-0.1, 0.2]
-[tremor]
-kind = "none"
-"#,
-    ),
-];

@@ -1,0 +1,75 @@
+//! `mpc_active` behind the controller trait: the active MPC of `mpc::active` fed with the
+//! scenario's reference over its horizon.
+
+use crate::controllers::{Controller, Measurement, QpStats};
+use crate::reference::Reference;
+use mpc::{ActiveMpc, ActiveSettings, ControlError, MpcSettings};
+use multibody::Plant;
+use nalgebra::{Vector2, Vector4};
+use std::time::Instant;
+
+/// The active controller (`mpc_active`): torque observer, tremor forecast, voluntary motion let
+/// through.
+#[derive(Debug)]
+pub struct MpcActiveController<P: Plant> {
+    active: ActiveMpc<P>,
+    refs: Vec<Vector4<f64>>,
+    stats: QpStats,
+}
+
+impl<P: Plant> MpcActiveController<P> {
+    /// The controller for the nominal `model` with the MPC's `settings` and the estimation
+    /// settings `active`; `steps` sizes the statistics buffers.
+    pub fn new(
+        model: P,
+        settings: MpcSettings,
+        active: ActiveSettings,
+        steps: usize,
+    ) -> Result<Self, ControlError> {
+        Ok(Self {
+            refs: vec![Vector4::zeros(); settings.horizon + 1],
+            active: ActiveMpc::new(model, settings, active)?,
+            stats: QpStats::with_capacity(steps),
+        })
+    }
+
+    /// The active MPC inside.
+    pub fn inner(&self) -> &ActiveMpc<P> {
+        &self.active
+    }
+}
+
+impl<P: Plant> Controller for MpcActiveController<P> {
+    fn name(&self) -> &str {
+        "mpc_active"
+    }
+
+    fn step(
+        &mut self,
+        t: f64,
+        m: &Measurement,
+        reference: &dyn Reference,
+    ) -> Result<Vector2<f64>, ControlError> {
+        let dt = self.active.mpc().settings().dt;
+        for (k, r) in self.refs.iter_mut().enumerate() {
+            *r = reference.state(t + k as f64 * dt);
+        }
+        let start = Instant::now();
+        self.active.observe(t, &m.x);
+        self.active.prepare(t, &m.x, &self.refs)?;
+        let prepared = Instant::now();
+        let out = self.active.feedback(&m.x)?;
+        let done = Instant::now();
+        self.stats.record(
+            &out,
+            (prepared - start).as_secs_f64() * 1e6,
+            (done - prepared).as_secs_f64() * 1e6,
+            self.active.mpc_stats(),
+        );
+        Ok(out.u)
+    }
+
+    fn qp_stats(&self) -> Option<&QpStats> {
+        Some(&self.stats)
+    }
+}

@@ -1,0 +1,315 @@
+//! Real-time tremor estimators: one scalar channel in, the in-band (tremor) part of it out, now
+//! and over a prediction horizon.
+//!
+//! Three estimators share the [`TremorEstimator`] interface:
+//!
+//! * [`Bmflc`]: the band-limited multiple Fourier linear combiner (BMFLC) with the
+//!   least-mean-squares (LMS) update of Veluvolu and Ang, "Estimation of physiological tremor
+//!   from accelerometers for real-time applications", *Sensors* 11 (2011) 3020-3036: sine and
+//!   cosine regressors at `n` frequencies evenly over a band, `w += 2 mu x (y - w'x)`.
+//! * [`Wflc`]: the weighted-frequency Fourier linear combiner (WFLC) of Riviere, Rader and
+//!   Thakor, "Adaptive canceling of physiological tremor for improved precision in
+//!   microsurgery", *IEEE Trans. Biomed. Eng.* 45 (1998) 839-846: one adaptive fundamental
+//!   frequency with `M` harmonics.
+//! * [`KalmanBmflc`]: the BMFLC's regressors with a Kalman filter (KF) in place of LMS (the
+//!   weights a random walk), as in Veluvolu and Ang's KF form of the BMFLC and its later variants.
+//!
+//! All three accept an optional causal high-pass pre-filter (4th-order Butterworth, default 1 Hz) whose effect on the
+//! regressors is compensated exactly (filtered-reference form, see [`Bmflc`]): offsets, drift
+//! and slow voluntary motion are kept out of the fit while the in-band estimate keeps no phase
+//! lag. Maths use `libm`; after construction nothing allocates. `accuracy` (feature `std`)
+//! measures the prediction accuracy on recorded channels.
+//!
+//! Non-finite samples and samples whose time does not increase are skipped (the fit is left
+//! unchanged) and counted ([`TremorEstimator::skipped`]).
+
+use alloc::format;
+use alloc::string::String;
+use alloc::vec::Vec;
+use core::fmt;
+
+#[cfg(feature = "std")]
+pub mod accuracy;
+#[cfg(feature = "std")]
+mod biquad;
+pub mod bmflc;
+mod clock;
+pub mod kalman;
+mod phasors;
+mod regressors;
+mod shaping;
+pub mod wflc;
+
+pub use bmflc::{Bmflc, BmflcSettings};
+pub use kalman::{KalmanBmflc, KalmanSettings};
+pub use wflc::{Wflc, WflcSettings};
+
+/// A single-channel tremor estimator: it is fed samples in time order and predicts the in-band
+/// part of the signal at any later time from its current fit. Object-safe (usable as
+/// `Box<dyn TremorEstimator>`).
+pub trait TremorEstimator {
+    /// Feeds the sample `y` measured at time `t` \[s\] (`t` increasing). A sample with a
+    /// non-finite `y` or `t`, or a `t` not after the last accepted sample's, is skipped: the fit
+    /// is unchanged and [`TremorEstimator::skipped`] counts it.
+    fn update(&mut self, t: f64, y: f64);
+
+    /// The estimate of the in-band signal at `t_future` \[s\] (normally `>=` the last update's
+    /// `t`) from the current fit; 0 before the first sample or for a non-finite `t_future`.
+    fn predict(&self, t_future: f64) -> f64;
+
+    /// Predictions at `t0, t0 + dt, ..., t0 + (len - 1) dt` into `out` (the default calls
+    /// [`TremorEstimator::predict`]; the estimators here override it with phasor rotation, so a
+    /// whole horizon costs at most two `sincos`). Zeros for a non-finite `t0` or `dt`.
+    fn predict_grid(&self, t0: f64, dt: f64, out: &mut [f64]) {
+        for (k, o) in out.iter_mut().enumerate() {
+            *o = self.predict(t0 + k as f64 * dt);
+        }
+    }
+
+    /// Forgets the fit (and the sample count), as if newly constructed.
+    fn reset(&mut self);
+
+    /// How many samples were skipped (non-finite, or time not increasing) since construction or
+    /// the last [`TremorEstimator::reset`].
+    fn skipped(&self) -> u64;
+}
+
+/// A setting is out of range: [`EstimatorError::setting`] names it (e.g. `bmflc.spacing_hz`)
+/// and the message gives its value and the allowed range.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct EstimatorError {
+    setting: &'static str,
+    message: String,
+}
+
+impl EstimatorError {
+    /// An error about `setting` with the full `message`.
+    pub(crate) fn new(setting: &'static str, message: String) -> Self {
+        Self { setting, message }
+    }
+
+    /// The setting's key, `estimator.field` (e.g. `bmflc.mu`).
+    pub fn setting(&self) -> &'static str {
+        self.setting
+    }
+}
+
+impl fmt::Display for EstimatorError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
+impl core::error::Error for EstimatorError {}
+
+/// Checks `lo < value < hi` (`lo <= value` when `lo_closed`, `value <= hi` when `hi_closed`);
+/// the error reads e.g. `bmflc.spacing_hz = 0 must be in (0, 5]`. NaN always fails.
+pub(crate) fn check_range(
+    setting: &'static str,
+    value: f64,
+    (lo, lo_closed): (f64, bool),
+    (hi, hi_closed): (f64, bool),
+) -> Result<(), EstimatorError> {
+    let above = if lo_closed { value >= lo } else { value > lo };
+    let below = if hi_closed { value <= hi } else { value < hi };
+    if above && below {
+        Ok(())
+    } else {
+        let (l, r) = (if lo_closed { '[' } else { '(' }, if hi_closed { ']' } else { ')' });
+        Err(EstimatorError::new(
+            setting,
+            format!("{setting} = {value} must be in {l}{lo}, {hi}{r}"),
+        ))
+    }
+}
+
+/// Highest frequency a band may reach \[Hz\].
+pub const MAX_BAND_HZ: f64 = 200.0;
+
+/// The `n` frequencies `f_min_hz + i spacing_hz` (`i = 0..n`) up to `f_max_hz` (included when it
+/// lies on the grid, to within 1e-9 of a spacing) \[Hz\]: the BMFLC's grid.
+pub fn grid_frequencies(f_min_hz: f64, f_max_hz: f64, spacing_hz: f64) -> Vec<f64> {
+    let n = grid_len(f_min_hz, f_max_hz, spacing_hz);
+    (0..n).map(|i| f_min_hz + i as f64 * spacing_hz).collect()
+}
+
+fn grid_len(f_min_hz: f64, f_max_hz: f64, spacing_hz: f64) -> usize {
+    let span = (f_max_hz - f_min_hz) / spacing_hz;
+    if span.is_finite() && span >= 0.0 {
+        libm::floor(span + 1e-9) as usize + 1
+    } else {
+        0
+    }
+}
+
+/// A BMFLC grid: the output (tremor) band and the guard bands around it, all on one spacing.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Grid {
+    /// The output band's `n` frequencies (uniform), then the guard frequencies (below, then
+    /// above) \[Hz\].
+    pub(crate) freqs: Vec<f64>,
+    /// How many of `freqs` are the output band.
+    pub(crate) n_out: usize,
+    /// Index into `freqs` of a 0 Hz guard frequency (its sine regressor is always 0).
+    pub(crate) dc: Option<usize>,
+}
+
+impl Grid {
+    /// Indices in the weight / regressor vector of frequency `j`'s sine and cosine:
+    /// `[sin (band), cos (band), sin (guards), cos (guards)]`.
+    pub(crate) fn pair(&self, j: usize) -> (usize, usize) {
+        let (n, g) = (self.n_out, self.freqs.len() - self.n_out);
+        if j < n {
+            (j, n + j)
+        } else {
+            (2 * n + (j - n), 2 * n + g + (j - n))
+        }
+    }
+}
+
+/// The settings of a BMFLC grid (all \[Hz\]) and their keys, in the order `f_min_hz`,
+/// `f_max_hz`, `spacing_hz`, `guard_below_hz`, `guard_above_hz`.
+pub(crate) struct GridSpec {
+    pub(crate) keys: [&'static str; 5],
+    pub(crate) f_min_hz: f64,
+    pub(crate) f_max_hz: f64,
+    pub(crate) spacing_hz: f64,
+    pub(crate) guard_below_hz: f64,
+    pub(crate) guard_above_hz: f64,
+    /// Most frequencies in all.
+    pub(crate) max_n: usize,
+}
+
+impl GridSpec {
+    /// Validates the settings and builds the grid.
+    pub(crate) fn build(&self) -> Result<Grid, EstimatorError> {
+        let [k_min, k_max, k_spacing, k_below, k_above] = self.keys;
+        let (lo, hi, df) = (self.f_min_hz, self.f_max_hz, self.spacing_hz);
+        check_range(k_min, lo, (0.0, false), (MAX_BAND_HZ, true))?;
+        check_range(k_max, hi, (lo, true), (MAX_BAND_HZ, true))?;
+        check_range(k_spacing, df, (0.0, false), (5.0, true))?;
+        check_range(k_below, self.guard_below_hz, (0.0, true), (lo, true))?;
+        check_range(k_above, self.guard_above_hz, (0.0, true), (MAX_BAND_HZ - hi, true))?;
+        let out = grid_frequencies(lo, hi, df);
+        // Guard steps below (not below 0 Hz) and above.
+        let below = (libm::floor(self.guard_below_hz / df + 1e-9) as usize)
+            .min(libm::floor(lo / df + 1e-9) as usize);
+        let above = libm::floor(self.guard_above_hz / df + 1e-9) as usize;
+        let total = out.len() + below + above;
+        if total > self.max_n {
+            return Err(EstimatorError::new(
+                k_spacing,
+                format!(
+                    "{k_spacing} = {df} gives {total} frequencies ({} over {lo}-{hi} Hz, {} in \
+                     the guard bands); it must give at most {}",
+                    out.len(),
+                    below + above,
+                    self.max_n
+                ),
+            ));
+        }
+        let n_out = out.len();
+        let top = out[n_out - 1];
+        let mut freqs = out;
+        let mut dc = None;
+        for k in (1..=below).rev() {
+            let f = (lo - k as f64 * df).max(0.0);
+            // Within rounding of 0 Hz: exactly 0 (the offset regressor).
+            let f = if f < 1e-9 * df { 0.0 } else { f };
+            if f == 0.0 {
+                dc = Some(freqs.len());
+            }
+            freqs.push(f);
+        }
+        freqs.extend((1..=above).map(|k| top + k as f64 * df));
+        Ok(Grid { freqs, n_out, dc })
+    }
+
+    /// A spec with test keys (`k.f_min_hz`, ...), at most 1024 frequencies.
+    #[cfg(test)]
+    pub(crate) fn test(lo: f64, hi: f64, df: f64, below: f64, above: f64) -> Self {
+        Self {
+            keys: ["k.f_min_hz", "k.f_max_hz", "k.spacing_hz", "k.below", "k.above"],
+            f_min_hz: lo,
+            f_max_hz: hi,
+            spacing_hz: df,
+            guard_below_hz: below,
+            guard_above_hz: above,
+            max_n: 1024,
+        }
+    }
+}
+
+/// `a . b` with four accumulators (vectorisable; fixed summation order).
+#[inline]
+pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for l in 0..4 {
+            acc[l] += x[l] * y[l];
+        }
+    }
+    let mut s = (acc[0] + acc[2]) + (acc[1] + acc[3]);
+    for (x, y) in ra.iter().zip(rb) {
+        s += x * y;
+    }
+    s
+}
+
+/// `y += a x`.
+#[inline]
+pub(crate) fn axpy(a: f64, x: &[f64], y: &mut [f64]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += a * xi;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use alloc::string::ToString;
+
+    #[test]
+    fn grid_includes_both_ends() {
+        let f = grid_frequencies(2.0, 13.0, 0.25);
+        assert_eq!(f.len(), 45);
+        assert_eq!(f[0], 2.0);
+        assert!((f[44] - 13.0).abs() < 1e-12);
+        assert_eq!(grid_frequencies(2.0, 2.0, 0.1), [2.0]);
+        assert_eq!(grid_frequencies(2.0, 2.24, 0.25).len(), 1);
+    }
+
+    #[test]
+    fn range_messages_name_the_setting_and_range() {
+        let e = check_range("bmflc.spacing_hz", 0.0, (0.0, false), (5.0, true)).unwrap_err();
+        assert_eq!(e.to_string(), "bmflc.spacing_hz = 0 must be in (0, 5]");
+        assert_eq!(e.setting(), "bmflc.spacing_hz");
+        assert!(check_range("x", f64::NAN, (0.0, true), (1.0, true)).is_err());
+        assert!(check_range("x", 1.0, (0.0, true), (1.0, true)).is_ok());
+        let spec = |lo, hi, df, below| GridSpec::test(lo, hi, df, below, 7.0);
+        let e = spec(2.0, 13.0, 1e-3, 0.0).build().unwrap_err();
+        assert!(e.to_string().contains("18001 frequencies (11001 over"), "{e}");
+        assert_eq!(spec(2.0, 13.0, 0.25, 2.5).build().unwrap_err().setting(), "k.below");
+        let e = spec(7.0, 2.0, 0.25, 0.0).build().unwrap_err();
+        assert_eq!(e.to_string(), "k.f_max_hz = 2 must be in [7, 200]");
+        let g = spec(2.0, 13.0, 0.25, 2.0).build().unwrap();
+        assert_eq!((g.freqs.len(), g.n_out, g.dc), (45 + 8 + 28, 45, Some(45)));
+        assert_eq!(&g.freqs[44..47], &[13.0, 0.0, 0.25]);
+        assert_eq!(g.freqs[52], 1.75);
+        assert!((g.freqs[80] - 20.0).abs() < 1e-12);
+        assert_eq!((g.pair(3), g.pair(45), g.pair(80)), ((3, 48), (90, 126), (125, 161)));
+    }
+
+    #[test]
+    fn dot_and_axpy() {
+        let a: Vec<f64> = (0..11).map(|i| i as f64).collect();
+        let b: Vec<f64> = (0..11).map(|i| 1.0 + i as f64).collect();
+        let want: f64 = a.iter().zip(&b).map(|(x, y)| x * y).sum();
+        assert_eq!(dot(&a, &b), want);
+        let mut y = b.clone();
+        axpy(2.0, &a, &mut y);
+        assert_eq!(y[10], 11.0 + 20.0);
+    }
+}

@@ -1,0 +1,332 @@
+//! A bank of unit phasors `(cos w_i t, sin w_i t)` on a uniform frequency grid
+//! `w_i = w_0 + i dw`, advanced sample by sample without `sincos`:
+//!
+//! * a uniform step `dt = h + delta` multiplies each phasor by its cached rotation
+//!   `e^{j w_i h}` (exact `sincos`, recomputed when the step changes), corrected to second order
+//!   for the tiny `delta` of rounded time stamps;
+//! * one phasor per sample is recomputed exactly with `sincos` (round robin), so each is at most
+//!   `n` rotations from an exact value: no renormalisation is needed and the bank stays within
+//!   ~1e-13 of `libm` (rounding grows ~1e-16 per rotation);
+//! * a gap or a new step recomputes all phasors exactly;
+//! * a rotation by an arbitrary `tau` (predictions) is `e^{j w_0 tau} (e^{j dw tau})^i`: two
+//!   `sincos` for the whole grid.
+
+use super::clock::Step;
+use alloc::vec;
+use alloc::vec::Vec;
+use core::f64::consts::TAU;
+use core::ops::Range;
+
+/// The phasors at time `t` and the rotations of one step `h`.
+#[derive(Debug, Clone)]
+pub(crate) struct PhasorBank {
+    omega: Vec<f64>,
+    omega_max: f64,
+    omega0: f64,
+    d_omega: f64,
+    cos: Vec<f64>,
+    sin: Vec<f64>,
+    rot_c: Vec<f64>,
+    rot_s: Vec<f64>,
+    h: f64,
+    t: f64,
+    next: usize,
+    valid: bool,
+}
+
+/// Rotations `e^{j w_i tau}`, `i = 0, 1, ...`, produced in order.
+enum Rotations<'a> {
+    Identity,
+    /// The cached step rotation times the second-order rotation by `w_i delta`.
+    Cached { bank: &'a PhasorBank, delta: f64 },
+    /// `r_i = r_0 d^i`.
+    Recurrence { r: (f64, f64), d: (f64, f64) },
+}
+
+impl Rotations<'_> {
+    #[inline]
+    fn next(&mut self, i: usize) -> (f64, f64) {
+        match self {
+            Rotations::Identity => (1.0, 0.0),
+            Rotations::Cached { bank, delta } => {
+                let (c, s) = (bank.rot_c[i], bank.rot_s[i]);
+                if *delta == 0.0 {
+                    (c, s)
+                } else {
+                    let e = bank.omega[i] * *delta;
+                    let (ec, es) = (1.0 - 0.5 * e * e, e);
+                    (c * ec - s * es, s * ec + c * es)
+                }
+            }
+            Rotations::Recurrence { r, d } => {
+                let out = *r;
+                *r = (r.0 * d.0 - r.1 * d.1, r.1 * d.0 + r.0 * d.1);
+                out
+            }
+        }
+    }
+}
+
+impl PhasorBank {
+    /// A bank for `freqs_hz` \[Hz\], whose first `n_uniform` (at least one) are uniform,
+    /// `f_i = f_0 + i df`: predictions cover those.
+    pub(crate) fn new(freqs_hz: &[f64], n_uniform: usize) -> Self {
+        let n = freqs_hz.len();
+        let omega: Vec<f64> = freqs_hz.iter().map(|f| TAU * f).collect();
+        let omega0 = omega[0];
+        let d_omega = if n_uniform > 1 {
+            (omega[n_uniform - 1] - omega0) / (n_uniform - 1) as f64
+        } else {
+            0.0
+        };
+        let omega_max = omega.iter().fold(0.0, |m: f64, w| m.max(*w));
+        Self {
+            omega,
+            omega_max,
+            omega0,
+            d_omega,
+            cos: vec![1.0; n],
+            sin: vec![0.0; n],
+            rot_c: vec![1.0; n],
+            rot_s: vec![0.0; n],
+            h: 0.0,
+            t: 0.0,
+            next: 0,
+            valid: false,
+        }
+    }
+
+    /// The fastest angular frequency \[rad/s\].
+    pub(crate) fn omega_max(&self) -> f64 {
+        self.omega_max
+    }
+
+    /// `cos w_i t` at the current time.
+    pub(crate) fn cos(&self) -> &[f64] {
+        &self.cos
+    }
+
+    /// `sin w_i t` at the current time.
+    pub(crate) fn sin(&self) -> &[f64] {
+        &self.sin
+    }
+
+    /// Moves the phasors to `t`, reached by `step` (from the [`super::clock::SampleClock`]).
+    pub(crate) fn advance(&mut self, t: f64, step: Step) {
+        match step {
+            Step::Uniform { delta } if self.valid => {
+                self.rotate_by_step(delta);
+                self.t = t;
+                let i = self.next;
+                let (s, c) = libm::sincos(self.omega[i] * t);
+                self.cos[i] = c;
+                self.sin[i] = s;
+                self.next = if i + 1 == self.omega.len() { 0 } else { i + 1 };
+            }
+            Step::Changed { dt } => {
+                self.exact_at(t);
+                self.set_step(dt);
+            }
+            _ => self.exact_at(t),
+        }
+    }
+
+    fn rotate_by_step(&mut self, delta: f64) {
+        let n = self.omega.len();
+        let (cos, sin) = (&mut self.cos[..n], &mut self.sin[..n]);
+        let (rc, rs, om) = (&self.rot_c[..n], &self.rot_s[..n], &self.omega[..n]);
+        if delta == 0.0 {
+            for i in 0..n {
+                let (c, s) = (cos[i], sin[i]);
+                cos[i] = c * rc[i] - s * rs[i];
+                sin[i] = s * rc[i] + c * rs[i];
+            }
+        } else {
+            for i in 0..n {
+                let e = om[i] * delta;
+                let (ec, es) = (1.0 - 0.5 * e * e, e);
+                let (qc, qs) = (rc[i] * ec - rs[i] * es, rs[i] * ec + rc[i] * es);
+                let (c, s) = (cos[i], sin[i]);
+                cos[i] = c * qc - s * qs;
+                sin[i] = s * qc + c * qs;
+            }
+        }
+    }
+
+    /// Exact phasors at `t` (`n` sincos).
+    pub(crate) fn exact_at(&mut self, t: f64) {
+        for i in 0..self.omega.len() {
+            let (s, c) = libm::sincos(self.omega[i] * t);
+            self.cos[i] = c;
+            self.sin[i] = s;
+        }
+        self.t = t;
+        self.valid = true;
+    }
+
+    /// Caches the rotations of the step `h` \[s\] (`n` sincos).
+    pub(crate) fn set_step(&mut self, h: f64) {
+        for i in 0..self.omega.len() {
+            let (s, c) = libm::sincos(self.omega[i] * h);
+            self.rot_c[i] = c;
+            self.rot_s[i] = s;
+        }
+        self.h = h;
+    }
+
+    /// Forgets the time (phasors invalid until the next `advance`).
+    pub(crate) fn reset(&mut self) {
+        self.valid = false;
+        self.h = 0.0;
+        self.next = 0;
+    }
+
+    /// Rotations by `tau` for the frequencies `start, start + 1, ...`.
+    fn rotations(&self, tau: f64, start: usize) -> Rotations<'_> {
+        if tau == 0.0 {
+            Rotations::Identity
+        } else if self.h > 0.0
+            && (tau - self.h).abs() <= 1e-3 * self.h
+            && self.omega_max() * (tau - self.h).abs() <= 1e-4
+        {
+            Rotations::Cached { bank: self, delta: tau - self.h }
+        } else {
+            let (s0, c0) = libm::sincos((self.omega0 + start as f64 * self.d_omega) * tau);
+            let (sd, cd) = libm::sincos(self.d_omega * tau);
+            Rotations::Recurrence { r: (c0, s0), d: (cd, sd) }
+        }
+    }
+
+    /// `sum_i ws_i sin(w_i t) + wc_i cos(w_i t)` over the frequencies `range` (0 before the
+    /// first sample).
+    pub(crate) fn predict(&self, ws: &[f64], wc: &[f64], range: Range<usize>, t: f64) -> f64 {
+        if !self.valid || !t.is_finite() {
+            return 0.0;
+        }
+        let mut rot = self.rotations(t - self.t, range.start);
+        let mut acc = 0.0;
+        for i in range {
+            let (rc, rs) = rot.next(i);
+            let (c, s) = (self.cos[i], self.sin[i]);
+            acc += ws[i] * (s * rc + c * rs) + wc[i] * (c * rc - s * rs);
+        }
+        acc
+    }
+
+    /// `predict` at `t0 + k dt`, `k = 0..out.len()`: per frequency, the values at `t0` and
+    /// `t0 + dt` from rotated phasors, then `v_{k+1} = 2 cos(w_i dt) v_k - v_{k-1}` (two flops
+    /// per point and frequency, no sincos beyond the two of each non-cached rotation).
+    pub(crate) fn predict_grid(
+        &self,
+        ws: &[f64],
+        wc: &[f64],
+        range: Range<usize>,
+        (t0, dt): (f64, f64),
+        out: &mut [f64],
+    ) {
+        out.fill(0.0);
+        if !self.valid || !t0.is_finite() || !dt.is_finite() || out.is_empty() {
+            return;
+        }
+        let mut shift = self.rotations(t0 - self.t, range.start);
+        let mut step = self.rotations(dt, range.start);
+        let (mut i, n) = (range.start, range.end);
+        while i < n {
+            let (mut v0, mut v1, mut c2) = ([0.0; 4], [0.0; 4], [0.0; 4]);
+            for l in 0..4.min(n - i) {
+                let j = i + l;
+                let (rc, rs) = shift.next(j);
+                let (zc, zs) = step.next(j);
+                let (c, s) = (self.cos[j], self.sin[j]);
+                let (c0, s0) = (c * rc - s * rs, s * rc + c * rs);
+                let (c1, s1) = (c0 * zc - s0 * zs, s0 * zc + c0 * zs);
+                v0[l] = ws[j] * s0 + wc[j] * c0;
+                v1[l] = ws[j] * s1 + wc[j] * c1;
+                c2[l] = 2.0 * zc;
+            }
+            let sum = |v: &[f64; 4]| (v[0] + v[2]) + (v[1] + v[3]);
+            out[0] += sum(&v0);
+            if let Some(o) = out.get_mut(1) {
+                *o += sum(&v1);
+            }
+            for o in out.iter_mut().skip(2) {
+                let mut v2 = [0.0; 4];
+                for l in 0..4 {
+                    v2[l] = c2[l] * v1[l] - v0[l];
+                }
+                *o += sum(&v2);
+                v0 = v1;
+                v1 = v2;
+            }
+            i += 4;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::estimator::clock::SampleClock;
+    use crate::estimator::grid_frequencies;
+
+    /// After many uniform steps (with rounded time stamps), the phasors equal libm's to 1e-12
+    /// while `w t` is small; later both differ by the rounding of the argument `w t` itself.
+    #[test]
+    fn recurrence_stays_exact() {
+        let f = grid_frequencies(2.0, 13.0, 0.25);
+        let mut bank = PhasorBank::new(&f, f.len());
+        let mut clock = SampleClock::default();
+        let (mut early, mut late): (f64, f64) = (0.0, 0.0);
+        for k in 0..50_000 {
+            let t = 0.3 + k as f64 / 500.0;
+            let step = clock.advance(t, bank.omega_max()).unwrap();
+            bank.advance(t, step);
+            if k % 997 == 0 || k > 49_950 {
+                for i in 0..f.len() {
+                    let (s, c) = libm::sincos(TAU * f[i] * t);
+                    let d = (bank.sin()[i] - s).abs().max((bank.cos()[i] - c).abs());
+                    if t < 10.0 {
+                        early = early.max(d);
+                    } else {
+                        // A few ulp of w t (~8400 rad at 100 s: ulp 1.8e-12).
+                        late = late.max(d / (TAU * f[i] * t * f64::EPSILON));
+                    }
+                }
+            }
+        }
+        assert!(early < 1e-12, "{early}");
+        assert!(late < 8.0, "{late}");
+    }
+
+    /// Grid predictions equal pointwise ones, which equal the direct formula.
+    #[test]
+    fn grid_matches_pointwise() {
+        let f = grid_frequencies(2.0, 7.0, 0.25);
+        let n = f.len();
+        let mut bank = PhasorBank::new(&f, f.len());
+        let mut clock = SampleClock::default();
+        for k in 0..37 {
+            let t = k as f64 * 0.002;
+            let step = clock.advance(t, bank.omega_max()).unwrap();
+            bank.advance(t, step);
+        }
+        let t_last = 36.0 * 0.002;
+        let ws: Vec<f64> = (0..n).map(|i| libm::sin(i as f64)).collect();
+        let wc: Vec<f64> = (0..n).map(|i| libm::cos(1.5 * i as f64)).collect();
+        for (t0, dt) in [(t_last, 0.002), (t_last + 0.002, 0.002), (t_last + 0.0137, 0.01)] {
+            let mut out = [0.0; 25];
+            bank.predict_grid(&ws, &wc, 3..n, (t0, dt), &mut out);
+            for (k, o) in out.iter().enumerate() {
+                let t = t0 + k as f64 * dt;
+                let direct: f64 = (3..n)
+                    .map(|i| {
+                        let (s, c) = libm::sincos(TAU * f[i] * t);
+                        ws[i] * s + wc[i] * c
+                    })
+                    .sum();
+                assert!((bank.predict(&ws, &wc, 3..n, t) - direct).abs() < 1e-11);
+                assert!((o - direct).abs() < 1e-10, "k {k}: {o} vs {direct}");
+            }
+        }
+    }
+}
