@@ -30,12 +30,14 @@ fn register_font() -> Result<()> {
     }
 }
 
-/// One curve (or, with `markers`, a set of points).
+/// One curve (or, with `markers`, a set of points, with `front` drawn as a line through some
+/// of them in the same colour).
 struct Series {
     name: String,
     points: Vec<(f64, f64)>,
     dashed: bool,
     markers: bool,
+    front: Vec<(f64, f64)>,
 }
 
 /// A figure of one or two stacked panels sharing the x axis.
@@ -136,6 +138,9 @@ where
                             .map_err(err)?
                             .label(s.name.as_str())
                             .legend(move |(x, y)| Circle::new((x + 9, y), 4, c.filled()));
+                        chart
+                            .draw_series(LineSeries::new(s.front.iter().copied(), st))
+                            .map_err(err)?;
                         continue;
                     }
                     chart
@@ -203,6 +208,7 @@ pub fn write_all(dir: &Path, result: &ScenarioResult, band: (f64, f64)) -> Resul
                         points: f(r, a),
                         dashed: false,
                         markers: false,
+                        front: Vec::new(),
                     })
                     .collect();
                 if with_ref {
@@ -218,6 +224,7 @@ pub fn write_all(dir: &Path, result: &ScenarioResult, band: (f64, f64)) -> Resul
                                 .collect(),
                             dashed: true,
                             markers: false,
+                            front: Vec::new(),
                         });
                     }
                 }
@@ -310,6 +317,7 @@ pub fn write_all(dir: &Path, result: &ScenarioResult, band: (f64, f64)) -> Resul
                             .collect(),
                         dashed: false,
                         markers: false,
+                        front: Vec::new(),
                     })
                 })
                 .collect();
@@ -355,6 +363,7 @@ pub fn write_all(dir: &Path, result: &ScenarioResult, band: (f64, f64)) -> Resul
                         points,
                         dashed: false,
                         markers: false,
+                        front: Vec::new(),
                     }],
                 )],
                 band: None,
@@ -371,27 +380,29 @@ pub fn write_all(dir: &Path, result: &ScenarioResult, band: (f64, f64)) -> Resul
 pub fn write_sweep(dir: &Path, name: &str, points: &[sim::sweep::SweepPoint]) -> Result<()> {
     let panels = (0..2)
         .map(|a| {
-            let family = |f: &str| Series {
-                name: f.to_string(),
-                points: points
+            let family = |f: &str| {
+                let points: Vec<(f64, f64)> = points
                     .iter()
                     .filter(|p| p.family == f)
                     .map(|p| (p.ac_rms_torque[a], p.reduction_db[a]))
-                    .filter(|p| p.1.is_finite())
-                    .collect(),
-                dashed: false,
-                markers: true,
+                    .filter(|p| p.0.is_finite() && p.1.is_finite())
+                    .collect();
+                Series {
+                    name: format!("{f} (line: its front)"),
+                    front: sim::sweep::front(&points),
+                    points,
+                    dashed: false,
+                    markers: true,
+                }
             };
             (
                 format!("{} band power vs passive (dB)", ["RUD", "FE"][a]),
-                vec![family("pd"), family("mpc")],
+                sim::sweep::FAMILIES.iter().map(|f| family(f)).collect(),
             )
         })
         .collect();
     let fig = Figure {
-        title: format!(
-            "{name}: tremor suppression against effort (PD gains and MPC weights swept)"
-        ),
+        title: format!("{name}: tremor suppression against effort (PD gains, MPC weights swept)"),
         x_label: "AC-RMS wrist torque (N m)".into(),
         panels,
         band: None,
@@ -418,6 +429,7 @@ pub fn write_comparison(
                     points: tr.t.iter().zip(&tr.x).map(|(t, x)| (*t, x[a])).collect(),
                     dashed: false,
                     markers: false,
+                    front: Vec::new(),
                 })
                 .collect();
             if let Some((_, tr)) = runs.first() {
@@ -431,6 +443,7 @@ pub fn write_comparison(
                         .collect(),
                     dashed: true,
                     markers: false,
+                    front: Vec::new(),
                 });
             }
             (format!("{} (rad)", axes[a]), series)

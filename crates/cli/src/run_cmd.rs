@@ -160,7 +160,7 @@ fn table(result: &ScenarioResult) -> String {
     let _ = writeln!(s, "scenario {}", result.name);
     let _ = writeln!(
         s,
-        "{:<8} {:>17} {:>17} {:>17} {:>15} {:>12} {:>8}",
+        "{:<15} {:>17} {:>17} {:>17} {:>15} {:>12} {:>8}",
         "ctrl",
         "rms err RUD/FE",
         "max err RUD/FE",
@@ -181,7 +181,7 @@ fn table(result: &ScenarioResult) -> String {
             .map_or("-".to_string(), |p| format!("{:.1}", p.median));
         let _ = writeln!(
             s,
-            "{:<8} {:>17} {:>17} {:>17} {:>15} {:>12} {:>8.1}",
+            "{:<15} {:>17} {:>17} {:>17} {:>15} {:>12} {:>8.1}",
             run.key,
             format!("{:.4}/{:.4}", m.rms_error[0], m.rms_error[1]),
             format!("{:.4}/{:.4}", m.max_error[0], m.max_error[1]),
@@ -318,13 +318,13 @@ fn write_sweep(out: &Path, scenario: &Scenario) -> Result<Vec<SweepPoint>> {
 
 fn sweep_table(points: &[SweepPoint]) -> String {
     let mut s = format!(
-        "{:<6} {:<16} {:>18} {:>20}\n",
+        "{:<10} {:<16} {:>18} {:>20}\n",
         "family", "parameters", "AC-RMS tau RUD/FE", "band dB RUD/FE"
     );
     for p in points {
         let _ = writeln!(
             s,
-            "{:<6} {:<16} {:>18} {:>20}",
+            "{:<10} {:<16} {:>18} {:>20}",
             p.family,
             p.label,
             format!("{:.3}/{:.3}", p.ac_rms_torque[0], p.ac_rms_torque[1]),

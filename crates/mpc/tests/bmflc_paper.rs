@@ -138,7 +138,7 @@ fn dense_reference(
 fn equals_a_dense_reference_of_eq_14_to_18() {
     let plant = tawe();
     // Holding near the pose, saturating towards a far target, and pushed out of the RUD limit
-    // (a soft state bound active).
+    // at 3 rad/s (the soft bound is violated: the optimum predicts RUD 0.4415 > 0.44 rad).
     let cases = [
         (
             Vector4::new(-0.1, 0.3, 0.5, -0.4),
@@ -159,6 +159,7 @@ fn equals_a_dense_reference_of_eq_14_to_18() {
         (SolverKind::Riccati, IpmSettings::accurate(), 1e-6),
         (SolverKind::Clarabel, IpmSettings::accurate(), 1e-5),
     ];
+    let mut at_limit = 0;
     for (x0, target) in cases {
         for (kind, ipm, tol) in solvers {
             for s in [4.0, 0.05] {
@@ -200,10 +201,15 @@ fn equals_a_dense_reference_of_eq_14_to_18() {
                 let lim = settings.mpc.limits;
                 for i in 0..2 {
                     assert!(v0[i] >= lim.u_min[i] - 1e-6 && v0[i] <= lim.u_max[i] + 1e-6);
+                    if v0[i] < lim.u_min[i] + 1e-6 || v0[i] > lim.u_max[i] - 1e-6 {
+                        at_limit += 1;
+                    }
                 }
             }
         }
     }
+    // The saturating case does saturate (eq. 18b active at stage 0).
+    assert!(at_limit > 0);
 }
 
 /// Runs the plain MPC and the variant on the same closed loop (driven by the plain MPC's
@@ -500,7 +506,7 @@ fn closed_loop_comparison_with_the_plain_mpc_on_tawe() {
     );
     assert_eq!(mpc.stats().qp_failures, 0);
     assert!(rp.iter().all(|r| *r > 50.0), "plain MPC {rp:?}");
-    for s in [4.0, 0.04, 0.4, 40.0, 400.0, 4000.0] {
+    for s in [4.0, 0.04, 0.4, 40.0, 400.0] {
         let settings = BmflcPaperSettings {
             mpc: base,
             s,

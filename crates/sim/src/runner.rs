@@ -2,6 +2,7 @@
 //! simulates them one after the other with the same inputs.
 
 use crate::active_controller::MpcActiveController;
+use crate::bmflc_paper_controller::MpcBmflcPaperController;
 use crate::controllers::{Controller, MpcController, PdGravity};
 use crate::metrics::{metrics, MetricSettings, Metrics};
 use crate::recorded::{builtin_recording, motion_torque, RecordedMotion};
@@ -380,11 +381,11 @@ fn run_config<P: Plant + Clone>(
             MpcActiveController::new(model.clone(), **ms, *active, steps)
                 .map_err(RunError::Control)?,
         ),
-        ControllerConfig::MpcBmflcPaper(_) => {
-            return Err(RunError::Settings(
-                "mpc_bmflc_paper is not wired yet".into(),
-            ))
-        }
+        ControllerConfig::MpcBmflcPaper(ps) => Box::new(
+            MpcBmflcPaperController::new(model.clone(), **ps, steps)
+                .map_err(RunError::Control)?
+                .record_qps(s.record_qps),
+        ),
     };
     let (reference, human) = (reference(s), human(s, plant)?);
     let start = Instant::now();

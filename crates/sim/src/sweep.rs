@@ -1,6 +1,7 @@
-//! An honest comparison of MPC against PD (issue 5, item 7): a sweep of PD gains and of the
-//! MPC's angle weights on one scenario, each point reported as its tremor-band error reduction
-//! (dB, relative to `passive`) against the AC-RMS wrist torque it spends, per axis.
+//! An honest comparison of MPC against PD: a sweep of PD gains and of the angle weights of the
+//! MPC and of the active MPC on one scenario, each point reported as its tremor-band error
+//! reduction (dB, relative to `passive`) against the AC-RMS wrist torque it spends, per axis;
+//! [`front`] gives each family's non-dominated points.
 
 use crate::run::{RunError, Trace};
 use crate::runner::{mpc_settings, run_configs, ControllerConfig, ControllerRun};
@@ -10,13 +11,16 @@ use crate::scenario::Scenario;
 pub const PD_KP: [f64; 5] = [1.0, 3.0, 10.0, 30.0, 100.0];
 /// PD derivative gains of the sweep (N m s/rad).
 pub const PD_KD: [f64; 4] = [0.03, 0.1, 0.3, 1.0];
-/// Scales of the MPC's angle weights (stage and terminal) relative to the paper's.
+/// Scales of the MPC's and the active MPC's angle weights (stage and terminal) relative to the
+/// scenario's (the paper's by default).
 pub const MPC_SCALES: [f64; 5] = [0.1, 0.3, 1.0, 3.0, 10.0];
+/// The families of the sweep, in the order of the figure.
+pub const FAMILIES: [&str; 3] = ["pd", "mpc", "mpc_active"];
 
 /// One point of the sweep.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SweepPoint {
-    /// `pd` or `mpc`.
+    /// `pd`, `mpc` or `mpc_active`.
     pub family: &'static str,
     /// The parameters, e.g. `kp=10 kd=0.1` or `q x1`.
     pub label: String,
@@ -60,13 +64,20 @@ pub fn sweep(scenario: &Scenario) -> Result<Vec<SweepPoint>, RunError> {
             ));
         }
     }
-    for scale in MPC_SCALES {
-        let mut ms = mpc_settings(scenario);
-        for w in [&mut ms.weights.q, &mut ms.weights.p] {
-            w[0] *= scale;
-            w[1] *= scale;
+    for active in [false, true] {
+        for scale in MPC_SCALES {
+            let mut ms = mpc_settings(scenario);
+            for w in [&mut ms.weights.q, &mut ms.weights.p] {
+                w[0] *= scale;
+                w[1] *= scale;
+            }
+            let config = if active {
+                ControllerConfig::MpcActive(Box::new(ms), scenario.active_settings())
+            } else {
+                ControllerConfig::Mpc(Box::new(ms))
+            };
+            configs.push((format!("q x{scale}"), config));
         }
-        configs.push((format!("q x{scale}"), ControllerConfig::Mpc(Box::new(ms))));
     }
     let runs = run_configs(scenario, &configs)?;
     let passive = runs[0].metrics.band_power.ok_or_else(|| {
@@ -79,14 +90,59 @@ pub fn sweep(scenario: &Scenario) -> Result<Vec<SweepPoint>, RunError> {
         .iter()
         .zip(&configs[1..])
         .map(|(run, (label, config))| SweepPoint {
-            family: if matches!(config, ControllerConfig::Mpc(_)) {
-                "mpc"
-            } else {
-                "pd"
+            family: match config {
+                ControllerConfig::Mpc(_) => "mpc",
+                ControllerConfig::MpcActive(..) => "mpc_active",
+                _ => "pd",
             },
             label: label.clone(),
             ac_rms_torque: ac_rms_torque(&run.trace, 1.0),
             reduction_db: db(run, passive),
         })
         .collect())
+}
+
+/// The non-dominated points of `(effort, reduction dB)` pairs (less of both is better), sorted
+/// by effort: the family's effort/suppression front.
+pub fn front(points: &[(f64, f64)]) -> Vec<(f64, f64)> {
+    let mut sorted: Vec<(f64, f64)> = points.to_vec();
+    sorted.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    let mut best = f64::INFINITY;
+    sorted
+        .into_iter()
+        .filter(|p| {
+            let keep = p.1 < best;
+            best = best.min(p.1);
+            keep
+        })
+        .collect()
+}
+
+/// The best reduction (dB, most negative) of `family` on axis `a` among points spending at
+/// most `effort` N m AC-RMS on that axis, if any.
+pub fn best_within(points: &[SweepPoint], family: &str, a: usize, effort: f64) -> Option<f64> {
+    points
+        .iter()
+        .filter(|p| p.family == family && p.ac_rms_torque[a] <= effort)
+        .map(|p| p.reduction_db[a])
+        .filter(|d| d.is_finite())
+        .min_by(f64::total_cmp)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn front_keeps_the_non_dominated_points_in_effort_order() {
+        let pts = [
+            (0.3, -10.0),
+            (0.1, -2.0),
+            (0.2, -1.0),
+            (0.4, -9.0),
+            (0.2, -5.0),
+        ];
+        assert_eq!(front(&pts), vec![(0.1, -2.0), (0.2, -5.0), (0.3, -10.0)]);
+        assert!(front(&[]).is_empty());
+    }
 }

@@ -5,31 +5,36 @@
 //!
 //! 1. [`TorqueObserver`]: the human torque of the last period from the torque balance of the
 //!    MPC's stage model (the commanded torque is known, so this works while the tremor is being
-//!    cancelled).
-//! 2. Tremor estimators (`tremor::estimator`, BMFLC by default), one per axis, fit that torque
-//!    through a band-pass whose gain and phase they undo, and forecast it at the middle of each
-//!    stage of the horizon: `h_trem(t + (k + 1/2) dt)`.
-//! 3. Voluntary part: the torque minus its tremor fit, low-passed (`voluntary_hz`), held over
-//!    the horizon. A second pair of estimators fits the tremor in the measured angles; the
-//!    motion minus that fit is the voluntary motion `x_vol` (no lag: the fit is of the present).
-//! 4. The MPC (the paper's transcription, weights and limits) tracks the voluntary motion
-//!    rolled out over the horizon by the stage model under the gravity hold and the voluntary
-//!    torque, i.e. what the plant would do without tremor (pulled towards the scenario's
-//!    reference by `hold`), with predicted human torque `h_low + h_trem_k` and input reference
-//!    `u_ref_k = u_hold - G h_trem_k`: the passive posture hold (`B^-1 bias(q_ref, 0)`, what the
-//!    `passive` controller applies) plus the device torque that cancels the forecast tremor
-//!    (`G = B_v^-1 E_v` from the stage model's rate rows). The input cost `|u - u_ref|_R^2` then
-//!    charges only departures from that feed-forward: with the paper's `R = 0.4` on `|u|` itself
-//!    even a perfect forecast would be cancelled only in part (the tremor costs less than the
-//!    torque that removes it), while on the departure the paper's weights can stay.
+//!    cancelled and the motion no longer shows it).
+//! 2. Per axis, that torque is split (`split`) into a tremor part, fitted by a tremor estimator
+//!    (`tremor::estimator`, the Kalman-filter BMFLC by default), and a slow, voluntary part `h_low`
+//!    (a low-pass of the torque minus the fit, corner `voluntary_hz`). The estimator forecasts
+//!    the tremor at the middle of each stage of the horizon, `h_trem(t + (k + 1/2) dt)`.
+//! 3. The MPC (the paper's transcription, weights and limits) gets the predicted human torque
+//!    `h_low + h_trem_k` and the input reference `u_ref_k = u_hold - G h_trem_k`: the passive
+//!    posture hold (`B^-1 bias(q_ref, 0)`, what the `passive` controller applies) plus the
+//!    device torque that cancels the forecast tremor (`G = B_v^-1 E_v` from the stage model's
+//!    rate rows). The input cost `|u - u_ref|_R^2` thus charges only departures from that
+//!    feed-forward: on `|u|` itself, as in the paper, the paper's `R = 0.4` would leave a
+//!    perfectly forecast tremor largely uncancelled (the tremor costs less than the torque that
+//!    removes it); on the departure, the paper's weights can stay.
+//! 4. Its state reference is the given reference where `hold = 1` (the default: the MPC holds
+//!    or tracks it and cancels the forecast tremor), and, where `hold = 0` (a wearer whose
+//!    intended motion is not known), the voluntary motion: the measured state rolled out over
+//!    the horizon by the stage model under the gravity hold and `h_low`, what the plant would
+//!    do without the tremor; in between, a blend. With `hold = 0` the QP's optimum is the
+//!    feed-forward itself wherever the limits allow: at low frequencies the controller applies
+//!    what `passive` applies and the wearer's motion passes, in the tremor band it cancels the
+//!    forecast. (Feeding back the residual tremor of the motion as well, separated from the
+//!    voluntary motion by a second estimator on the angles, was tried: with the MPC's gains the
+//!    loop through the adapting estimator went unstable within 0.2 s.)
 //!
-//! At low frequencies the controller therefore applies what `passive` applies and follows the
-//! wearer (transparency); in the tremor band it cancels the forecast and feeds back the residual
-//! tremor motion. Every torque goes through the MPC's limits and clamp. Forecasts are clamped to
-//! `max_torque` so a diverging fit cannot feed the QP absurd data.
+//! Every torque goes through the MPC's limits and clamp. Forecasts are clamped to `max_torque`
+//! so a diverging fit cannot feed the QP absurd data. All memory is allocated at construction.
 
 mod filter;
 mod observer;
+mod split;
 
 pub use filter::Biquad;
 pub use observer::TorqueObserver;
@@ -40,12 +45,9 @@ pub use settings::{ActiveSettings, EstimatorKind};
 use crate::controller::{ControlError, ControlOutput, Mpc, MpcSettings, MpcStats};
 use multibody::Plant;
 use nalgebra::{Matrix2, Vector2, Vector4};
-use tremor::estimator::{
-    Bmflc, BmflcSettings, KalmanBmflc, KalmanSettings, TremorEstimator, Wflc, WflcSettings,
-};
+use tremor::estimator::{Bmflc, BmflcSettings, KalmanBmflc, KalmanSettings, Wflc, WflcSettings};
 
-/// A tremor estimator the controller owns (one per axis and signal).
-type Estimator = Box<dyn TremorEstimator + Send>;
+use split::{Estimator, Split};
 
 /// Counters of the estimation side (the MPC's are in [`ActiveMpc::mpc_stats`]).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -63,14 +65,8 @@ pub struct ActiveMpc<P: Plant> {
     mpc: Mpc<P>,
     active: ActiveSettings,
     observer: TorqueObserver,
-    /// Fits of the human torque, per axis.
-    torque: [Estimator; 2],
-    /// Fits of the measured angles' tremor, per axis.
-    motion: [Estimator; 2],
-    /// Low-passes of the voluntary torque, per axis.
-    torque_low: [Biquad; 2],
-    /// Whether the low-passes have had their first sample.
-    settled: bool,
+    /// The human torque's tremor and voluntary parts, per axis.
+    torque: [Split; 2],
     x_ref: Vec<Vector4<f64>>,
     u_ref: Vec<Vector2<f64>>,
     h_pred: Vec<Vector2<f64>>,
@@ -145,15 +141,17 @@ impl<P: Plant> ActiveMpc<P> {
         active.validate(settings.dt)?;
         let mpc = Mpc::new(plant, settings)?;
         let (n, dt) = (settings.horizon, settings.dt);
-        let low = |hz: f64| Biquad::lowpass(hz, dt);
+        let split = || -> Result<Split, ControlError> {
+            Ok(Split::new(
+                estimator(&active, dt)?,
+                Biquad::lowpass(active.voluntary_hz, dt),
+            ))
+        };
         Ok(Self {
             mpc,
             active,
             observer: TorqueObserver::new(),
-            torque: [estimator(&active, dt)?, estimator(&active, dt)?],
-            motion: [estimator(&active, dt)?, estimator(&active, dt)?],
-            torque_low: [low(active.voluntary_hz); 2],
-            settled: false,
+            torque: [split()?, split()?],
             x_ref: vec![Vector4::zeros(); n + 1],
             u_ref: vec![Vector2::zeros(); n],
             h_pred: vec![Vector2::zeros(); n],
@@ -206,26 +204,10 @@ impl<P: Plant> ActiveMpc<P> {
                 let tm = t - 0.5 * dt;
                 for a in 0..2 {
                     self.torque[a].update(tm, h[a]);
-                    let voluntary = h[a] - self.torque[a].predict(tm);
-                    if !self.settled {
-                        self.torque_low[a].settle(voluntary);
-                    }
-                    self.torque_low[a].step(voluntary);
                 }
-                self.settled = true;
             }
             None => self.stats.missing_estimates += 1,
         }
-        for a in 0..2 {
-            self.motion[a].update(t, x[a]);
-        }
-    }
-
-    /// The rate of the fitted tremor motion of axis `a` at `t` (central difference over one
-    /// period of the fit, exact to `(2 pi f dt)^2 / 6`).
-    fn tremor_rate(&self, a: usize, t: f64) -> f64 {
-        let dt = self.mpc.settings().dt;
-        (self.motion[a].predict(t + dt) - self.motion[a].predict(t - dt)) / (2.0 * dt)
     }
 
     /// The wrist torque of the gravity hold at the reference pose `pose`, `bias(pose, 0)`,
@@ -281,7 +263,9 @@ impl<P: Plant> ActiveMpc<P> {
             v.clamp(-bound, bound)
         };
         for a in 0..2 {
-            self.torque[a].predict_grid(t + 0.5 * dt, dt, &mut self.grid[a]);
+            self.torque[a]
+                .tremor()
+                .predict_grid(t + 0.5 * dt, dt, &mut self.grid[a]);
         }
         let stage = self.mpc.stage();
         let rows =
@@ -297,21 +281,17 @@ impl<P: Plant> ActiveMpc<P> {
             .lu()
             .solve(&hold_wrist)
             .unwrap_or_else(Vector2::zeros);
-        let low = Vector2::from_fn(|a, _| clamp(self.torque_low[a].output()));
+        let low = Vector2::from_fn(|a, _| clamp(self.torque[a].slow()));
         for k in 0..n {
             let tremor = Vector2::new(clamp(self.grid[0][k]), clamp(self.grid[1][k]));
             self.h_pred[k] = low + tremor;
             self.u_ref[k] = u_hold - cancel * tremor;
         }
         self.stats.clamped_forecasts += clamped;
-        // The voluntary motion: the state without its fitted tremor, rolled out over the
-        // horizon under the gravity hold and the voluntary torque (what the plant would do
-        // without tremor), pulled towards the scenario's reference by `hold`.
+        // The voluntary motion: the state rolled out over the horizon under the gravity hold
+        // and the voluntary torque (what the plant would do without tremor), pulled towards
+        // the given reference by `hold`.
         let mut xv = *x_pred;
-        for a in 0..2 {
-            xv[a] -= self.motion[a].predict(t);
-            xv[2 + a] -= self.tremor_rate(a, t);
-        }
         let stage = *self.mpc.stage();
         let w = self.active.hold;
         for (k, r) in self.x_ref.iter_mut().enumerate() {

@@ -6,20 +6,20 @@ use crate::controller::ControlError;
 /// Which tremor estimator fits the torque and the motion.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum EstimatorKind {
-    /// Band-limited multiple Fourier linear combiner with an LMS update (default: cheap, fixed
-    /// frequencies, so its forecast and the band-pass compensation are exact per frequency).
-    #[default]
+    /// Band-limited multiple Fourier linear combiner with an LMS update (cheapest).
     Bmflc,
     /// Weighted-frequency Fourier linear combiner (one adaptive fundamental and harmonics).
     Wflc,
-    /// BMFLC with a Kalman-filter update of its weights (O(n^2) per sample).
+    /// BMFLC with a Kalman-filter update of its weights (default: O(n^2) per sample, but its
+    /// forecasts 2-40 ms ahead are several times more accurate than LMS's).
+    #[default]
     Kalman,
 }
 
 /// Settings of [`super::ActiveMpc`] beyond the MPC's own.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ActiveSettings {
-    /// The estimators (default BMFLC).
+    /// The estimators (default the Kalman-filter BMFLC).
     pub estimator: EstimatorKind,
     /// Band of the estimators' frequencies \[Hz\] (default 2.5-13: Parkinsonian 3-6 Hz and
     /// essential 4-12 Hz tremor both inside, with a margin; the voluntary band below 1 Hz out).
@@ -44,7 +44,7 @@ pub struct ActiveSettings {
 impl Default for ActiveSettings {
     fn default() -> Self {
         Self {
-            estimator: EstimatorKind::Bmflc,
+            estimator: EstimatorKind::Kalman,
             band_hz: [2.5, 13.0],
             spacing_hz: 0.25,
             mu: 0.004,

@@ -76,7 +76,7 @@ pose = [-0.1, -0.3]
 kind = "parkinsonian"
 amplitude = 0.1
 [voluntary]
-amplitude = [0.05, 0.05]
+amplitude = [0.02, 0.02]
 band = [0.2, 0.5]
 harmonics = 4
 "#,

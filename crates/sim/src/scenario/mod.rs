@@ -53,7 +53,7 @@
 //! u_max = [11.0, 7.0]
 //!
 //! [active]                       # mpc_active (all optional; see mpc::ActiveSettings)
-//! estimator = "bmflc"            # bmflc | wflc | kalman
+//! estimator = "kalman"           # kalman | bmflc | wflc
 //! band = [2.5, 13.0]             # Hz
 //! spacing = 0.25                 # Hz
 //! mu = 0.004                     # adaptation gain per sample (BMFLC)

@@ -215,7 +215,7 @@ pub enum EstimatorSpec {
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ActiveSpec {
-    /// `bmflc` (default), `wflc` or `kalman`.
+    /// `kalman` (default), `bmflc` or `wflc`.
     pub estimator: EstimatorSpec,
     /// Estimator band [Hz] (default 2.5-13).
     pub band: [f64; 2],

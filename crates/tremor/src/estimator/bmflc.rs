@@ -103,7 +103,8 @@ impl BmflcSettings {
     }
 
     /// These settings with `mu` scaled from 500 Hz to `rate_hz` (the same behaviour in
-    /// seconds), capped at 90 % of the stability limit `1/N`.
+    /// seconds), capped at `0.5 / N` (half the stability limit: beyond it the loop no longer
+    /// behaves like its per-second equivalent and the fit degrades).
     pub fn for_rate(self, rate_hz: f64) -> Self {
         let (lo, hi) = (
             (self.f_min_hz - self.guard_below_hz).max(0.0),
@@ -111,7 +112,7 @@ impl BmflcSettings {
         );
         let n = super::grid_frequencies(lo, hi, self.spacing_hz).len().max(1) as f64;
         Self {
-            mu: (self.mu * 500.0 / rate_hz).min(0.9 / n),
+            mu: (self.mu * 500.0 / rate_hz).min(0.5 / n),
             ..self
         }
     }

@@ -49,11 +49,11 @@ impl SampleClock {
         self.h
     }
 
-    /// Accepts `t` (returns its [`Step`]) or rejects it (`None`: non-finite, or not after the
-    /// last time). A step is uniform when `|dt - h| <= 1e-3 h` and `omega_max |dt - h| <= 1e-4`
+    /// Accepts `t` (returns its [`Step`]) or rejects it (`None`: non-finite or beyond
+    /// `MAX_ABS_TIME`, or not after the last time). A step is uniform when `|dt - h| <= 1e-3 h` and `omega_max |dt - h| <= 1e-4`
     /// (`omega_max` \[rad/s\] the fastest regressor).
     pub(crate) fn advance(&mut self, t: f64, omega_max: f64) -> Option<Step> {
-        if !t.is_finite() {
+        if !super::valid_time(t) {
             return None;
         }
         let Some(last) = self.last else {

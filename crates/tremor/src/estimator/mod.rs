@@ -20,8 +20,9 @@
 //! lag. Maths use `libm`; after construction nothing allocates. `accuracy` (feature `std`)
 //! measures the prediction accuracy on recorded channels.
 //!
-//! Non-finite samples and samples whose time does not increase are skipped (the fit is left
-//! unchanged) and counted ([`TremorEstimator::skipped`]).
+//! Samples with a non-finite (or absurd: `|y| > 1e100`, `|t| > 1e9 s`) value or time, and
+//! samples whose time does not increase, are skipped (the fit is left unchanged) and counted
+//! ([`TremorEstimator::skipped`]); outputs are always finite.
 
 use alloc::format;
 use alloc::string::String;
@@ -49,17 +50,20 @@ pub use wflc::{Wflc, WflcSettings};
 /// `Box<dyn TremorEstimator>`).
 pub trait TremorEstimator {
     /// Feeds the sample `y` measured at time `t` \[s\] (`t` increasing). A sample with a
-    /// non-finite `y` or `t`, or a `t` not after the last accepted sample's, is skipped: the fit
-    /// is unchanged and [`TremorEstimator::skipped`] counts it.
+    /// non-finite `y` or `t` (or `|y| > MAX_ABS_SAMPLE`, `|t| > MAX_ABS_TIME`), or a `t` not
+    /// after the last accepted sample's, is skipped: the fit is unchanged and
+    /// [`TremorEstimator::skipped`] counts it.
     fn update(&mut self, t: f64, y: f64);
 
     /// The estimate of the in-band signal at `t_future` \[s\] (normally `>=` the last update's
-    /// `t`) from the current fit; 0 before the first sample or for a non-finite `t_future`.
+    /// `t`) from the current fit; 0 before the first sample or for a `t_future` that is not
+    /// finite or beyond `MAX_ABS_TIME`.
     fn predict(&self, t_future: f64) -> f64;
 
     /// Predictions at `t0, t0 + dt, ..., t0 + (len - 1) dt` into `out` (the default calls
     /// [`TremorEstimator::predict`]; the estimators here override it with phasor rotation, so a
-    /// whole horizon costs at most two `sincos`). Zeros for a non-finite `t0` or `dt`.
+    /// whole horizon costs at most four `sincos`). Zeros when `t0` or `dt` is not finite or
+    /// beyond `MAX_ABS_TIME`.
     fn predict_grid(&self, t0: f64, dt: f64, out: &mut [f64]) {
         for (k, o) in out.iter_mut().enumerate() {
             *o = self.predict(t0 + k as f64 * dt);
@@ -121,6 +125,26 @@ pub(crate) fn check_range(
             format!("{setting} = {value} must be in {l}{lo}, {hi}{r}"),
         ))
     }
+}
+
+/// Largest sample magnitude accepted (signal units); larger samples are skipped like
+/// non-finite ones (they could only overflow the fit).
+pub const MAX_ABS_SAMPLE: f64 = 1e100;
+
+/// Largest time magnitude accepted \[s\] (31 years); samples at later times are skipped and
+/// predictions there are 0.
+pub const MAX_ABS_TIME: f64 = 1e9;
+
+/// Whether `y` is a usable sample value.
+#[inline]
+pub(crate) fn valid_sample(y: f64) -> bool {
+    y.abs() <= MAX_ABS_SAMPLE
+}
+
+/// Whether `t` is a usable time.
+#[inline]
+pub(crate) fn valid_time(t: f64) -> bool {
+    t.abs() <= MAX_ABS_TIME
 }
 
 /// Highest frequency a band may reach \[Hz\].

@@ -12,6 +12,7 @@
 //!   `sincos` for the whole grid.
 
 use super::clock::Step;
+use super::valid_time;
 use alloc::vec;
 use alloc::vec::Vec;
 use core::f64::consts::TAU;
@@ -34,34 +35,53 @@ pub(crate) struct PhasorBank {
     valid: bool,
 }
 
-/// Rotations `e^{j w_i tau}`, `i = 0, 1, ...`, produced in order.
+/// Frequencies per prediction block (stack arrays of this length; runtime-length loops over
+/// them vectorise, and the lanes are independent recurrences).
+const LANES: usize = 32;
+
+/// Rotations `e^{j w_i tau}` for `i = start, start + 1, ...`, produced in order.
 enum Rotations<'a> {
     Identity,
     /// The cached step rotation times the second-order rotation by `w_i delta`.
     Cached { bank: &'a PhasorBank, delta: f64 },
-    /// `r_i = r_0 d^i`.
-    Recurrence { r: (f64, f64), d: (f64, f64) },
+    /// `r_i = r_start d^(i - start)`, as four interleaved chains `r_{i+4} = r_i d^4` (short
+    /// dependency chains; ~1e-16 rounding per step either way).
+    Recurrence { r: [(f64, f64); 4], d4: (f64, f64) },
+}
+
+#[inline]
+fn cmul(a: (f64, f64), b: (f64, f64)) -> (f64, f64) {
+    (a.0 * b.0 - a.1 * b.1, a.1 * b.0 + a.0 * b.1)
 }
 
 impl Rotations<'_> {
-    #[inline]
-    fn next(&mut self, i: usize) -> (f64, f64) {
+    /// The rotations of the frequencies `i0..i0 + len` (`len <= LANES`, called in order) into
+    /// `c` and `s`.
+    #[inline(always)]
+    fn fill(&mut self, i0: usize, len: usize, c: &mut [f64; LANES], s: &mut [f64; LANES]) {
         match self {
-            Rotations::Identity => (1.0, 0.0),
+            Rotations::Identity => {
+                c.fill(1.0);
+                s.fill(0.0);
+            }
             Rotations::Cached { bank, delta } => {
-                let (c, s) = (bank.rot_c[i], bank.rot_s[i]);
-                if *delta == 0.0 {
-                    (c, s)
-                } else {
-                    let e = bank.omega[i] * *delta;
+                let (rc, rs) = (&bank.rot_c[i0..i0 + len], &bank.rot_s[i0..i0 + len]);
+                let om = &bank.omega[i0..i0 + len];
+                for l in 0..len {
+                    let e = om[l] * *delta;
                     let (ec, es) = (1.0 - 0.5 * e * e, e);
-                    (c * ec - s * es, s * ec + c * es)
+                    c[l] = rc[l] * ec - rs[l] * es;
+                    s[l] = rs[l] * ec + rc[l] * es;
                 }
             }
-            Rotations::Recurrence { r, d } => {
-                let out = *r;
-                *r = (r.0 * d.0 - r.1 * d.1, r.1 * d.0 + r.0 * d.1);
-                out
+            Rotations::Recurrence { r, d4 } => {
+                // Blocks hold multiples of 4 frequencies (but the last), so lane l continues
+                // chain l % 4.
+                for l in 0..len {
+                    let q = &mut r[l % 4];
+                    (c[l], s[l]) = *q;
+                    *q = cmul(*q, *d4);
+                }
             }
         }
     }
@@ -132,23 +152,19 @@ impl PhasorBank {
     }
 
     fn rotate_by_step(&mut self, delta: f64) {
-        let n = self.omega.len();
-        let (cos, sin) = (&mut self.cos[..n], &mut self.sin[..n]);
-        let (rc, rs, om) = (&self.rot_c[..n], &self.rot_s[..n], &self.omega[..n]);
+        let rot = self.rot_c.iter().zip(&self.rot_s);
+        let phasors = self.cos.iter_mut().zip(self.sin.iter_mut());
         if delta == 0.0 {
-            for i in 0..n {
-                let (c, s) = (cos[i], sin[i]);
-                cos[i] = c * rc[i] - s * rs[i];
-                sin[i] = s * rc[i] + c * rs[i];
+            for ((c, s), (rc, rs)) in phasors.zip(rot) {
+                (*c, *s) = (*c * rc - *s * rs, *s * rc + *c * rs);
             }
         } else {
-            for i in 0..n {
-                let e = om[i] * delta;
-                let (ec, es) = (1.0 - 0.5 * e * e, e);
-                let (qc, qs) = (rc[i] * ec - rs[i] * es, rs[i] * ec + rc[i] * es);
-                let (c, s) = (cos[i], sin[i]);
-                cos[i] = c * qc - s * qs;
-                sin[i] = s * qc + c * qs;
+            for (((c, s), (rc, rs)), om) in phasors.zip(rot).zip(&self.omega) {
+                // The step's rotation times the rotation by w delta, to second order.
+                let e = om * delta;
+                let ec = 1.0 - 0.5 * e * e;
+                let (qc, qs) = (rc * ec - rs * e, rs * ec + rc * e);
+                (*c, *s) = (*c * qc - *s * qs, *s * qc + *c * qs);
             }
         }
     }
@@ -193,29 +209,43 @@ impl PhasorBank {
         } else {
             let (s0, c0) = libm::sincos((self.omega0 + start as f64 * self.d_omega) * tau);
             let (sd, cd) = libm::sincos(self.d_omega * tau);
-            Rotations::Recurrence { r: (c0, s0), d: (cd, sd) }
+            let d = (cd, sd);
+            let r0 = (c0, s0);
+            let r1 = cmul(r0, d);
+            let r2 = cmul(r1, d);
+            let r3 = cmul(r2, d);
+            let d2 = cmul(d, d);
+            Rotations::Recurrence { r: [r0, r1, r2, r3], d4: cmul(d2, d2) }
         }
     }
 
     /// `sum_i ws_i sin(w_i t) + wc_i cos(w_i t)` over the frequencies `range` (0 before the
     /// first sample).
     pub(crate) fn predict(&self, ws: &[f64], wc: &[f64], range: Range<usize>, t: f64) -> f64 {
-        if !self.valid || !t.is_finite() {
+        if !self.valid || !valid_time(t) {
             return 0.0;
         }
         let mut rot = self.rotations(t - self.t, range.start);
-        let mut acc = 0.0;
-        for i in range {
-            let (rc, rs) = rot.next(i);
-            let (c, s) = (self.cos[i], self.sin[i]);
-            acc += ws[i] * (s * rc + c * rs) + wc[i] * (c * rc - s * rs);
+        let (mut rc, mut rs) = ([0.0; LANES], [0.0; LANES]);
+        let mut acc = [0.0; 4];
+        let mut i = range.start;
+        while i < range.end {
+            let len = LANES.min(range.end - i);
+            rot.fill(i, len, &mut rc, &mut rs);
+            for l in 0..len {
+                let j = i + l;
+                let (c, s) = (self.cos[j], self.sin[j]);
+                acc[l % 4] += ws[j] * (s * rc[l] + c * rs[l]) + wc[j] * (c * rc[l] - s * rs[l]);
+            }
+            i += len;
         }
-        acc
+        (acc[0] + acc[2]) + (acc[1] + acc[3])
     }
 
     /// `predict` at `t0 + k dt`, `k = 0..out.len()`: per frequency, the values at `t0` and
     /// `t0 + dt` from rotated phasors, then `v_{k+1} = 2 cos(w_i dt) v_k - v_{k-1}` (two flops
-    /// per point and frequency, no sincos beyond the two of each non-cached rotation).
+    /// per point and frequency, no sincos beyond the two of each non-cached rotation), 32
+    /// frequencies at a time.
     pub(crate) fn predict_grid(
         &self,
         ws: &[f64],
@@ -225,42 +255,74 @@ impl PhasorBank {
         out: &mut [f64],
     ) {
         out.fill(0.0);
-        if !self.valid || !t0.is_finite() || !dt.is_finite() || out.is_empty() {
+        if !self.valid || !valid_time(t0) || !valid_time(dt) || out.is_empty() {
             return;
         }
         let mut shift = self.rotations(t0 - self.t, range.start);
         let mut step = self.rotations(dt, range.start);
-        let (mut i, n) = (range.start, range.end);
-        while i < n {
-            let (mut v0, mut v1, mut c2) = ([0.0; 4], [0.0; 4], [0.0; 4]);
-            for l in 0..4.min(n - i) {
-                let j = i + l;
-                let (rc, rs) = shift.next(j);
-                let (zc, zs) = step.next(j);
-                let (c, s) = (self.cos[j], self.sin[j]);
-                let (c0, s0) = (c * rc - s * rs, s * rc + c * rs);
-                let (c1, s1) = (c0 * zc - s0 * zs, s0 * zc + c0 * zs);
-                v0[l] = ws[j] * s0 + wc[j] * c0;
-                v1[l] = ws[j] * s1 + wc[j] * c1;
+        // Per block: v0 (value at t0 + k dt), v1 (at t0 + (k+1) dt), c2 = 2 cos(w dt); the
+        // rotations are computed into the same arrays.
+        let (mut v0, mut v1, mut c2, mut zs) = ([0.0; LANES], [0.0; LANES], [0.0; LANES], [0.0; LANES]);
+        let mut i = range.start;
+        while i < range.end {
+            let len = LANES.min(range.end - i);
+            shift.fill(i, len, &mut v0, &mut v1);
+            step.fill(i, len, &mut c2, &mut zs);
+            let (v0, v1, c2) = (&mut v0[..len], &mut v1[..len], &mut c2[..len]);
+            let (cos, sin) = (&self.cos[i..i + len], &self.sin[i..i + len]);
+            let (ws, wc, zs) = (&ws[i..i + len], &wc[i..i + len], &zs[..len]);
+            for l in 0..len {
+                let (rc, rs, zc) = (v0[l], v1[l], c2[l]);
+                let (c0, s0) = (cos[l] * rc - sin[l] * rs, sin[l] * rc + cos[l] * rs);
+                let (c1, s1) = (c0 * zc - s0 * zs[l], s0 * zc + c0 * zs[l]);
+                v0[l] = ws[l] * s0 + wc[l] * c0;
+                v1[l] = ws[l] * s1 + wc[l] * c1;
                 c2[l] = 2.0 * zc;
             }
-            let sum = |v: &[f64; 4]| (v[0] + v[2]) + (v[1] + v[3]);
-            out[0] += sum(&v0);
+            out[0] += lane_sum(v0);
             if let Some(o) = out.get_mut(1) {
-                *o += sum(&v1);
+                *o += lane_sum(v1);
             }
-            for o in out.iter_mut().skip(2) {
-                let mut v2 = [0.0; 4];
-                for l in 0..4 {
-                    v2[l] = c2[l] * v1[l] - v0[l];
+            // Two points per pass, in place: v0 <- c2 v1 - v0 (the next point), then
+            // v1 <- c2 v0 - v1 (the one after).
+            let first = 2.min(out.len());
+            let mut pairs = out[first..].chunks_exact_mut(2);
+            for o in &mut pairs {
+                for ((a, b), c) in v0.iter_mut().zip(v1.iter_mut()).zip(c2.iter()) {
+                    let next = c * *b - *a;
+                    *a = next;
+                    *b = c * next - *b;
                 }
-                *o += sum(&v2);
-                v0 = v1;
-                v1 = v2;
+                o[0] += lane_sum(v0);
+                o[1] += lane_sum(v1);
             }
-            i += 4;
+            if let [o] = pairs.into_remainder() {
+                for ((a, b), c) in v0.iter_mut().zip(v1.iter()).zip(c2.iter()) {
+                    *a = c * b - *a;
+                }
+                *o += lane_sum(v0);
+            }
+            i += len;
         }
     }
+}
+
+/// The sum of `v` with four accumulators (vectorisable, fixed order).
+#[inline(always)]
+fn lane_sum(v: &[f64]) -> f64 {
+    let mut acc = [0.0; 4];
+    let chunks = v.chunks_exact(4);
+    let rest = chunks.remainder();
+    for c in chunks {
+        for l in 0..4 {
+            acc[l] += c[l];
+        }
+    }
+    let mut s = (acc[0] + acc[2]) + (acc[1] + acc[3]);
+    for x in rest {
+        s += x;
+    }
+    s
 }
 
 #[cfg(test)]

@@ -56,9 +56,10 @@ impl Regressors {
     }
 
     /// Accepts the sample and returns `true` with [`Regressors::x`] at `t`, or skips and counts
-    /// it (`false`: non-finite `y` or `t`, or `t` not after the last accepted time).
+    /// it (`false`: `y` or `t` non-finite or out of range, or `t` not after the last accepted
+    /// time).
     pub(crate) fn update(&mut self, t: f64, y: f64) -> bool {
-        if !y.is_finite() {
+        if !super::valid_sample(y) {
             self.skipped += 1;
             return false;
         }

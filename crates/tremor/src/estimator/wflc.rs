@@ -20,13 +20,15 @@
 //!
 //! A single adaptive oscillator: it follows one dominant tremor frequency closely (and quickly
 //! after a frequency change), but a sum of several in-band components is not represented, and
-//! below the band the clamped `w0` sits at `f_min` and passes what lies near it.
+//! below the band the clamped `w0` sits at `f_min` and passes what lies near it. Choose `M` for
+//! the signal: an unmodelled harmonic biases `w0` (4.5 Hz with a 9 Hz harmonic and `M = 1`:
+//! 4.6 Hz), and more harmonics than the signal has can lock onto a sub-harmonic.
 //!
 //! Per sample: one `sincos` (the phase step) and `O(M)` flops; a prediction horizon costs two
 //! `sincos` and `3 M L` flops.
 
 use super::clock::{SampleClock, Step};
-use super::{check_range, EstimatorError, TremorEstimator, MAX_BAND_HZ};
+use super::{check_range, valid_time, EstimatorError, TremorEstimator, MAX_BAND_HZ};
 use alloc::vec;
 use alloc::vec::Vec;
 use core::f64::consts::TAU;
@@ -42,7 +44,7 @@ pub struct WflcSettings {
     /// Amplitude LMS gain per sample, in `(0, 1/M)`. Default 0.02 (tuned for 500 Hz).
     pub mu1: f64,
     /// Frequency gain \[rad/s per sample\], in `[0, 10]` (0: a fixed-frequency FLC). Default
-    /// 0.1 (500 Hz).
+    /// 0.03 (500 Hz; 0.1 tracks frequency steps faster but its jitter biases the estimate).
     pub mu0: f64,
     /// Bias-weight gain per sample, in `[0, 1)`; 0 (default) leaves the bias out.
     pub mu_b: f64,
@@ -60,7 +62,7 @@ impl Default for WflcSettings {
         Self {
             harmonics: 1,
             mu1: 0.02,
-            mu0: 0.1,
+            mu0: 0.03,
             mu_b: 0.0,
             f_init_hz: 5.0,
             f_min_hz: 2.0,
@@ -206,7 +208,7 @@ impl Wflc {
 
 impl TremorEstimator for Wflc {
     fn update(&mut self, t: f64, y: f64) {
-        if !y.is_finite() {
+        if !super::valid_sample(y) {
             self.skipped += 1;
             return;
         }
@@ -238,7 +240,7 @@ impl TremorEstimator for Wflc {
         let Some(last) = self.clock.last() else {
             return 0.0;
         };
-        if !t_future.is_finite() {
+        if !valid_time(t_future) {
             return 0.0;
         }
         let (s, c) = libm::sincos(self.omega0 * (t_future - last));
@@ -259,7 +261,7 @@ impl TremorEstimator for Wflc {
         let Some(last) = self.clock.last() else {
             return;
         };
-        if !t0.is_finite() || !dt.is_finite() || out.is_empty() {
+        if !valid_time(t0) || !valid_time(dt) || out.is_empty() {
             return;
         }
         let (s0, c0) = libm::sincos(self.omega0 * (t0 - last));
