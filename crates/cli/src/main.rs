@@ -5,6 +5,7 @@
 mod args;
 mod draw;
 mod model_cmd;
+mod paper_cmd;
 mod plots;
 mod qp_cmd;
 mod run_cmd;
@@ -30,7 +31,7 @@ enum Command {
     /// Sweep PD gains and MPC angle weights on a scenario: tremor-band reduction against effort.
     Sweep(run_cmd::SweepArgs),
     /// Run every built-in scenario and the sweep, and write report.md.
-    Paper(run_cmd::PaperArgs),
+    Paper(paper_cmd::PaperArgs),
     /// Solve or time optimal-control QP files (ocp-qp-json/1).
     #[command(subcommand)]
     Qp(qp_cmd::QpCommand),
@@ -43,7 +44,7 @@ fn main() -> ExitCode {
         Command::Qp(cmd) => qp_cmd::run(cmd),
         Command::Run(args) => run_cmd::run(args),
         Command::Sweep(args) => run_cmd::run_sweep(args),
-        Command::Paper(args) => run_cmd::run_paper(args),
+        Command::Paper(args) => paper_cmd::run_paper(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -6,7 +6,7 @@ use clap::Args;
 use serde_json::{json, Map, Value};
 use sim::scenario::TremorSpec;
 use sim::sweep::{sweep, SweepPoint};
-use sim::{run_scenario, run_scenario_with_progress, Scenario, ScenarioResult};
+use sim::{run_scenario_with_progress, Scenario, ScenarioResult};
 use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
@@ -115,6 +115,7 @@ pub fn summary(result: &ScenarioResult) -> Value {
                 "prepare_time_us": times(m.prepare_time_us),
                 "feedback_time_us": times(m.feedback_time_us),
                 "realtime_factor": run.realtime_factor,
+                "ended_early": run.trace.ended_early.as_ref().map_or(Value::Null, |(t, why)| json!({"t": t, "reason": why})),
             }),
         );
     }
@@ -170,6 +171,9 @@ fn table(result: &ScenarioResult) -> String {
         "RT x"
     );
     for run in &result.runs {
+        if let Some((t, why)) = &run.trace.ended_early {
+            let _ = writeln!(s, "{:<15} ended at t = {t:.3} s: {why}", run.key);
+        }
         let m = &run.metrics;
         let red = result
             .band_reduction(&run.key)
@@ -196,7 +200,11 @@ fn table(result: &ScenarioResult) -> String {
 
 /// Writes `trace.csv`, `summary.json` and the figures of `result` into `out`; returns the
 /// figure names.
-fn write_result(out: &Path, scenario: &Scenario, result: &ScenarioResult) -> Result<Vec<String>> {
+pub(crate) fn write_result(
+    out: &Path,
+    scenario: &Scenario,
+    result: &ScenarioResult,
+) -> Result<Vec<String>> {
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     write_trace(&out.join("trace.csv"), result)?;
     let summary_path = out.join("summary.json");
@@ -292,7 +300,7 @@ pub struct SweepArgs {
     out: Option<PathBuf>,
 }
 
-fn write_sweep(out: &Path, scenario: &Scenario) -> Result<Vec<SweepPoint>> {
+pub(crate) fn write_sweep(out: &Path, scenario: &Scenario) -> Result<Vec<SweepPoint>> {
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let points = sweep(scenario).with_context(|| format!("sweeping `{}`", scenario.name))?;
     let mut csv = String::from(
@@ -316,7 +324,7 @@ fn write_sweep(out: &Path, scenario: &Scenario) -> Result<Vec<SweepPoint>> {
     Ok(points)
 }
 
-fn sweep_table(points: &[SweepPoint]) -> String {
+pub(crate) fn sweep_table(points: &[SweepPoint]) -> String {
     let mut s = format!(
         "{:<10} {:<16} {:>18} {:>20}\n",
         "family", "parameters", "AC-RMS tau RUD/FE", "band dB RUD/FE"
@@ -343,94 +351,5 @@ pub fn run_sweep(a: SweepArgs) -> Result<()> {
     let points = write_sweep(&out, &scenario)?;
     print!("{}", sweep_table(&points));
     eprintln!("wrote {}: sweep.csv, sweep.png, sweep.svg", out.display());
-    Ok(())
-}
-
-/// Arguments of `paper`.
-#[derive(Debug, Args)]
-pub struct PaperArgs {
-    /// Output folder (default results/paper).
-    #[arg(long, default_value = "results/paper")]
-    out: PathBuf,
-}
-
-/// Runs `paper`: every built-in, the sweep on `tawe-tremor`, and `report.md`.
-pub fn run_paper(a: PaperArgs) -> Result<()> {
-    let mut report = String::from("# tremor-mpc: the paper's experiments\n\n");
-    let mut tracking: Vec<(String, sim::Trace)> = Vec::new();
-    report.push_str("Paper: \"Model Predictive Control for Tremor Suppressing Exoskeleton\". Claims checked here: the MPC's tracking error stays within 0.07 rad; the MPC's error oscillation is much smaller than PD's under tremor.\n\n");
-    for scenario in Scenario::builtins() {
-        eprintln!("running `{}`...", scenario.name);
-        let result = run_scenario(&scenario)
-            .with_context(|| format!("running scenario `{}`", scenario.name))?;
-        let figures = write_result(&a.out.join(&scenario.name), &scenario, &result)?;
-        if scenario.name.ends_with("-tracking") {
-            if let Some(run) = result.runs.iter().find(|r| r.key == "mpc") {
-                tracking.push((scenario.name.clone(), run.trace.clone()));
-            }
-        }
-        let _ = writeln!(report, "## {}\n", scenario.name);
-        let _ = writeln!(report, "| controller | RMS error RUD / FE (rad) | max error RUD / FE (rad) | tremor-band reduction RUD / FE | max abs torque (N m) | QP solve median / p99 (us) | within 0.07 rad |");
-        let _ = writeln!(report, "|---|---|---|---|---|---|---|");
-        for run in &result.runs {
-            let m = &run.metrics;
-            let red = result
-                .band_reduction(&run.key)
-                .map_or("-".to_string(), |r| {
-                    format!("{:.1} % / {:.1} %", 100.0 * r[0], 100.0 * r[1])
-                });
-            let solve = m.solve_time_us.map_or("-".to_string(), |p| {
-                format!("{:.1} / {:.1}", p.median, p.p99)
-            });
-            let within = m.max_error.iter().all(|e| *e <= 0.07);
-            let _ = writeln!(
-                report,
-                "| {} | {:.4} / {:.4} | {:.4} / {:.4} | {} | {:.2} / {:.2} | {} | {} |",
-                run.key,
-                m.rms_error[0],
-                m.rms_error[1],
-                m.max_error[0],
-                m.max_error[1],
-                red,
-                m.max_abs_torque[0],
-                m.max_abs_torque[1],
-                solve,
-                if within { "yes" } else { "no" }
-            );
-        }
-        let _ = writeln!(
-            report,
-            "\nFigures: {}.\n",
-            figures
-                .iter()
-                .map(|f| format!("[{f}]({}/{f}.png)", scenario.name))
-                .collect::<Vec<_>>()
-                .join(", ")
-        );
-    }
-    if tracking.len() > 1 {
-        let runs: Vec<(&str, &sim::Trace)> =
-            tracking.iter().map(|(n, t)| (n.as_str(), t)).collect();
-        crate::plots::write_comparison(
-            &a.out,
-            "tracking",
-            "MPC tracking: forearm + TAWE and forearm-only models",
-            &runs,
-        )?;
-        report.push_str("## Tracking on both models\n\nThe MPC's wrist angles on both tracking built-ins against the same reference: [tracking](tracking.png).\n\n");
-    }
-    let tremor = Scenario::builtin("tawe-tremor").context("the built-in tawe-tremor")?;
-    eprintln!("sweeping PD gains and MPC weights on `tawe-tremor`...");
-    let points = write_sweep(&a.out.join("sweep"), &tremor)?;
-    let _ = writeln!(
-        report,
-        "## PD gains and MPC weights at equal effort (tawe-tremor)\n"
-    );
-    report.push_str("Each point: tremor-band error power relative to passive (dB) against the AC-RMS wrist torque spent. Figure: [sweep](sweep/sweep.png).\n\n```\n");
-    report.push_str(&sweep_table(&points));
-    report.push_str("```\n");
-    std::fs::write(a.out.join("report.md"), &report)
-        .with_context(|| format!("writing {}", a.out.join("report.md").display()))?;
-    eprintln!("wrote {}", a.out.join("report.md").display());
     Ok(())
 }

@@ -78,6 +78,9 @@ pub struct Trace {
     pub tau: Vec<Vector2<f64>>,
     /// Human (tremor) torque [N m].
     pub h: Vec<Vector2<f64>>,
+    /// Set when the plant left the model's range (or could not be integrated) before the end:
+    /// the time \[s\] and why. The trace then holds the steps up to that time.
+    pub ended_early: Option<(f64, String)>,
 }
 
 fn rk4<P: Plant, S: Signal + ?Sized>(
@@ -98,6 +101,10 @@ fn rk4<P: Plant, S: Signal + ?Sized>(
 }
 
 /// Simulates `plant` under `controller` tracking `reference` with the human torque `human`.
+///
+/// A plant that leaves its model's range ends the run without an error: the trace keeps the
+/// steps before and says when and why in [`Trace::ended_early`] (one controller's runaway
+/// must not lose the others' results). Bad settings and controller errors are errors.
 pub fn simulate<P: Plant, S: Signal + ?Sized>(
     plant: &P,
     controller: &mut dyn Controller,
@@ -123,6 +130,7 @@ pub fn simulate<P: Plant, S: Signal + ?Sized>(
         u: Vec::with_capacity(steps),
         tau: Vec::with_capacity(steps),
         h: Vec::with_capacity(steps),
+        ended_early: None,
     };
     let mut x = settings.x0.unwrap_or_else(|| reference.state(0.0));
     let mut sensor = Sensor::new(settings.sensor, settings.seed);
@@ -133,7 +141,13 @@ pub fn simulate<P: Plant, S: Signal + ?Sized>(
         let u = controller
             .step(t, &Measurement { x: measured }, reference)
             .map_err(RunError::Control)?;
-        let terms = plant.wrist_terms(&x).map_err(RunError::Plant)?;
+        let terms = match plant.wrist_terms(&x) {
+            Ok(terms) => terms,
+            Err(e) => {
+                trace.ended_early = Some((t, format!("plant: {e}")));
+                break;
+            }
+        };
         trace.t.push(t);
         trace.x.push(x);
         trace.x_ref.push(reference.state(t));
@@ -141,7 +155,13 @@ pub fn simulate<P: Plant, S: Signal + ?Sized>(
         trace.tau.push(terms.b * u);
         trace.h.push(Vector2::from(human.value(t)));
         for s in 0..settings.substeps {
-            x = rk4(plant, &x, &u, human, t + s as f64 * sub, sub).map_err(RunError::Plant)?;
+            match rk4(plant, &x, &u, human, t + s as f64 * sub, sub) {
+                Ok(next) => x = next,
+                Err(e) => {
+                    trace.ended_early = Some((t + settings.dt, format!("plant: {e}")));
+                    return Ok(trace);
+                }
+            }
         }
     }
     Ok(trace)

@@ -110,10 +110,15 @@ fn the_sweep_compares_pd_and_mpc_at_equal_effort() {
     let points = sim::sweep::sweep(&s).unwrap();
     assert_eq!(
         points.len(),
-        sim::sweep::PD_KP.len() * sim::sweep::PD_KD.len() + sim::sweep::MPC_SCALES.len()
+        sim::sweep::PD_KP.len() * sim::sweep::PD_KD.len() + 2 * sim::sweep::MPC_SCALES.len()
     );
-    let find = |label: &str| points.iter().find(|p| p.label == label).unwrap();
-    let (pd_default, mpc_paper) = (find("kp=10 kd=0.1"), find("q x1"));
+    let find = |family: &str, label: &str| {
+        points
+            .iter()
+            .find(|p| p.family == family && p.label == label)
+            .unwrap()
+    };
+    let (pd_default, mpc_paper) = (find("pd", "kp=10 kd=0.1"), find("mpc", "q x1"));
     // MPC with the paper's weights beats the default PD on both axes ...
     assert!(
         mpc_paper.reduction_db[0] < pd_default.reduction_db[0]
