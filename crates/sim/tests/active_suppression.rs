@@ -37,18 +37,24 @@ fn tawe_tremor_active_cuts_99_percent_more_than_mpc_within_the_limits() {
     assert_eq!(m.qp_failures, 0);
 }
 
+/// The plant's hand 30 % lighter or heavier than the controller's model. The passive hold,
+/// built on the nominal model too, cannot hold the lighter hand (it rises out of the model's
+/// range within about a second), so the reduction is taken against the nominal passive run.
 #[test]
 fn a_heavier_or_lighter_hand_still_loses_95_percent() {
+    let nominal = run(Scenario::builtin("tawe-tremor-active").unwrap(), &[Passive]);
+    let passive = nominal.runs[0].metrics.band_power.unwrap();
     for scale in [0.7, 1.3] {
         let mut s = Scenario::builtin("tawe-tremor-active").unwrap();
         s.plant.mass_scale = scale;
-        let r = run(s, &[Passive, MpcActive]);
-        let active = reduction(&r, "mpc_active");
-        println!("mass x{scale}: {active:?}");
-        assert!(
-            active.iter().all(|f| *f >= 0.95),
-            "mass x{scale}: {active:?}"
-        );
+        let r = run(s, &[MpcActive]);
+        let m = &r.runs[0].metrics;
+        assert!(r.runs[0].trace.ended_early.is_none());
+        let band = m.band_power.unwrap();
+        let cut = [0, 1].map(|a| 1.0 - band[a] / passive[a]);
+        println!("mass x{scale}: {cut:?}");
+        assert!(cut.iter().all(|f| *f >= 0.95), "mass x{scale}: {cut:?}");
+        assert_eq!(m.state_limit_violations, 0, "mass x{scale}");
     }
 }
 

@@ -229,6 +229,17 @@ impl<P: Plant> ActiveMpc<P> {
         }
     }
 
+    /// Forecasts the tremor torque at the middle of each stage of the horizon starting at `t`
+    /// \[s\] (`prepare` calls it; public for benchmarks).
+    pub fn forecast_tremor(&mut self, t: f64) {
+        let dt = self.mpc.settings().dt;
+        for a in 0..2 {
+            self.torque[a]
+                .tremor()
+                .predict_grid(t + 0.5 * dt, dt, &mut self.grid[a]);
+        }
+    }
+
     /// Prepares the step at time `t` \[s\] from the predicted state `x_pred` and the scenario's
     /// reference `x_ref[0..=N]` (used by the gravity hold and, weighted by `hold`, by the
     /// tracking): forecasts, forms the references and writes the QP.
@@ -262,11 +273,7 @@ impl<P: Plant> ActiveMpc<P> {
             }
             v.clamp(-bound, bound)
         };
-        for a in 0..2 {
-            self.torque[a]
-                .tremor()
-                .predict_grid(t + 0.5 * dt, dt, &mut self.grid[a]);
-        }
+        self.forecast_tremor(t);
         let stage = self.mpc.stage();
         let rows =
             |m: &nalgebra::Matrix4x2<f64>| Matrix2::new(m[(2, 0)], m[(2, 1)], m[(3, 0)], m[(3, 1)]);

@@ -24,7 +24,10 @@ pub struct ActiveSettings {
     /// Band of the estimators' frequencies \[Hz\] (default 2.5-13: Parkinsonian 3-6 Hz and
     /// essential 4-12 Hz tremor both inside, with a margin; the voluntary band below 1 Hz out).
     pub band_hz: [f64; 2],
-    /// Spacing of the BMFLC frequencies \[Hz\] (default 0.25).
+    /// Spacing of the BMFLC frequencies \[Hz\] (default 0.5: on `tawe-tremor-active` and
+    /// `tawe-voluntary-tremor` the Kalman BMFLC at 0.5 Hz cut more than at 0.25 Hz, 99.9 /
+    /// 99.97 % against 99.8 / 99.9 %, and at 0.25 Hz it let the voluntary FE motion drift,
+    /// at a quarter of the cost).
     pub spacing_hz: f64,
     /// Adaptation gain of the estimators: the LMS step `mu` of BMFLC and of WFLC's amplitudes,
     /// per sample (default 0.004, for 500 Hz).
@@ -46,7 +49,7 @@ impl Default for ActiveSettings {
         Self {
             estimator: EstimatorKind::Kalman,
             band_hz: [2.5, 13.0],
-            spacing_hz: 0.25,
+            spacing_hz: 0.5,
             mu: 0.004,
             voluntary_hz: 1.0,
             hold: 1.0,

@@ -55,7 +55,7 @@
 //! [active]                       # mpc_active (all optional; see mpc::ActiveSettings)
 //! estimator = "kalman"           # kalman | bmflc | wflc
 //! band = [2.5, 13.0]             # Hz
-//! spacing = 0.25                 # Hz
+//! spacing = 0.5                  # Hz
 //! mu = 0.004                     # adaptation gain per sample (BMFLC)
 //! voluntary_hz = 1.0             # Hz, voluntary low-pass
 //! hold = 1.0                     # 0 follow the wearer .. 1 hold the reference (free: 0)

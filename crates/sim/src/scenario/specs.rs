@@ -219,7 +219,7 @@ pub struct ActiveSpec {
     pub estimator: EstimatorSpec,
     /// Estimator band [Hz] (default 2.5-13).
     pub band: [f64; 2],
-    /// BMFLC frequency spacing [Hz] (default 0.25).
+    /// BMFLC frequency spacing [Hz] (default 0.5).
     pub spacing: f64,
     /// Adaptation gain per sample (default 0.004).
     pub mu: f64,
