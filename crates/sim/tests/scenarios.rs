@@ -129,6 +129,23 @@ fn the_sweep_compares_pd_and_mpc_at_equal_effort() {
     assert!(points
         .iter()
         .all(|p| p.ac_rms_torque.iter().all(|t| t.is_finite() && *t > 0.0)));
+    // The front: the best active point lies at least 10 dB below the best PD point that
+    // spends no more torque, on both axes.
+    for a in 0..2 {
+        let best = points
+            .iter()
+            .filter(|p| p.family == "mpc_active")
+            .min_by(|x, y| x.reduction_db[a].total_cmp(&y.reduction_db[a]))
+            .unwrap();
+        let pd = sim::sweep::best_within(&points, "pd", a, best.ac_rms_torque[a])
+            .unwrap_or(0.0);
+        assert!(
+            best.reduction_db[a] <= pd - 10.0,
+            "axis {a}: mpc_active {} dB at {} N m, best PD within it {pd} dB",
+            best.reduction_db[a],
+            best.ac_rms_torque[a]
+        );
+    }
 }
 
 #[test]
