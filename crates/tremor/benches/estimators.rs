@@ -12,27 +12,32 @@ use tremor::{
 
 const RATE: f64 = 500.0;
 
-/// A 4.3 Hz tremor with a 7.1 Hz component and an offset, sample `k`.
-fn signal(k: u64) -> (f64, f64) {
-    let t = k as f64 / RATE;
-    (t, 0.1 * (TAU * 4.3 * t).sin() + 0.03 * (TAU * 7.1 * t).cos() + 0.2)
+/// A 4.3 Hz tremor with a 7.1 Hz component and an offset: 10 s of samples, repeated (the
+/// signal is not computed inside the timed loop).
+fn table() -> Vec<f64> {
+    (0..5000)
+        .map(|k| {
+            let t = k as f64 / RATE;
+            0.1 * (TAU * 4.3 * t).sin() + 0.03 * (TAU * 7.1 * t).cos() + 0.2
+        })
+        .collect()
 }
 
 /// Times one update + one 20-point horizon for each estimator in `ests` (channels), after a
 /// 2 s warm-up.
 fn bench_channels(c: &mut Criterion, name: &str, ests: &mut [Box<dyn TremorEstimator>]) {
-    let mut k = 0u64;
+    let y = table();
+    let mut k = 0usize;
     for _ in 0..1000 {
-        let (t, y) = signal(k);
         for e in ests.iter_mut() {
-            e.update(t, y);
+            e.update(k as f64 / RATE, y[k % y.len()]);
         }
         k += 1;
     }
     let mut out = [0.0; 20];
     c.bench_function(name, |b| {
         b.iter(|| {
-            let (t, y) = signal(k);
+            let (t, y) = (k as f64 / RATE, y[k % y.len()]);
             k += 1;
             for e in ests.iter_mut() {
                 e.update(black_box(t), black_box(y));
@@ -44,14 +49,12 @@ fn bench_channels(c: &mut Criterion, name: &str, ests: &mut [Box<dyn TremorEstim
 }
 
 fn estimators(c: &mut Criterion) {
-    let bmflc = || -> Box<dyn TremorEstimator> {
-        Box::new(Bmflc::new(BmflcSettings::default()).unwrap())
-    };
+    let bmflc =
+        || -> Box<dyn TremorEstimator> { Box::new(Bmflc::new(BmflcSettings::default()).unwrap()) };
     bench_channels(c, "bmflc/1ch update+grid20", &mut [bmflc()]);
     bench_channels(c, "bmflc/2ch update+grid20", &mut [bmflc(), bmflc()]);
-    let plain = || -> Box<dyn TremorEstimator> {
-        Box::new(Bmflc::new(BmflcSettings::plain()).unwrap())
-    };
+    let plain =
+        || -> Box<dyn TremorEstimator> { Box::new(Bmflc::new(BmflcSettings::plain()).unwrap()) };
     bench_channels(c, "bmflc-plain/1ch update+grid20", &mut [plain()]);
     let wflc: Box<dyn TremorEstimator> = Box::new(Wflc::new(WflcSettings::default()).unwrap());
     bench_channels(c, "wflc/1ch update+grid20", &mut [wflc]);

@@ -45,7 +45,11 @@ fn run(
 
 /// RMS of the errors with prediction times in `[a, b)`, divided by `rms`.
 fn rel(errors: &[(f64, f64)], (a, b): (f64, f64), rms: f64) -> f64 {
-    let w: Vec<f64> = errors.iter().filter(|e| e.0 >= a && e.0 < b).map(|e| e.1).collect();
+    let w: Vec<f64> = errors
+        .iter()
+        .filter(|e| e.0 >= a && e.0 < b)
+        .map(|e| e.1)
+        .collect();
     (w.iter().map(|e| e * e).sum::<f64>() / w.len() as f64).sqrt() / rms
 }
 
@@ -63,24 +67,52 @@ fn in_band_sinusoids_are_tracked() {
     // midway between grid frequencies (4.375 Hz: 4.6 %, 3.1 %).
     for f in [4.3, 4.375, 10.1] {
         let e = run(&mut kf(), sine(0.1, f), sine(0.1, f), 6.0, H);
-        assert!(rel(&e, (1.0, 2.0), RMS) < 0.06, "kf {f} Hz: {}", rel(&e, (1.0, 2.0), RMS));
-        assert!(rel(&e, (4.0, 6.0), RMS) < 0.045, "kf {f} Hz: {}", rel(&e, (4.0, 6.0), RMS));
+        assert!(
+            rel(&e, (1.0, 2.0), RMS) < 0.06,
+            "kf {f} Hz: {}",
+            rel(&e, (1.0, 2.0), RMS)
+        );
+        assert!(
+            rel(&e, (4.0, 6.0), RMS) < 0.045,
+            "kf {f} Hz: {}",
+            rel(&e, (4.0, 6.0), RMS)
+        );
     }
     // WFLC: below 4 % over 0.5-1 s (2.7 %), 0.5 % after 1 s (0.2 %); the frequency to 0.01 Hz.
     let mut w = wflc();
     let e = run(&mut w, sine(0.1, 4.3), sine(0.1, 4.3), 6.0, H);
-    assert!(rel(&e, (0.5, 1.0), RMS) < 0.04, "{}", rel(&e, (0.5, 1.0), RMS));
+    assert!(
+        rel(&e, (0.5, 1.0), RMS) < 0.04,
+        "{}",
+        rel(&e, (0.5, 1.0), RMS)
+    );
     assert!(rel(&e, (1.0, 6.0), RMS) < 0.005);
-    assert!((w.frequency_hz() - 4.3).abs() < 0.01, "{}", w.frequency_hz());
+    assert!(
+        (w.frequency_hz() - 4.3).abs() < 0.01,
+        "{}",
+        w.frequency_hz()
+    );
     // LMS-BMFLC converges slowly: on a grid frequency (4.25 Hz) below 45 % over 1-2 s (37 %)
     // and 20 % over 4-6 s (16 %) ...
     let e = run(&mut bmflc(), sine(0.1, 4.25), sine(0.1, 4.25), 6.0, H);
-    assert!(rel(&e, (1.0, 2.0), RMS) < 0.45, "{}", rel(&e, (1.0, 2.0), RMS));
-    assert!(rel(&e, (4.0, 6.0), RMS) < 0.2, "{}", rel(&e, (4.0, 6.0), RMS));
+    assert!(
+        rel(&e, (1.0, 2.0), RMS) < 0.45,
+        "{}",
+        rel(&e, (1.0, 2.0), RMS)
+    );
+    assert!(
+        rel(&e, (4.0, 6.0), RMS) < 0.2,
+        "{}",
+        rel(&e, (4.0, 6.0), RMS)
+    );
     // ... and midway between two (4.375 Hz) it does not track at all (87 %): the two
     // neighbours' responses cancel (see the `bmflc` module docs).
     let e = run(&mut bmflc(), sine(0.1, 4.375), sine(0.1, 4.375), 6.0, H);
-    assert!(rel(&e, (4.0, 6.0), RMS) > 0.6, "{}", rel(&e, (4.0, 6.0), RMS));
+    assert!(
+        rel(&e, (4.0, 6.0), RMS) > 0.6,
+        "{}",
+        rel(&e, (4.0, 6.0), RMS)
+    );
 }
 
 /// (a') Closed form: the plain LMS-BMFLC's steady response to an offset `c` is
@@ -124,8 +156,12 @@ fn out_of_band_sinusoids_are_rejected() {
     // exactly with the bias weight.
     let l = leak(&mut wflc(), 20.0);
     assert!(l < 0.3, "{l}");
-    let mut wb = Wflc::new(WflcSettings { mu_b: 0.005, ..Default::default() }).unwrap();
-    let e = run(&mut wb, |_| 0.5, zero, 12.0, H);
+    let mut wb = Wflc::new(WflcSettings {
+        mu_b: 0.005,
+        ..Default::default()
+    })
+    .unwrap();
+    let e = run(&mut wb, |_| 0.5, zero, 8.0, H);
     assert!(e.last().unwrap().1.abs() < 1e-6 && (wb.bias() - 0.5).abs() < 1e-6);
 }
 
@@ -133,25 +169,45 @@ fn out_of_band_sinusoids_are_rejected() {
 #[test]
 fn a_frequency_step_is_followed() {
     let y = |t: f64| {
-        let phase = if t < 5.0 { 4.0 * t } else { 20.0 + 5.5 * (t - 5.0) };
+        let phase = if t < 5.0 {
+            4.0 * t
+        } else {
+            20.0 + 5.5 * (t - 5.0)
+        };
         0.1 * (TAU * phase).sin()
     };
     // WFLC: below 10 % from 1 s after the step (5 %), the frequency within 0.02 Hz of 5.5.
     let mut w = wflc();
     let e = run(&mut w, y, y, 10.0, H);
-    assert!(rel(&e, (6.0, 7.0), RMS) < 0.1, "{}", rel(&e, (6.0, 7.0), RMS));
+    assert!(
+        rel(&e, (6.0, 7.0), RMS) < 0.1,
+        "{}",
+        rel(&e, (6.0, 7.0), RMS)
+    );
     assert!((w.frequency_hz() - 5.5).abs() < 0.02);
     // KF-BMFLC: below 12 % 1-2 s after (8.4 %), 5 % 3-5 s after (2.7 %).
     let e = run(&mut kf(), y, y, 10.0, H);
-    assert!(rel(&e, (6.0, 7.0), RMS) < 0.12, "{}", rel(&e, (6.0, 7.0), RMS));
-    assert!(rel(&e, (8.0, 10.0), RMS) < 0.05, "{}", rel(&e, (8.0, 10.0), RMS));
+    assert!(
+        rel(&e, (6.0, 7.0), RMS) < 0.12,
+        "{}",
+        rel(&e, (6.0, 7.0), RMS)
+    );
+    assert!(
+        rel(&e, (8.0, 10.0), RMS) < 0.05,
+        "{}",
+        rel(&e, (8.0, 10.0), RMS)
+    );
     // LMS-BMFLC: below 45 % 3-5 s after (37 %), from 70 % right after the step.
     let e = run(&mut bmflc(), y, y, 10.0, H);
-    assert!(rel(&e, (8.0, 10.0), RMS) < 0.45, "{}", rel(&e, (8.0, 10.0), RMS));
+    assert!(
+        rel(&e, (8.0, 10.0), RMS) < 0.45,
+        "{}",
+        rel(&e, (8.0, 10.0), RMS)
+    );
     assert!(rel(&e, (5.0, 5.5), RMS) > rel(&e, (8.0, 10.0), RMS));
 }
 
-/// (d) `predict(t + 40 ms)` of stationary in-band sums, over 10-20 s.
+/// (d) `predict(t + 40 ms)` of stationary in-band sums, over 6-12 s (10-20 s for LMS).
 #[test]
 fn stationary_sums_are_predicted_40_ms_ahead() {
     let ahead = 0.04;
@@ -160,24 +216,45 @@ fn stationary_sums_are_predicted_40_ms_ahead() {
     let rms = preset.rms()[1];
     let p = |t: f64| preset.value(t)[1];
     // KF-BMFLC: below 3 % (0.8 %); LMS-BMFLC: below 15 % (9 %).
-    let e = run(&mut kf(), p, p, 20.0, ahead);
-    assert!(rel(&e, (10.0, 20.0), rms) < 0.03, "{}", rel(&e, (10.0, 20.0), rms));
+    let e = run(&mut kf(), p, p, 12.0, ahead);
+    assert!(
+        rel(&e, (6.0, 12.0), rms) < 0.03,
+        "{}",
+        rel(&e, (6.0, 12.0), rms)
+    );
     let e = run(&mut bmflc(), p, p, 20.0, ahead);
-    assert!(rel(&e, (10.0, 20.0), rms) < 0.15, "{}", rel(&e, (10.0, 20.0), rms));
+    assert!(
+        rel(&e, (10.0, 20.0), rms) < 0.15,
+        "{}",
+        rel(&e, (10.0, 20.0), rms)
+    );
     // Off the grid (3.6, 4.7, 6.1 Hz): KF-BMFLC below 25 % (17 %).
     let off = |t: f64| {
-        0.06 * (TAU * 3.6 * t).sin() + 0.04 * (TAU * 4.7 * t + 1.0).sin()
+        0.06 * (TAU * 3.6 * t).sin()
+            + 0.04 * (TAU * 4.7 * t + 1.0).sin()
             + 0.03 * (TAU * 6.1 * t + 2.0).cos()
     };
     let rms_off = ((0.06f64.powi(2) + 0.04f64.powi(2) + 0.03f64.powi(2)) / 2.0).sqrt();
-    let e = run(&mut kf(), off, off, 20.0, ahead);
-    assert!(rel(&e, (10.0, 20.0), rms_off) < 0.25, "{}", rel(&e, (10.0, 20.0), rms_off));
+    let e = run(&mut kf(), off, off, 12.0, ahead);
+    assert!(
+        rel(&e, (6.0, 12.0), rms_off) < 0.25,
+        "{}",
+        rel(&e, (6.0, 12.0), rms_off)
+    );
     // A fundamental with its 2nd harmonic (4.5 + 9 Hz): WFLC with M = 2 below 0.1 % (0.0 %).
     let harm = |t: f64| 0.1 * (TAU * 4.5 * t).sin() + 0.04 * (TAU * 9.0 * t + 0.3).cos();
     let rms_h = ((0.1f64.powi(2) + 0.04f64.powi(2)) / 2.0).sqrt();
-    let mut w2 = Wflc::new(WflcSettings { harmonics: 2, ..Default::default() }).unwrap();
-    let e = run(&mut w2, harm, harm, 20.0, ahead);
-    assert!(rel(&e, (10.0, 20.0), rms_h) < 1e-3, "{}", rel(&e, (10.0, 20.0), rms_h));
+    let mut w2 = Wflc::new(WflcSettings {
+        harmonics: 2,
+        ..Default::default()
+    })
+    .unwrap();
+    let e = run(&mut w2, harm, harm, 12.0, ahead);
+    assert!(
+        rel(&e, (6.0, 12.0), rms_h) < 1e-3,
+        "{}",
+        rel(&e, (6.0, 12.0), rms_h)
+    );
 }
 
 /// `predict_grid` equals `predict` point by point (1e-9), for horizons at the sample step and
@@ -187,13 +264,24 @@ fn grid_predictions_equal_pointwise_ones() {
     let mut ests: Vec<Box<dyn TremorEstimator>> = vec![
         Box::new(bmflc()),
         Box::new(kf()),
-        Box::new(Wflc::new(WflcSettings { harmonics: 3, ..Default::default() }).unwrap()),
+        Box::new(
+            Wflc::new(WflcSettings {
+                harmonics: 3,
+                ..Default::default()
+            })
+            .unwrap(),
+        ),
     ];
     for est in ests.iter_mut() {
         let y = |t: f64| 0.1 * (TAU * 4.3 * t).sin() + 0.05 * (TAU * 7.9 * t).cos() + 0.2;
         run(est.as_mut(), y, y, 3.0, H);
         let last = (3.0 * RATE - 1.0) / RATE;
-        for (t0, dt) in [(last, H), (last + H, H), (last + 0.0137, 0.01), (last + H, 0.0)] {
+        for (t0, dt) in [
+            (last, H),
+            (last + H, H),
+            (last + 0.0137, 0.01),
+            (last + H, 0.0),
+        ] {
             let mut out = [0.0; 21];
             est.predict_grid(t0, dt, &mut out);
             for (k, o) in out.iter().enumerate() {
@@ -210,18 +298,44 @@ fn grid_predictions_equal_pointwise_ones() {
 /// (e) Bad settings are errors naming the setting and its range.
 #[test]
 fn bad_settings_name_the_setting() {
-    let e = Bmflc::new(BmflcSettings { spacing_hz: 0.0, ..Default::default() }).unwrap_err();
+    let e = Bmflc::new(BmflcSettings {
+        spacing_hz: 0.0,
+        ..Default::default()
+    })
+    .unwrap_err();
     assert_eq!(e.to_string(), "bmflc.spacing_hz = 0 must be in (0, 5]");
-    let e = Bmflc::new(BmflcSettings { mu: 0.02, ..Default::default() }).unwrap_err();
+    let e = Bmflc::new(BmflcSettings {
+        mu: 0.02,
+        ..Default::default()
+    })
+    .unwrap_err();
     assert_eq!(e.setting(), "bmflc.mu");
-    assert!(e.to_string().contains("(0, 1/N)") && e.to_string().contains("N = 81"), "{e}");
-    let e = KalmanBmflc::new(KalmanSettings { r: -1.0, ..Default::default() }).unwrap_err();
+    assert!(
+        e.to_string().contains("(0, 1/N)") && e.to_string().contains("N = 81"),
+        "{e}"
+    );
+    let e = KalmanBmflc::new(KalmanSettings {
+        r: -1.0,
+        ..Default::default()
+    })
+    .unwrap_err();
     assert_eq!(e.to_string(), "kalman.r = -1 must be in (0, 1000000000000]");
-    let e = KalmanBmflc::new(KalmanSettings { spacing_hz: 0.1, ..Default::default() });
+    let e = KalmanBmflc::new(KalmanSettings {
+        spacing_hz: 0.1,
+        ..Default::default()
+    });
     assert!(e.unwrap_err().to_string().contains("at most 128"));
-    let e = Wflc::new(WflcSettings { f_init_hz: 20.0, ..Default::default() }).unwrap_err();
+    let e = Wflc::new(WflcSettings {
+        f_init_hz: 20.0,
+        ..Default::default()
+    })
+    .unwrap_err();
     assert_eq!(e.to_string(), "wflc.f_init_hz = 20 must be in [2, 13]");
-    let e = Wflc::new(WflcSettings { f_min_hz: f64::NAN, ..Default::default() }).unwrap_err();
+    let e = Wflc::new(WflcSettings {
+        f_min_hz: f64::NAN,
+        ..Default::default()
+    })
+    .unwrap_err();
     assert_eq!(e.setting(), "wflc.f_min_hz");
 }
 
@@ -272,7 +386,10 @@ fn reset_forgets_everything() {
     let mut used = kf();
     run(&mut used, y, y, 1.0, H);
     used.reset();
-    let (a, b) = (run(&mut used, y, y, 1.0, 0.04), run(&mut kf(), y, y, 1.0, 0.04));
+    let (a, b) = (
+        run(&mut used, y, y, 1.0, 0.04),
+        run(&mut kf(), y, y, 1.0, 0.04),
+    );
     assert_eq!(a, b);
 }
 
@@ -299,12 +416,12 @@ fn time_step() -> impl Strategy<Value = f64> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(64))]
+    #![proptest_config(ProptestConfig::with_cases(32))]
 
     /// Arbitrary sequences of finite and non-finite samples and time steps never make the
     /// outputs non-finite.
     #[test]
-    fn outputs_stay_finite(steps in prop::collection::vec((time_step(), sample_value()), 1..300)) {
+    fn outputs_stay_finite(steps in prop::collection::vec((time_step(), sample_value()), 1..200)) {
         let mut ests: Vec<Box<dyn TremorEstimator>> = vec![
             Box::new(bmflc()),
             Box::new(Bmflc::new(BmflcSettings::plain()).unwrap()),

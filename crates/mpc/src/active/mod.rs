@@ -104,18 +104,25 @@ fn estimator(s: &ActiveSettings, dt: f64) -> Result<Estimator, ControlError> {
             })
             .map_err(err)?,
         ),
-        EstimatorKind::Kalman => Box::new(
-            KalmanBmflc::new(
-                KalmanSettings {
-                    f_min_hz,
-                    f_max_hz,
-                    spacing_hz: s.spacing_hz,
-                    ..KalmanSettings::default()
-                }
-                .for_rate(1.0 / dt),
-            )
-            .map_err(err)?,
-        ),
+        EstimatorKind::Kalman => {
+            let mut k = KalmanSettings {
+                f_min_hz,
+                f_max_hz,
+                spacing_hz: s.spacing_hz,
+                ..KalmanSettings::default()
+            };
+            if s.hold == 0.0 {
+                // Following the wearer, nothing feeds back what the fit gets wrong: the
+                // process-noise shaping (power averages over 0.3 s) modulates the fit slowly
+                // and its slow content reaches the cancelling torque (tawe-voluntary-tremor
+                // without voluntary torque: 0.050 / 0.025 rad of slow motion against
+                // passive's 0.001; voluntary ratio 1.23 / 0.91). Without shaping, with a
+                // smaller random walk: 0.006 / 0.009 rad, ratio 1.085 / 1.030.
+                k.adapt_time_s = 0.0;
+                k.q = 2e-4;
+            }
+            Box::new(KalmanBmflc::new(k.for_rate(1.0 / dt)).map_err(err)?)
+        }
         EstimatorKind::Wflc => Box::new(
             Wflc::new(
                 WflcSettings {

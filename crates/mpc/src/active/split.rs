@@ -53,17 +53,22 @@ impl Split {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use tremor::estimator::{Bmflc, BmflcSettings};
+    use tremor::estimator::{KalmanBmflc, KalmanSettings};
 
     /// An offset plus a slow sinusoid plus a tremor: the fit takes the tremor, the slow part the
     /// rest, from the first sample (no start-up transient from the offset).
     #[test]
     fn separates_offset_slow_motion_and_tremor() {
         let dt = 0.002;
-        let est = Bmflc::new(BmflcSettings {
-            f_min_hz: 2.5,
-            ..BmflcSettings::default()
-        })
+        // The active controller's default estimator.
+        let est = KalmanBmflc::new(
+            KalmanSettings {
+                f_min_hz: 2.5,
+                spacing_hz: 0.5,
+                ..KalmanSettings::default()
+            }
+            .for_rate(1.0 / dt),
+        )
         .unwrap();
         let mut split = Split::new(Box::new(est), Biquad::lowpass(1.0, dt));
         let tau = core::f64::consts::TAU;
@@ -83,6 +88,7 @@ mod tests {
             }
         }
         assert!(power > 0.0);
+        println!("tremor fit error {err_t}, slow part error {err_s}");
         assert!(err_t < 0.1 * 0.03, "tremor fit error {err_t}");
         // The slow part lags by the low-pass (0.3 Hz through a 1 Hz corner: ~25 degrees).
         assert!(err_s < 0.5 * 0.05, "slow part error {err_s}");

@@ -5,13 +5,16 @@
 //! with sample `k` it predicts sample `k + m`, where `m = round(ahead_s rate_hz)` and
 //! **`ahead_s = 0` means one step ahead, `m = 1`** (the prediction of the next sample from the
 //! fit after the current one, i.e. the a-priori estimate); `ahead_s = 0.04` at 100 Hz is
-//! `m = 4`. Predictions made before `skip_s` (the convergence window) are not scored.
+//! `m = 4`. Predictions made before `skip_s` (the convergence window), and predictions of the
+//! last period of the reference's low corner (0.5 s for 2 Hz; the zero-phase filter's end
+//! effects), are not scored.
 //!
 //! Recordings contain offsets, drift and voluntary motion, so the prediction is compared with
 //! the **tremor reference**: the recording band-passed zero-phase (forward and backward through
 //! 4th-order Butterworth high-pass and low-pass filters at `band_hz`: -6 dB at the corners, flat
 //! to 1 % from 1.8 times the low corner to 0.56 times the high one, i.e. 3.6-7.3 Hz for the
-//! default band 2-13 Hz (the estimators' default band), no phase shift). The accuracy is `1 - RMS(reference - prediction) / RMS(reference)` over the scored samples
+//! default band 2-13 Hz (the estimators' default band), no phase shift; the record is extended
+//! by odd reflection at both ends first, as `filtfilt` does). The accuracy is `1 - RMS(reference - prediction) / RMS(reference)` over the scored samples
 //! (1: perfect; 0: no better than predicting zero), the measure of Veluvolu and Ang (2011).
 
 use super::biquad::{Biquad, BUTTERWORTH4_Q};
@@ -75,8 +78,21 @@ pub fn tremor_reference(
 ) -> Result<Vec<f64>, EstimatorError> {
     check_range("accuracy.rate_hz", rate_hz, (0.0, false), (1e6, true))?;
     let h = 1.0 / rate_hz;
-    check_range("accuracy.band_hz.0", band_hz.0, (0.0, false), (band_hz.1, false))?;
-    check_range("accuracy.band_hz.1", band_hz.1, (band_hz.0, false), (0.45 * rate_hz, false))?;
+    check_range(
+        "accuracy.band_hz.0",
+        band_hz.0,
+        (0.0, false),
+        (band_hz.1, false),
+    )?;
+    check_range(
+        "accuracy.band_hz.1",
+        band_hz.1,
+        (band_hz.0, false),
+        (0.45 * rate_hz, false),
+    )?;
+    if samples.is_empty() {
+        return Ok(Vec::new());
+    }
     if let Some(i) = samples.iter().position(|x| !x.is_finite()) {
         return Err(EstimatorError::new(
             "accuracy.samples",
@@ -105,11 +121,19 @@ pub fn tremor_reference(
             *v = sections.iter_mut().fold(*v, |acc, sec| sec.process(acc));
         }
     };
-    let mut y = samples.to_vec();
+    // Odd reflection about both ends (as `filtfilt` does), three periods of the low corner
+    // long, so neither pass starts with a transient inside the record.
+    let n = samples.len();
+    let pad = ((3.0 * rate_hz / band_hz.0) as usize).min(n.saturating_sub(1));
+    let mut y = Vec::with_capacity(n + 2 * pad);
+    y.extend((1..=pad).rev().map(|k| 2.0 * samples[0] - samples[k]));
+    y.extend_from_slice(samples);
+    y.extend((1..=pad).map(|k| 2.0 * samples[n - 1] - samples[n - 1 - k]));
     pass(&mut y);
     y.reverse();
     pass(&mut y);
     y.reverse();
+    let y = y[pad..pad + n].to_vec();
     Ok(y)
 }
 
@@ -120,53 +144,97 @@ pub fn prediction_accuracy(
     samples: &[f64],
     settings: &AccuracySettings,
 ) -> Result<Accuracy, EstimatorError> {
+    let [a] = prediction_accuracies(est, samples, settings, [settings.ahead_s])?;
+    Ok(a)
+}
+
+/// [`prediction_accuracy`] for several horizons `ahead_s` \[s\] (`settings.ahead_s` ignored)
+/// in one pass over the samples.
+pub fn prediction_accuracies<const H: usize>(
+    est: &mut dyn TremorEstimator,
+    samples: &[f64],
+    settings: &AccuracySettings,
+    ahead_s: [f64; H],
+) -> Result<[Accuracy; H], EstimatorError> {
     let s = settings;
-    check_range("accuracy.ahead_s", s.ahead_s, (0.0, true), (1e3, true))?;
+    for a in ahead_s {
+        check_range("accuracy.ahead_s", a, (0.0, true), (1e3, true))?;
+    }
     check_range("accuracy.skip_s", s.skip_s, (0.0, true), (1e9, true))?;
     let reference = tremor_reference(samples, s.rate_hz, s.band_hz)?;
-    let m = if s.ahead_s == 0.0 {
-        1
-    } else {
-        (libm::round(s.ahead_s * s.rate_hz) as usize).max(1)
-    };
+    let m = ahead_s.map(|a| {
+        if a == 0.0 {
+            1
+        } else {
+            (libm::round(a * s.rate_hz) as usize).max(1)
+        }
+    });
+    // The zero-phase reference is unreliable within a period of its low corner of the end.
+    let end = samples
+        .len()
+        .saturating_sub(libm::ceil(s.rate_hz / s.band_hz.0) as usize);
     est.reset();
-    let (mut e2, mut r2, mut scored) = (0.0, 0.0, 0usize);
-    let (mut p2, mut q2) = (0.0, 0.0);
+    let (mut e2, mut r2, mut scored) = ([0.0; H], [0.0; H], [0usize; H]);
+    let (mut p2, mut q2) = ([0.0; H], [0.0; H]);
     for (k, &y) in samples.iter().enumerate() {
         let t = k as f64 / s.rate_hz;
         est.update(t, y);
-        if t >= s.skip_s && k + m < samples.len() {
-            let ep = reference[k] - est.predict(t);
-            p2 += ep * ep;
-            q2 += reference[k] * reference[k];
-            let target = reference[k + m];
-            let e = target - est.predict((k + m) as f64 / s.rate_hz);
-            e2 += e * e;
-            r2 += target * target;
-            scored += 1;
+        if t < s.skip_s {
+            continue;
+        }
+        let fit = est.predict(t);
+        for h in 0..H {
+            if k + m[h] >= end {
+                continue;
+            }
+            let ep = reference[k] - fit;
+            p2[h] += ep * ep;
+            q2[h] += reference[k] * reference[k];
+            let target = reference[k + m[h]];
+            let e = target - est.predict((k + m[h]) as f64 / s.rate_hz);
+            e2[h] += e * e;
+            r2[h] += target * target;
+            scored[h] += 1;
         }
     }
-    if scored == 0 || r2 <= 0.0 {
-        return Err(EstimatorError::new(
-            "accuracy.skip_s",
-            format!(
-                "accuracy.skip_s = {} leaves no scored sample with a non-zero reference \
-                 ({} samples at {} Hz, horizon {m} samples)",
-                s.skip_s,
-                samples.len(),
-                s.rate_hz
-            ),
-        ));
+    let mut out = [Accuracy {
+        accuracy: 0.0,
+        rms_error: 0.0,
+        rms_reference: 0.0,
+        scored: 0,
+        posterior: 0.0,
+        ahead_samples: 0,
+    }; H];
+    for h in 0..H {
+        if scored[h] == 0 || r2[h] <= 0.0 {
+            return Err(EstimatorError::new(
+                "accuracy.skip_s",
+                format!(
+                    "accuracy.skip_s = {} leaves no scored sample with a non-zero reference \
+                     ({} samples at {} Hz, horizon {} samples)",
+                    s.skip_s,
+                    samples.len(),
+                    s.rate_hz,
+                    m[h]
+                ),
+            ));
+        }
+        let n = scored[h] as f64;
+        let (rms_error, rms_reference) = ((e2[h] / n).sqrt(), (r2[h] / n).sqrt());
+        out[h] = Accuracy {
+            accuracy: 1.0 - rms_error / rms_reference,
+            rms_error,
+            rms_reference,
+            scored: scored[h],
+            posterior: if q2[h] > 0.0 {
+                1.0 - (p2[h] / q2[h]).sqrt()
+            } else {
+                0.0
+            },
+            ahead_samples: m[h],
+        };
     }
-    let (rms_error, rms_reference) = ((e2 / scored as f64).sqrt(), (r2 / scored as f64).sqrt());
-    Ok(Accuracy {
-        accuracy: 1.0 - rms_error / rms_reference,
-        rms_error,
-        rms_reference,
-        scored,
-        posterior: if q2 > 0.0 { 1.0 - (p2 / q2).sqrt() } else { 0.0 },
-        ahead_samples: m,
-    })
+    Ok(out)
 }
 
 #[cfg(test)]
@@ -191,7 +259,9 @@ mod tests {
         assert!(worst < 0.01, "{worst}");
         assert!(tremor_reference(&x, rate, (2.0, 60.0)).is_err());
         assert_eq!(
-            tremor_reference(&[1.0, f64::NAN], rate, (2.0, 13.0)).unwrap_err().setting(),
+            tremor_reference(&[1.0, f64::NAN], rate, (2.0, 13.0))
+                .unwrap_err()
+                .setting(),
             "accuracy.samples"
         );
     }

@@ -14,9 +14,9 @@
 //!
 //! With `N` frequencies in all, `x'x = N`, so LMS is stable for `0 < mu < 1/N`.
 //!
-//! LMS-BMFLC is a weak *predictor*: on the recorded tremor its one-step-ahead prediction is
-//! worse than repeating the last sample, and at 40 ms worse than predicting zero (see
-//! `accuracy`): a correction at `t` reaches `t + tau` through the kernel `sum_i cos(w_i tau)`
+//! LMS-BMFLC is a weak *predictor*: on the recorded tremor its one-step-ahead prediction scores
+//! 0.2-0.3 (repeating the last sample scores about 0.65) and at 40 ms it is worse than
+//! predicting zero (see `accuracy`): a correction at `t` reaches `t + tau` through the kernel `sum_i cos(w_i tau)`
 //! of the band, negative at 40 ms for 2-13 Hz. Its a-posteriori fit (`predict(t)` right after
 //! `update(t, y)`) is good, which is what the literature's 90-98 % figures measure. Prefer
 //! [`super::KalmanBmflc`] or [`super::Wflc`] for predictions; shaping the LMS steps by the
@@ -67,13 +67,14 @@ pub struct BmflcSettings {
     /// Frequency spacing `df` \[Hz\], in `(0, 5]`; the band's grid is `f_min + i df` up to
     /// `f_max` (with the guards at most 1024 frequencies). Default 0.25 Hz (45 in 2-13 Hz).
     pub spacing_hz: f64,
-    /// Guard band below the band \[Hz\], in `[0, f_min_hz]`: the grid continues down to
-    /// `f_min_hz - guard_below_hz` (not below 0 Hz), fitted but not estimated. Default 2 Hz
-    /// (down to 0 Hz: the offset is a regressor).
-    pub guard_below_hz: f64,
-    /// Guard band above the band \[Hz\], in `[0, 200 - f_max_hz]`; the top must stay below half
-    /// the sampling rate. Default 7 Hz (up to 20 Hz).
-    pub guard_above_hz: f64,
+    /// Lower guard band \[Hz\], in `[0, f_min_hz]`, or `None` for none: the grid continues
+    /// down from `f_min_hz` in steps of `spacing_hz` to this frequency, those weights fitted but
+    /// not part of the estimate; with 0, a 0 Hz regressor (the offset) is always included.
+    /// Default `Some(0.0)`.
+    pub guard_min_hz: Option<f64>,
+    /// Upper guard band \[Hz\], in `[f_max_hz, 200]` (below half the sampling rate), or `None`.
+    /// Default `Some(20.0)`.
+    pub guard_max_hz: Option<f64>,
     /// LMS gain per sample, in `(0, 1/N)` (`N` frequencies with the guards). Default 0.002,
     /// tuned for 500 Hz (scale it with `500 / f_s`: [`BmflcSettings::for_rate`]).
     pub mu: f64,
@@ -85,8 +86,8 @@ impl Default for BmflcSettings {
             f_min_hz: 2.0,
             f_max_hz: 13.0,
             spacing_hz: 0.25,
-            guard_below_hz: 2.0,
-            guard_above_hz: 7.0,
+            guard_min_hz: Some(0.0),
+            guard_max_hz: Some(20.0),
             mu: 0.002,
         }
     }
@@ -96,8 +97,8 @@ impl BmflcSettings {
     /// The plain BMFLC of the paper: the default band and `mu`, no guard bands.
     pub fn plain() -> Self {
         Self {
-            guard_below_hz: 0.0,
-            guard_above_hz: 0.0,
+            guard_min_hz: None,
+            guard_max_hz: None,
             ..Self::default()
         }
     }
@@ -106,14 +107,28 @@ impl BmflcSettings {
     /// seconds), capped at `0.5 / N` (half the stability limit: beyond it the loop no longer
     /// behaves like its per-second equivalent and the fit degrades).
     pub fn for_rate(self, rate_hz: f64) -> Self {
-        let (lo, hi) = (
-            (self.f_min_hz - self.guard_below_hz).max(0.0),
-            self.f_max_hz + self.guard_above_hz,
-        );
-        let n = super::grid_frequencies(lo, hi, self.spacing_hz).len().max(1) as f64;
+        let n = self.grid().build().map_or(1, |g| g.freqs.len()) as f64;
         Self {
             mu: (self.mu * 500.0 / rate_hz).min(0.5 / n),
             ..self
+        }
+    }
+
+    fn grid(&self) -> GridSpec {
+        GridSpec {
+            keys: [
+                "bmflc.f_min_hz",
+                "bmflc.f_max_hz",
+                "bmflc.spacing_hz",
+                "bmflc.guard_min_hz",
+                "bmflc.guard_max_hz",
+            ],
+            f_min_hz: self.f_min_hz,
+            f_max_hz: self.f_max_hz,
+            spacing_hz: self.spacing_hz,
+            guard_min_hz: self.guard_min_hz,
+            guard_max_hz: self.guard_max_hz,
+            max_n: BMFLC_MAX_FREQUENCIES,
         }
     }
 }
@@ -132,22 +147,7 @@ impl Bmflc {
     /// A BMFLC with validated settings (errors name the setting, e.g. `bmflc.mu`).
     pub fn new(settings: BmflcSettings) -> Result<Self, EstimatorError> {
         let s = &settings;
-        let grid = GridSpec {
-            keys: [
-                "bmflc.f_min_hz",
-                "bmflc.f_max_hz",
-                "bmflc.spacing_hz",
-                "bmflc.guard_below_hz",
-                "bmflc.guard_above_hz",
-            ],
-            f_min_hz: s.f_min_hz,
-            f_max_hz: s.f_max_hz,
-            spacing_hz: s.spacing_hz,
-            guard_below_hz: s.guard_below_hz,
-            guard_above_hz: s.guard_above_hz,
-            max_n: BMFLC_MAX_FREQUENCIES,
-        }
-        .build()?;
+        let grid = s.grid().build()?;
         let n = grid.freqs.len();
         if !(s.mu > 0.0 && s.mu < 1.0 / n as f64) {
             return Err(EstimatorError::new(
@@ -262,20 +262,45 @@ mod tests {
         assert_eq!(peak, Some(9));
         let g = b.guard_frequencies().len();
         assert_eq!(b.guard_frequencies()[0], 0.0);
-        assert!((b.guard_weights()[g] - 0.5).abs() < 0.05, "{}", b.guard_weights()[g]);
+        assert!(
+            (b.guard_weights()[g] - 0.5).abs() < 0.05,
+            "{}",
+            b.guard_weights()[g]
+        );
     }
 
     #[test]
     fn rejects_bad_settings() {
         let bad = |s: BmflcSettings| Bmflc::new(s).unwrap_err();
         let d = BmflcSettings::default();
-        let e = bad(BmflcSettings { spacing_hz: 0.0, ..d });
+        let e = bad(BmflcSettings {
+            spacing_hz: 0.0,
+            ..d
+        });
         assert_eq!(e.to_string(), "bmflc.spacing_hz = 0 must be in (0, 5]");
         let e = bad(BmflcSettings { mu: 0.5, ..d });
-        assert!(e.to_string().starts_with("bmflc.mu = 0.5 must be in (0, 1/N)"), "{e}");
-        assert_eq!(bad(BmflcSettings { mu: f64::NAN, ..d }).setting(), "bmflc.mu");
-        assert_eq!(bad(BmflcSettings { f_min_hz: -1.0, ..d }).setting(), "bmflc.f_min_hz");
-        assert_eq!(bad(BmflcSettings { guard_below_hz: 3.0, ..d }).setting(), "bmflc.guard_below_hz");
+        assert!(
+            e.to_string()
+                .starts_with("bmflc.mu = 0.5 must be in (0, 1/N)"),
+            "{e}"
+        );
+        assert_eq!(
+            bad(BmflcSettings { mu: f64::NAN, ..d }).setting(),
+            "bmflc.mu"
+        );
+        assert_eq!(
+            bad(BmflcSettings {
+                f_min_hz: -1.0,
+                ..d
+            })
+            .setting(),
+            "bmflc.f_min_hz"
+        );
+        let e = bad(BmflcSettings {
+            guard_min_hz: Some(3.0),
+            ..d
+        });
+        assert_eq!(e.setting(), "bmflc.guard_min_hz");
         assert!(d.for_rate(100.0).mu > d.mu);
         assert!(Bmflc::new(d.for_rate(10.0)).is_ok());
         assert!(Bmflc::new(BmflcSettings::plain().for_rate(10.0)).is_ok());

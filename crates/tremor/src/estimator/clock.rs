@@ -61,12 +61,14 @@ impl SampleClock {
             return Some(Step::First);
         };
         let dt = t - last;
-        if !(dt > 0.0) {
+        if dt <= 0.0 {
             return None;
         }
         self.last = Some(t);
         let h = self.h;
-        let close = |d: f64, scale: f64| d.abs() <= 1e-3 * h * scale && omega_max * d.abs() <= MAX_PHASE_MISMATCH;
+        let close = |d: f64, scale: f64| {
+            d.abs() <= 1e-3 * h * scale && omega_max * d.abs() <= MAX_PHASE_MISMATCH
+        };
         if h > 0.0 {
             if close(dt - h, 1.0) {
                 return Some(Step::Uniform { delta: dt - h });
@@ -99,7 +101,9 @@ mod tests {
         assert_eq!(c.advance(1.0, w), None);
         assert_eq!(c.advance(0.5, w), None);
         assert_eq!(c.advance(1.002, w), Some(Step::Changed { dt: 1.002 - 1.0 }));
-        assert!(matches!(c.advance(1.004, w), Some(Step::Uniform { delta }) if delta.abs() < 1e-15));
+        assert!(
+            matches!(c.advance(1.004, w), Some(Step::Uniform { delta }) if delta.abs() < 1e-15)
+        );
         assert_eq!(c.advance(1.010, w), Some(Step::Gap { m: 3 }));
         // 0.5 % off the step: a new step.
         assert!(matches!(c.advance(1.01201, w), Some(Step::Changed { .. })));

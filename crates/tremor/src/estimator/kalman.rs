@@ -25,7 +25,7 @@
 
 use super::regressors::Regressors;
 use super::shaping::Shaping;
-use super::{check_range, dot, EstimatorError, Grid, GridSpec, TremorEstimator};
+use super::{axpy, check_range, dot, EstimatorError, Grid, GridSpec, TremorEstimator};
 use alloc::vec;
 use alloc::vec::Vec;
 
@@ -43,11 +43,11 @@ pub struct KalmanSettings {
     /// Frequency spacing \[Hz\], in `(0, 5]`, at most 128 frequencies with the guards. Default
     /// 0.25 Hz.
     pub spacing_hz: f64,
-    /// Guard band below the band \[Hz\], in `[0, f_min_hz]` (see [`super::BmflcSettings`]).
-    /// Default 2 Hz (down to 0 Hz).
-    pub guard_below_hz: f64,
-    /// Guard band above the band \[Hz\], in `[0, 200 - f_max_hz]`. Default 7 Hz (up to 20 Hz).
-    pub guard_above_hz: f64,
+    /// Lower guard band \[Hz\], in `[0, f_min_hz]`, or `None` (see
+    /// [`super::BmflcSettings::guard_min_hz`]). Default `Some(0.0)`.
+    pub guard_min_hz: Option<f64>,
+    /// Upper guard band \[Hz\], in `[f_max_hz, 200]`, or `None`. Default `Some(20.0)`.
+    pub guard_max_hz: Option<f64>,
     /// Mean random-walk variance of a weight per sample (signal units squared), in
     /// `[0, 1e6 r]`. Default 1e-3 (with `r = 1`), tuned for 500 Hz.
     pub q: f64,
@@ -69,8 +69,8 @@ impl Default for KalmanSettings {
             f_min_hz: 2.0,
             f_max_hz: 13.0,
             spacing_hz: 0.25,
-            guard_below_hz: 2.0,
-            guard_above_hz: 7.0,
+            guard_min_hz: Some(0.0),
+            guard_max_hz: Some(20.0),
             q: 1e-3,
             r: 1.0,
             p0: 0.1,
@@ -84,8 +84,8 @@ impl KalmanSettings {
     /// The plain KF-BMFLC: the default band, `q`, `r` and `p0`, no guard bands, no shaping.
     pub fn plain() -> Self {
         Self {
-            guard_below_hz: 0.0,
-            guard_above_hz: 0.0,
+            guard_min_hz: None,
+            guard_max_hz: None,
             adapt_time_s: 0.0,
             ..Self::default()
         }
@@ -123,22 +123,32 @@ impl KalmanBmflc {
                 "kalman.f_min_hz",
                 "kalman.f_max_hz",
                 "kalman.spacing_hz",
-                "kalman.guard_below_hz",
-                "kalman.guard_above_hz",
+                "kalman.guard_min_hz",
+                "kalman.guard_max_hz",
             ],
             f_min_hz: s.f_min_hz,
             f_max_hz: s.f_max_hz,
             spacing_hz: s.spacing_hz,
-            guard_below_hz: s.guard_below_hz,
-            guard_above_hz: s.guard_above_hz,
+            guard_min_hz: s.guard_min_hz,
+            guard_max_hz: s.guard_max_hz,
             max_n: KALMAN_MAX_FREQUENCIES,
         }
         .build()?;
         check_range("kalman.r", s.r, (0.0, false), (1e12, true))?;
         check_range("kalman.q", s.q, (0.0, true), (1e6 * s.r, true))?;
         check_range("kalman.p0", s.p0, (0.0, false), (1e12 * s.r, true))?;
-        check_range("kalman.adapt_time_s", s.adapt_time_s, (0.0, true), (1e6, true))?;
-        check_range("kalman.adapt_floor", s.adapt_floor, (0.0, true), (1.0, true))?;
+        check_range(
+            "kalman.adapt_time_s",
+            s.adapt_time_s,
+            (0.0, true),
+            (1e6, true),
+        )?;
+        check_range(
+            "kalman.adapt_floor",
+            s.adapt_floor,
+            (0.0, true),
+            (1.0, true),
+        )?;
         let nf = grid.freqs.len();
         let mut est = Self {
             settings,
@@ -216,31 +226,29 @@ impl TremorEstimator for KalmanBmflc {
         }
         let m = self.w.len();
         self.add_process_noise();
-        let x = self.regs.x();
-        for (ui, row) in self.u.iter_mut().zip(self.p.chunks_exact(m)) {
-            *ui = dot(row, x);
+        let x = &self.regs.x()[..m];
+        let u = &mut self.u[..m];
+        for (i, ui) in u.iter_mut().enumerate() {
+            *ui = dot(&self.p[i * m..(i + 1) * m], x);
         }
-        let s = dot(x, &self.u) + self.settings.r;
+        let s = dot(x, u) + self.settings.r;
         if !(s.is_finite() && s > 0.0) {
             // Lost positive definiteness (not seen in practice): restart the covariance.
             self.reset_covariance();
             return;
         }
         let g = (y - dot(&self.w, x)) / s;
-        for (wi, ui) in self.w.iter_mut().zip(&self.u) {
-            *wi += g * ui;
-        }
+        axpy(g, u, &mut self.w);
         // P -= v v' with v = u / sqrt(s): v_i v_j == v_j v_i exactly, so P stays symmetric.
         let scale = 1.0 / libm::sqrt(s);
-        for ui in self.u.iter_mut() {
+        for ui in u.iter_mut() {
             *ui *= scale;
         }
-        for (row, &vi) in self.p.chunks_exact_mut(m).zip(&self.u) {
-            for (pij, &vj) in row.iter_mut().zip(&self.u) {
-                *pij -= vi * vj;
-            }
+        for i in 0..m {
+            axpy(-u[i], u, &mut self.p[i * m..(i + 1) * m]);
         }
-        self.shaping.track(&self.w, &self.grid, prev.map_or(0.0, |p| t - p));
+        self.shaping
+            .track(&self.w, &self.grid, prev.map_or(0.0, |p| t - p));
     }
 
     fn predict(&self, t_future: f64) -> f64 {
@@ -277,7 +285,7 @@ mod tests {
     fn covariance_stays_symmetric_positive() {
         let s = KalmanSettings {
             f_max_hz: 6.0,
-            guard_above_hz: 2.0,
+            guard_max_hz: Some(8.0),
             ..Default::default()
         };
         let mut k = KalmanBmflc::new(s).unwrap();
@@ -307,9 +315,27 @@ mod tests {
         let bad = |s: KalmanSettings| KalmanBmflc::new(s).unwrap_err().setting();
         assert_eq!(bad(KalmanSettings { q: -1.0, ..d }), "kalman.q");
         assert_eq!(bad(KalmanSettings { r: 0.0, ..d }), "kalman.r");
-        assert_eq!(bad(KalmanSettings { p0: f64::INFINITY, ..d }), "kalman.p0");
-        assert_eq!(bad(KalmanSettings { spacing_hz: 0.1, ..d }), "kalman.spacing_hz");
-        assert_eq!(bad(KalmanSettings { adapt_time_s: -1.0, ..d }), "kalman.adapt_time_s");
+        assert_eq!(
+            bad(KalmanSettings {
+                p0: f64::INFINITY,
+                ..d
+            }),
+            "kalman.p0"
+        );
+        assert_eq!(
+            bad(KalmanSettings {
+                spacing_hz: 0.1,
+                ..d
+            }),
+            "kalman.spacing_hz"
+        );
+        assert_eq!(
+            bad(KalmanSettings {
+                adapt_time_s: -1.0,
+                ..d
+            }),
+            "kalman.adapt_time_s"
+        );
         assert!(d.for_rate(100.0).q > d.q);
         assert!(KalmanBmflc::new(KalmanSettings::plain()).is_ok());
     }

@@ -11,14 +11,26 @@
 //!   Thakor, "Adaptive canceling of physiological tremor for improved precision in
 //!   microsurgery", *IEEE Trans. Biomed. Eng.* 45 (1998) 839-846: one adaptive fundamental
 //!   frequency with `M` harmonics.
-//! * [`KalmanBmflc`]: the BMFLC's regressors with a Kalman filter (KF) in place of LMS (the
-//!   weights a random walk), as in Veluvolu and Ang's KF form of the BMFLC and its later variants.
+//! * [`KalmanBmflc`]: the BMFLC's regressors with a Kalman filter (KF) in place of LMS, the
+//!   weights a random walk (the Kalman form of the BMFLC of Veluvolu and co-workers).
 //!
-//! All three accept an optional causal high-pass pre-filter (4th-order Butterworth, default 1 Hz) whose effect on the
-//! regressors is compensated exactly (filtered-reference form, see [`Bmflc`]): offsets, drift
-//! and slow voluntary motion are kept out of the fit while the in-band estimate keeps no phase
-//! lag. Maths use `libm`; after construction nothing allocates. `accuracy` (feature `std`)
-//! measures the prediction accuracy on recorded channels.
+//! Two extensions, both documented where they act and both switched off by the `plain()`
+//! settings: **guard bands** (the BMFLC grid continues below and above the band, down to
+//! 0 Hz, as in the enhanced BMFLC; those weights are fitted but not estimated, so offsets,
+//! drift, voluntary motion and fast noise do not leak into the estimate), and, for the KF,
+//! **spectral shaping** of the process noise by the fitted power (without it predictions a few
+//! tens of milliseconds ahead are worse than predicting zero; the `shaping` module explains
+//! why).
+//!
+//! Which to use: for predictions, [`KalmanBmflc`] (best on synthetic and recorded tremor, but
+//! `O(N^2)` per sample), or [`Wflc`] (one dominant frequency, very cheap). LMS-[`Bmflc`] is
+//! cheap and its weights are the paper's amplitudes, but it converges slowly and predicts
+//! poorly (the `accuracy` module's figures; its module docs give the reasons).
+//!
+//! The BMFLC regressors come from a phasor bank (rotation by the cached step rotation, one exact
+//! `sincos` refresh per sample; see the `phasors` module), so an update costs one `sincos` and
+//! a prediction horizon at most four. Maths use `libm`; nothing allocates after construction.
+//! `accuracy` (feature `std`) measures prediction accuracy on recorded channels.
 //!
 //! Samples with a non-finite (or absurd: `|y| > 1e100`, `|t| > 1e9 s`) value or time, and
 //! samples whose time does not increase, are skipped (the fit is left unchanged) and counted
@@ -119,7 +131,10 @@ pub(crate) fn check_range(
     if above && below {
         Ok(())
     } else {
-        let (l, r) = (if lo_closed { '[' } else { '(' }, if hi_closed { ']' } else { ')' });
+        let (l, r) = (
+            if lo_closed { '[' } else { '(' },
+            if hi_closed { ']' } else { ')' },
+        );
         Err(EstimatorError::new(
             setting,
             format!("{setting} = {value} must be in {l}{lo}, {hi}{r}"),
@@ -192,14 +207,14 @@ impl Grid {
 }
 
 /// The settings of a BMFLC grid (all \[Hz\]) and their keys, in the order `f_min_hz`,
-/// `f_max_hz`, `spacing_hz`, `guard_below_hz`, `guard_above_hz`.
+/// `f_max_hz`, `spacing_hz`, `guard_min_hz`, `guard_max_hz`.
 pub(crate) struct GridSpec {
     pub(crate) keys: [&'static str; 5],
     pub(crate) f_min_hz: f64,
     pub(crate) f_max_hz: f64,
     pub(crate) spacing_hz: f64,
-    pub(crate) guard_below_hz: f64,
-    pub(crate) guard_above_hz: f64,
+    pub(crate) guard_min_hz: Option<f64>,
+    pub(crate) guard_max_hz: Option<f64>,
     /// Most frequencies in all.
     pub(crate) max_n: usize,
 }
@@ -207,58 +222,73 @@ pub(crate) struct GridSpec {
 impl GridSpec {
     /// Validates the settings and builds the grid.
     pub(crate) fn build(&self) -> Result<Grid, EstimatorError> {
-        let [k_min, k_max, k_spacing, k_below, k_above] = self.keys;
+        let [k_min, k_max, k_spacing, k_gmin, k_gmax] = self.keys;
         let (lo, hi, df) = (self.f_min_hz, self.f_max_hz, self.spacing_hz);
         check_range(k_min, lo, (0.0, false), (MAX_BAND_HZ, true))?;
         check_range(k_max, hi, (lo, true), (MAX_BAND_HZ, true))?;
         check_range(k_spacing, df, (0.0, false), (5.0, true))?;
-        check_range(k_below, self.guard_below_hz, (0.0, true), (lo, true))?;
-        check_range(k_above, self.guard_above_hz, (0.0, true), (MAX_BAND_HZ - hi, true))?;
+        if let Some(g) = self.guard_min_hz {
+            check_range(k_gmin, g, (0.0, true), (lo, true))?;
+        }
+        if let Some(g) = self.guard_max_hz {
+            check_range(k_gmax, g, (hi, true), (MAX_BAND_HZ, true))?;
+        }
         let out = grid_frequencies(lo, hi, df);
-        // Guard steps below (not below 0 Hz) and above.
-        let below = (libm::floor(self.guard_below_hz / df + 1e-9) as usize)
-            .min(libm::floor(lo / df + 1e-9) as usize);
-        let above = libm::floor(self.guard_above_hz / df + 1e-9) as usize;
-        let total = out.len() + below + above;
+        let (n_out, top) = (out.len(), out[out.len() - 1]);
+        // Guards: the grid continued down to guard_min (0 Hz always included when it is 0) and
+        // up to guard_max.
+        let eps = 1e-9 * df;
+        let mut below: Vec<f64> = Vec::new();
+        if let Some(g) = self.guard_min_hz {
+            let steps = libm::floor((lo - g) / df + 1e-9) as usize;
+            below.extend((1..=steps).rev().map(|k| (lo - k as f64 * df).max(0.0)));
+            if g == 0.0 && below.first().is_none_or(|f| *f > eps) {
+                below.insert(0, 0.0);
+            }
+            if let Some(f) = below.first_mut() {
+                if *f <= eps {
+                    *f = 0.0;
+                }
+            }
+        }
+        let above = self
+            .guard_max_hz
+            .map_or(0, |g| libm::floor((g - top) / df + 1e-9) as usize);
+        let total = n_out + below.len() + above;
         if total > self.max_n {
             return Err(EstimatorError::new(
                 k_spacing,
                 format!(
-                    "{k_spacing} = {df} gives {total} frequencies ({} over {lo}-{hi} Hz, {} in \
-                     the guard bands); it must give at most {}",
-                    out.len(),
-                    below + above,
+                    "{k_spacing} = {df} gives {total} frequencies ({n_out} over {lo}-{hi} Hz, {} \
+                     in the guard bands); it must give at most {}",
+                    below.len() + above,
                     self.max_n
                 ),
             ));
         }
-        let n_out = out.len();
-        let top = out[n_out - 1];
+        let dc = (below.first() == Some(&0.0)).then_some(n_out);
         let mut freqs = out;
-        let mut dc = None;
-        for k in (1..=below).rev() {
-            let f = (lo - k as f64 * df).max(0.0);
-            // Within rounding of 0 Hz: exactly 0 (the offset regressor).
-            let f = if f < 1e-9 * df { 0.0 } else { f };
-            if f == 0.0 {
-                dc = Some(freqs.len());
-            }
-            freqs.push(f);
-        }
+        freqs.extend(below);
         freqs.extend((1..=above).map(|k| top + k as f64 * df));
         Ok(Grid { freqs, n_out, dc })
     }
 
     /// A spec with test keys (`k.f_min_hz`, ...), at most 1024 frequencies.
     #[cfg(test)]
-    pub(crate) fn test(lo: f64, hi: f64, df: f64, below: f64, above: f64) -> Self {
+    pub(crate) fn test(lo: f64, hi: f64, df: f64, gmin: Option<f64>, gmax: Option<f64>) -> Self {
         Self {
-            keys: ["k.f_min_hz", "k.f_max_hz", "k.spacing_hz", "k.below", "k.above"],
+            keys: [
+                "k.f_min_hz",
+                "k.f_max_hz",
+                "k.spacing_hz",
+                "k.gmin",
+                "k.gmax",
+            ],
             f_min_hz: lo,
             f_max_hz: hi,
             spacing_hz: df,
-            guard_below_hz: below,
-            guard_above_hz: above,
+            guard_min_hz: gmin,
+            guard_max_hz: gmax,
             max_n: 1024,
         }
     }
@@ -312,18 +342,40 @@ mod tests {
         assert_eq!(e.setting(), "bmflc.spacing_hz");
         assert!(check_range("x", f64::NAN, (0.0, true), (1.0, true)).is_err());
         assert!(check_range("x", 1.0, (0.0, true), (1.0, true)).is_ok());
-        let spec = |lo, hi, df, below| GridSpec::test(lo, hi, df, below, 7.0);
-        let e = spec(2.0, 13.0, 1e-3, 0.0).build().unwrap_err();
-        assert!(e.to_string().contains("18001 frequencies (11001 over"), "{e}");
-        assert_eq!(spec(2.0, 13.0, 0.25, 2.5).build().unwrap_err().setting(), "k.below");
-        let e = spec(7.0, 2.0, 0.25, 0.0).build().unwrap_err();
+        let spec = |lo, hi, df, gmin| GridSpec::test(lo, hi, df, gmin, Some(20.0));
+        let e = spec(2.0, 13.0, 1e-3, None).build().unwrap_err();
+        assert!(
+            e.to_string().contains("18001 frequencies (11001 over"),
+            "{e}"
+        );
+        assert_eq!(
+            spec(2.0, 13.0, 0.25, Some(2.5))
+                .build()
+                .unwrap_err()
+                .setting(),
+            "k.gmin"
+        );
+        let e = GridSpec::test(2.0, 13.0, 0.25, None, Some(10.0))
+            .build()
+            .unwrap_err();
+        assert_eq!(e.to_string(), "k.gmax = 10 must be in [13, 200]");
+        let e = spec(7.0, 2.0, 0.25, None).build().unwrap_err();
         assert_eq!(e.to_string(), "k.f_max_hz = 2 must be in [7, 200]");
-        let g = spec(2.0, 13.0, 0.25, 2.0).build().unwrap();
+        let g = spec(2.0, 13.0, 0.25, Some(0.0)).build().unwrap();
         assert_eq!((g.freqs.len(), g.n_out, g.dc), (45 + 8 + 28, 45, Some(45)));
         assert_eq!(&g.freqs[44..47], &[13.0, 0.0, 0.25]);
         assert_eq!(g.freqs[52], 1.75);
         assert!((g.freqs[80] - 20.0).abs() < 1e-12);
-        assert_eq!((g.pair(3), g.pair(45), g.pair(80)), ((3, 48), (90, 126), (125, 161)));
+        assert_eq!(
+            (g.pair(3), g.pair(45), g.pair(80)),
+            ((3, 48), (90, 126), (125, 161))
+        );
+        // Off the spacing: the steps down stop above 0 Hz, and 0 Hz is added.
+        let g = spec(2.1, 3.0, 0.25, Some(0.0)).build().unwrap();
+        assert_eq!(g.dc, Some(4));
+        assert_eq!(g.freqs[4..6], [0.0, 2.1 - 8.0 * 0.25]);
+        let g = GridSpec::test(2.0, 3.0, 0.5, None, None).build().unwrap();
+        assert_eq!((g.freqs.len(), g.dc), (3, None));
     }
 
     #[test]

@@ -1,15 +1,16 @@
-//! A bank of unit phasors `(cos w_i t, sin w_i t)` on a uniform frequency grid
-//! `w_i = w_0 + i dw`, advanced sample by sample without `sincos`:
+//! A bank of unit phasors `(cos w_i t, sin w_i t)` (the band's frequencies, uniform:
+//! `w_i = w_0 + i dw`, then the guard frequencies), advanced sample by sample without `sincos`:
 //!
 //! * a uniform step `dt = h + delta` multiplies each phasor by its cached rotation
 //!   `e^{j w_i h}` (exact `sincos`, recomputed when the step changes), corrected to second order
 //!   for the tiny `delta` of rounded time stamps;
 //! * one phasor per sample is recomputed exactly with `sincos` (round robin), so each is at most
-//!   `n` rotations from an exact value: no renormalisation is needed and the bank stays within
-//!   ~1e-13 of `libm` (rounding grows ~1e-16 per rotation);
+//!   `N` rotations from an exact value: no renormalisation is needed and the bank stays within
+//!   1e-12 of `libm` while `w t` is moderate (13 Hz, t < 10 s; later both differ by the
+//!   rounding of the argument `w t` itself, a few ulp);
 //! * a gap or a new step recomputes all phasors exactly;
-//! * a rotation by an arbitrary `tau` (predictions) is `e^{j w_0 tau} (e^{j dw tau})^i`: two
-//!   `sincos` for the whole grid.
+//! * a rotation of the band by an arbitrary `tau` (predictions) is
+//!   `e^{j w_0 tau} (e^{j dw tau})^i`: two `sincos` for the whole band (none for `tau = h`).
 
 use super::clock::Step;
 use super::valid_time;
@@ -43,10 +44,16 @@ const LANES: usize = 32;
 enum Rotations<'a> {
     Identity,
     /// The cached step rotation times the second-order rotation by `w_i delta`.
-    Cached { bank: &'a PhasorBank, delta: f64 },
+    Cached {
+        bank: &'a PhasorBank,
+        delta: f64,
+    },
     /// `r_i = r_start d^(i - start)`, as four interleaved chains `r_{i+4} = r_i d^4` (short
     /// dependency chains; ~1e-16 rounding per step either way).
-    Recurrence { r: [(f64, f64); 4], d4: (f64, f64) },
+    Recurrence {
+        r: [(f64, f64); 4],
+        d4: (f64, f64),
+    },
 }
 
 #[inline]
@@ -205,7 +212,10 @@ impl PhasorBank {
             && (tau - self.h).abs() <= 1e-3 * self.h
             && self.omega_max() * (tau - self.h).abs() <= 1e-4
         {
-            Rotations::Cached { bank: self, delta: tau - self.h }
+            Rotations::Cached {
+                bank: self,
+                delta: tau - self.h,
+            }
         } else {
             let (s0, c0) = libm::sincos((self.omega0 + start as f64 * self.d_omega) * tau);
             let (sd, cd) = libm::sincos(self.d_omega * tau);
@@ -215,7 +225,10 @@ impl PhasorBank {
             let r2 = cmul(r1, d);
             let r3 = cmul(r2, d);
             let d2 = cmul(d, d);
-            Rotations::Recurrence { r: [r0, r1, r2, r3], d4: cmul(d2, d2) }
+            Rotations::Recurrence {
+                r: [r0, r1, r2, r3],
+                d4: cmul(d2, d2),
+            }
         }
     }
 
@@ -262,7 +275,8 @@ impl PhasorBank {
         let mut step = self.rotations(dt, range.start);
         // Per block: v0 (value at t0 + k dt), v1 (at t0 + (k+1) dt), c2 = 2 cos(w dt); the
         // rotations are computed into the same arrays.
-        let (mut v0, mut v1, mut c2, mut zs) = ([0.0; LANES], [0.0; LANES], [0.0; LANES], [0.0; LANES]);
+        let (mut v0, mut v1, mut c2, mut zs) =
+            ([0.0; LANES], [0.0; LANES], [0.0; LANES], [0.0; LANES]);
         let mut i = range.start;
         while i < range.end {
             let len = LANES.min(range.end - i);
@@ -375,7 +389,11 @@ mod tests {
         let t_last = 36.0 * 0.002;
         let ws: Vec<f64> = (0..n).map(|i| libm::sin(i as f64)).collect();
         let wc: Vec<f64> = (0..n).map(|i| libm::cos(1.5 * i as f64)).collect();
-        for (t0, dt) in [(t_last, 0.002), (t_last + 0.002, 0.002), (t_last + 0.0137, 0.01)] {
+        for (t0, dt) in [
+            (t_last, 0.002),
+            (t_last + 0.002, 0.002),
+            (t_last + 0.0137, 0.01),
+        ] {
             let mut out = [0.0; 25];
             bank.predict_grid(&ws, &wc, 3..n, (t0, dt), &mut out);
             for (k, o) in out.iter().enumerate() {

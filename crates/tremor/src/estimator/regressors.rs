@@ -92,7 +92,9 @@ mod tests {
 
     #[test]
     fn layout_and_skips() {
-        let grid = GridSpec::test(2.0, 4.0, 0.5, 1.0, 0.5).build().unwrap();
+        let grid = GridSpec::test(2.0, 4.0, 0.5, Some(1.0), Some(4.5))
+            .build()
+            .unwrap();
         assert_eq!(grid.freqs, [2.0, 2.5, 3.0, 3.5, 4.0, 1.0, 1.5, 4.5]);
         let mut r = Regressors::new(&grid);
         assert!(r.update(0.25, 1.0));

@@ -49,7 +49,11 @@ impl Shaping {
         let max = self.power.iter().fold(0.0, |m: f64, p| m.max(*p));
         self.offset = self.floor * max;
         let total = self.power.iter().sum::<f64>() + n * self.offset;
-        self.scale = if total > 0.0 && total.is_finite() { n / total } else { 0.0 };
+        self.scale = if total > 0.0 && total.is_finite() {
+            n / total
+        } else {
+            0.0
+        };
     }
 
     /// The factor of frequency `j` (1 while nothing is fitted).
@@ -64,7 +68,7 @@ impl Shaping {
 
     /// Updates the power averages from the weights `w` (layout of `grid`) after a step `dt`.
     pub(crate) fn track(&mut self, w: &[f64], grid: &Grid, dt: f64) {
-        if !self.enabled() || !(dt > 0.0) {
+        if !self.enabled() || dt.is_nan() || dt <= 0.0 {
             return;
         }
         let beta = (dt / self.tau).min(1.0);
@@ -89,7 +93,7 @@ mod tests {
 
     #[test]
     fn factors_follow_the_power_and_average_one() {
-        let grid = GridSpec::test(2.0, 3.0, 0.5, 0.0, 0.0).build().unwrap();
+        let grid = GridSpec::test(2.0, 3.0, 0.5, None, None).build().unwrap();
         let mut s = Shaping::new(3, 0.1, 0.01);
         s.prepare();
         assert_eq!(s.factor(1), 1.0);

@@ -116,12 +116,32 @@ impl Wflc {
                 ),
             ));
         }
-        check_range("wflc.mu1", s.mu1, (0.0, false), (1.0 / s.harmonics as f64, false))?;
+        check_range(
+            "wflc.mu1",
+            s.mu1,
+            (0.0, false),
+            (1.0 / s.harmonics as f64, false),
+        )?;
         check_range("wflc.mu0", s.mu0, (0.0, true), (10.0, true))?;
         check_range("wflc.mu_b", s.mu_b, (0.0, true), (1.0, false))?;
-        check_range("wflc.f_min_hz", s.f_min_hz, (0.0, false), (MAX_BAND_HZ, true))?;
-        check_range("wflc.f_max_hz", s.f_max_hz, (s.f_min_hz, true), (MAX_BAND_HZ, true))?;
-        check_range("wflc.f_init_hz", s.f_init_hz, (s.f_min_hz, true), (s.f_max_hz, true))?;
+        check_range(
+            "wflc.f_min_hz",
+            s.f_min_hz,
+            (0.0, false),
+            (MAX_BAND_HZ, true),
+        )?;
+        check_range(
+            "wflc.f_max_hz",
+            s.f_max_hz,
+            (s.f_min_hz, true),
+            (MAX_BAND_HZ, true),
+        )?;
+        check_range(
+            "wflc.f_init_hz",
+            s.f_init_hz,
+            (s.f_min_hz, true),
+            (s.f_max_hz, true),
+        )?;
         Ok(Self::fresh(settings))
     }
 
@@ -308,15 +328,27 @@ mod tests {
             let t = k as f64 / 500.0;
             w.update(t, 3.0 * libm::sin(TAU * 6.1 * t));
         }
-        assert!((w.frequency_hz() - 6.1).abs() < 0.01, "{}", w.frequency_hz());
+        assert!(
+            (w.frequency_hz() - 6.1).abs() < 0.01,
+            "{}",
+            w.frequency_hz()
+        );
         let a = libm::hypot(w.weights()[0], w.weights()[1]);
         assert!((a - 3.0).abs() < 0.05, "{a}");
-        let mut w = Wflc::new(WflcSettings { harmonics: 2, ..Default::default() }).unwrap();
+        let mut w = Wflc::new(WflcSettings {
+            harmonics: 2,
+            ..Default::default()
+        })
+        .unwrap();
         for k in 0..5000 {
             let t = k as f64 / 500.0;
             w.update(t, libm::sin(TAU * 30.0 * t));
         }
-        assert!((w.frequency_hz() - 13.0).abs() < 1e-9, "{}", w.frequency_hz());
+        assert!(
+            (w.frequency_hz() - 13.0).abs() < 1e-9,
+            "{}",
+            w.frequency_hz()
+        );
     }
 
     #[test]
@@ -327,7 +359,13 @@ mod tests {
         assert_eq!(bad(WflcSettings { mu1: 1.0, ..d }), "wflc.mu1");
         assert_eq!(bad(WflcSettings { mu0: -0.1, ..d }), "wflc.mu0");
         assert_eq!(bad(WflcSettings { mu_b: 1.0, ..d }), "wflc.mu_b");
-        assert_eq!(bad(WflcSettings { f_init_hz: 1.0, ..d }), "wflc.f_init_hz");
+        assert_eq!(
+            bad(WflcSettings {
+                f_init_hz: 1.0,
+                ..d
+            }),
+            "wflc.f_init_hz"
+        );
         assert_eq!(bad(WflcSettings { f_max_hz: 1.0, ..d }), "wflc.f_max_hz");
         assert!(d.for_rate(100.0).mu1 > d.mu1);
     }
