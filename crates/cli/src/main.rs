@@ -8,6 +8,7 @@ mod model_cmd;
 mod paper_cmd;
 mod plots;
 mod qp_cmd;
+mod report;
 mod run_cmd;
 
 use clap::{Parser, Subcommand};

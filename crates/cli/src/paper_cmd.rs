@@ -1,11 +1,21 @@
-//! `tremor-mpc paper`: every built-in scenario, the sweep on `tawe-tremor`, and `report.md`.
+//! `tremor-mpc paper`: every built-in scenario, the sweep on `tawe-tremor`, the mass-scale runs,
+//! the estimators' accuracy on recorded tremor (`estimators.csv`), and `report.md`: the results
+//! section of [`crate::report`], the sweep's fronts in words, the accuracy table and the
+//! detailed tables.
 
+use crate::report::{self, num, pct, Outcome, PaperRuns};
 use crate::run_cmd::{sweep_table, write_result, write_sweep};
 use anyhow::{Context, Result};
 use clap::Args;
+use sim::sweep::{front, SweepPoint, FAMILIES};
 use sim::{run_scenario, Scenario};
 use std::fmt::Write as _;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use tremor::estimator::accuracy::{prediction_accuracies, Accuracy, AccuracySettings};
+use tremor::estimator::{
+    Bmflc, BmflcSettings, KalmanBmflc, KalmanSettings, TremorEstimator, Wflc, WflcSettings,
+};
+use tremor::recording::Recording;
 
 /// Arguments of `paper`.
 #[derive(Debug, Args)]
@@ -13,85 +23,454 @@ pub struct PaperArgs {
     /// Output folder (default results/paper).
     #[arg(long, default_value = "results/paper")]
     out: PathBuf,
+    /// Folder of the shared tremor recordings (chfig*.csv, 100 Hz gyroscope): the estimator
+    /// table then covers every F/E hand channel there (default: the embedded chfig7 only).
+    #[arg(long)]
+    recordings: Option<PathBuf>,
 }
+
+/// The hand F/E channels of the shared recordings: file, whether it has a time column, the
+/// channel (after the time column), what it is.
+const FE_CHANNELS: [(&str, bool, usize, &str); 6] = [
+    ("chfig3", true, 1, "right hand F+/E"),
+    ("chfig4", false, 1, "right hand F+/E"),
+    ("chfig6", true, 2, "right hand F+/E (voluntary P/S)"),
+    ("chfig6", true, 3, "left hand F/E+"),
+    ("chfig7", true, 0, "right hand F+/E"),
+    ("chfig7", true, 1, "left hand F/E+"),
+];
+
+/// Sampling rate of the shared recordings \[Hz\].
+const RECORDING_RATE_HZ: f64 = 100.0;
+
+/// Hand mass scales run on `tawe-tremor-active` (`plant.mass_scale`).
+const MASS_SCALES: [f64; 2] = [0.7, 1.3];
 
 /// Runs `paper`: every built-in, the sweep on `tawe-tremor`, and `report.md`.
 pub fn run_paper(a: PaperArgs) -> Result<()> {
-    let mut report = String::from("# tremor-mpc: the paper's experiments\n\n");
-    let mut tracking: Vec<(String, sim::Trace)> = Vec::new();
-    report.push_str("Paper: \"Model Predictive Control for Tremor Suppressing Exoskeleton\". Claims checked here: the MPC's tracking error stays within 0.07 rad; the MPC's error oscillation is much smaller than PD's under tremor.\n\n");
+    // The recordings first: a missing file fails before minutes of simulation.
+    let channels = channels(a.recordings.as_deref())?;
+    let mut builtins = Vec::new();
     for scenario in Scenario::builtins() {
-        eprintln!("running `{}`...", scenario.name);
-        let result = run_scenario(&scenario)
-            .with_context(|| format!("running scenario `{}`", scenario.name))?;
-        let figures = write_result(&a.out.join(&scenario.name), &scenario, &result)?;
-        if scenario.name.ends_with("-tracking") {
-            if let Some(run) = result.runs.iter().find(|r| r.key == "mpc") {
-                tracking.push((scenario.name.clone(), run.trace.clone()));
-            }
-        }
-        let _ = writeln!(report, "## {}\n", scenario.name);
-        let _ = writeln!(report, "| controller | RMS error RUD / FE (rad) | max error RUD / FE (rad) | tremor-band reduction RUD / FE | max abs torque (N m) | QP solve median / p99 (us) | within 0.07 rad |");
-        let _ = writeln!(report, "|---|---|---|---|---|---|---|");
-        for run in &result.runs {
-            let m = &run.metrics;
-            let red = result
-                .band_reduction(&run.key)
-                .map_or("-".to_string(), |r| {
-                    format!("{:.1} % / {:.1} %", 100.0 * r[0], 100.0 * r[1])
-                });
-            let solve = m.solve_time_us.map_or("-".to_string(), |p| {
-                format!("{:.1} / {:.1}", p.median, p.p99)
-            });
-            let within = m.max_error.iter().all(|e| *e <= 0.07);
-            let _ = writeln!(
-                report,
-                "| {} | {:.4} / {:.4} | {:.4} / {:.4} | {} | {:.2} / {:.2} | {} | {} |",
-                run.key,
-                m.rms_error[0],
-                m.rms_error[1],
-                m.max_error[0],
-                m.max_error[1],
-                red,
-                m.max_abs_torque[0],
-                m.max_abs_torque[1],
-                solve,
-                if within { "yes" } else { "no" }
-            );
-        }
-        let _ = writeln!(
-            report,
-            "\nFigures: {}.\n",
-            figures
-                .iter()
-                .map(|f| format!("[{f}]({}/{f}.png)", scenario.name))
-                .collect::<Vec<_>>()
-                .join(", ")
-        );
+        let dir = scenario.name.clone();
+        builtins.push(simulate(&a.out, scenario, dir)?);
     }
-    if tracking.len() > 1 {
-        let runs: Vec<(&str, &sim::Trace)> =
-            tracking.iter().map(|(n, t)| (n.as_str(), t)).collect();
-        crate::plots::write_comparison(
-            &a.out,
-            "tracking",
-            "MPC tracking: forearm + TAWE and forearm-only models",
-            &runs,
-        )?;
-        report.push_str("## Tracking on both models\n\nThe MPC's wrist angles on both tracking built-ins against the same reference: [tracking](tracking.png).\n\n");
+    write_tracking(&a.out, &builtins)?;
+    let active =
+        Scenario::builtin("tawe-tremor-active").context("the built-in tawe-tremor-active")?;
+    let mut mass = Vec::new();
+    for scale in MASS_SCALES {
+        let mut s = active.clone();
+        s.plant.mass_scale = scale;
+        s.name = format!("tawe-tremor-active-mass-{scale}");
+        s.controllers
+            .retain(|c| !matches!(c.key(), "pd" | "mpc_bmflc_paper"));
+        let dir = s.name.clone();
+        mass.push(simulate(&a.out, s, dir)?);
     }
     let tremor = Scenario::builtin("tawe-tremor").context("the built-in tawe-tremor")?;
     eprintln!("sweeping PD gains and MPC weights on `tawe-tremor`...");
-    let points = write_sweep(&a.out.join("sweep"), &tremor)?;
-    let _ = writeln!(
-        report,
-        "## PD gains and MPC weights at equal effort (tawe-tremor)\n"
+    let sweep = write_sweep(&a.out.join("sweep"), &tremor)?;
+    eprintln!("measuring the estimators' accuracy on recorded tremor...");
+    let accuracy = AccuracySettings::new(RECORDING_RATE_HZ);
+    let estimators = estimator_rows(&channels, &accuracy, &active)?;
+    write_estimators_csv(&a.out.join("estimators.csv"), &estimators, accuracy.rate_hz)?;
+    let runs = PaperRuns {
+        builtins,
+        mass,
+        sweep,
+    };
+    let mut text = String::from("# tremor-mpc: results\n\n");
+    text.push_str(
+        "Generated by `tremor-mpc paper` from this run's simulations (no number below is \
+         typed in). Paper: \"Model Predictive Control for Tremor Suppressing Exoskeleton\".\n\n",
     );
-    report.push_str("Each point: tremor-band error power relative to passive (dB) against the AC-RMS wrist torque spent. Figure: [sweep](sweep/sweep.png).\n\n```\n");
-    report.push_str(&sweep_table(&points));
-    report.push_str("```\n");
-    std::fs::write(a.out.join("report.md"), &report)
-        .with_context(|| format!("writing {}", a.out.join("report.md").display()))?;
-    eprintln!("wrote {}", a.out.join("report.md").display());
+    text.push_str(&report::results(&runs));
+    text.push_str(&fronts(&runs.sweep));
+    text.push_str(&estimators_section(&estimators, &accuracy));
+    text.push_str(&report::differences(&runs));
+    text.push_str(&details(&runs));
+    let path = a.out.join("report.md");
+    std::fs::write(&path, &text).with_context(|| format!("writing {}", path.display()))?;
+    eprintln!("wrote {}", path.display());
     Ok(())
+}
+
+/// Runs `scenario`, writes its files into `out/dir` and returns the outcome.
+fn simulate(out: &Path, scenario: Scenario, dir: String) -> Result<Outcome> {
+    eprintln!("running `{}`...", scenario.name);
+    let result =
+        run_scenario(&scenario).with_context(|| format!("running scenario `{}`", scenario.name))?;
+    let figures = write_result(&out.join(&dir), &scenario, &result)?;
+    Ok(Outcome {
+        scenario,
+        result,
+        figures,
+        dir,
+    })
+}
+
+/// The MPC's angles on every tracking built-in in one figure (`tracking.png`).
+fn write_tracking(out: &Path, builtins: &[Outcome]) -> Result<()> {
+    let runs: Vec<(&str, &sim::Trace)> = builtins
+        .iter()
+        .filter(|o| o.scenario.name.ends_with("-tracking"))
+        .filter_map(|o| {
+            let run = o.result.runs.iter().find(|r| r.key == "mpc")?;
+            Some((o.scenario.name.as_str(), &run.trace))
+        })
+        .collect();
+    if runs.len() > 1 {
+        let title = "MPC tracking: forearm + TAWE and forearm-only models";
+        crate::plots::write_comparison(out, "tracking", title, &runs)?;
+    }
+    Ok(())
+}
+
+/// A channel of a recording.
+struct Channel {
+    /// `file:channel`.
+    name: String,
+    /// What it recorded.
+    what: &'static str,
+    samples: Vec<f64>,
+}
+
+/// The F/E channels to score: the embedded chfig7, or every hand F/E channel in `dir`.
+fn channels(dir: Option<&Path>) -> Result<Vec<Channel>> {
+    let mut out = Vec::new();
+    for (file, has_time, c, what) in FE_CHANNELS {
+        let rec = match dir {
+            Some(dir) => {
+                let path = dir.join(format!("{file}.csv"));
+                Recording::from_csv(&path, has_time, RECORDING_RATE_HZ)
+                    .with_context(|| format!("reading {}", path.display()))?
+            }
+            None if file == "chfig7" => sim::builtin_recording(file).context("embedded chfig7")?,
+            None => continue,
+        };
+        let samples = rec
+            .channels
+            .get(c)
+            .with_context(|| format!("{file}.csv has no channel {c}"))?
+            .clone();
+        out.push(Channel {
+            name: format!("{file}:{c}"),
+            what,
+            samples,
+        });
+    }
+    Ok(out)
+}
+
+/// The estimators scored, by name, for a channel at `rate` Hz: the three with their defaults,
+/// and the Kalman BMFLC on `mpc_active`'s grid.
+fn estimators(
+    rate: f64,
+    active: &Scenario,
+) -> Result<Vec<(&'static str, Box<dyn TremorEstimator>)>> {
+    let a = active.active_settings();
+    let grid = KalmanSettings {
+        f_min_hz: a.band_hz[0],
+        f_max_hz: a.band_hz[1],
+        spacing_hz: a.spacing_hz,
+        ..KalmanSettings::default()
+    };
+    let all: Vec<(&'static str, Box<dyn TremorEstimator>)> = vec![
+        (
+            "BMFLC (LMS)",
+            Box::new(Bmflc::new(BmflcSettings::default().for_rate(rate))?),
+        ),
+        (
+            "WFLC",
+            Box::new(Wflc::new(WflcSettings::default().for_rate(rate))?),
+        ),
+        (
+            "Kalman BMFLC",
+            Box::new(KalmanBmflc::new(KalmanSettings::default().for_rate(rate))?),
+        ),
+        (
+            "Kalman BMFLC (mpc_active's grid)",
+            Box::new(KalmanBmflc::new(grid.for_rate(rate))?),
+        ),
+    ];
+    Ok(all)
+}
+
+/// One-step and 40-ms-ahead accuracy of every estimator on every channel.
+fn estimator_rows(
+    channels: &[Channel],
+    settings: &AccuracySettings,
+    active: &Scenario,
+) -> Result<Vec<EstimatorRow>> {
+    let mut rows = Vec::new();
+    for ch in channels {
+        for (name, mut est) in estimators(settings.rate_hz, active)? {
+            let [one, far] =
+                prediction_accuracies(est.as_mut(), &ch.samples, settings, [0.0, 0.04])
+                    .with_context(|| format!("{name} on {}", ch.name))?;
+            rows.push(EstimatorRow {
+                channel: ch.name.clone(),
+                what: ch.what,
+                estimator: name,
+                one,
+                far,
+            });
+        }
+    }
+    Ok(rows)
+}
+
+/// Writes `estimators.csv`: one line per channel, estimator and horizon (recordings at `rate`
+/// Hz).
+fn write_estimators_csv(path: &Path, rows: &[EstimatorRow], rate: f64) -> Result<()> {
+    let mut csv = String::from(
+        "channel,signal,estimator,horizon_s,horizon_samples,accuracy,posterior,rms_error,\
+         rms_reference,scored\n",
+    );
+    for r in rows {
+        for a in [&r.one, &r.far] {
+            let _ = writeln!(
+                csv,
+                "{},{},{},{},{},{},{},{},{},{}",
+                r.channel,
+                r.what,
+                r.estimator,
+                a.ahead_samples as f64 / rate,
+                a.ahead_samples,
+                a.accuracy,
+                a.posterior,
+                a.rms_error,
+                a.rms_reference,
+                a.scored
+            );
+        }
+    }
+    std::fs::write(path, csv).with_context(|| format!("writing {}", path.display()))
+}
+
+/// The detailed tables: every scenario's controllers, then the sweep's points.
+fn details(runs: &PaperRuns) -> String {
+    let mut s = String::from("# Detailed results\n\n");
+    for o in runs.builtins.iter().chain(&runs.mass) {
+        s.push_str(&scenario_table(o));
+    }
+    s.push_str(
+        "### The sweep: PD gains and MPC weights at equal effort (tawe-tremor)\n\nEach point: \
+         tremor-band error power relative to passive (dB) against the AC-RMS wrist torque \
+         spent. Figure: [sweep](sweep/sweep.png).\n\n```\n",
+    );
+    s.push_str(&sweep_table(&runs.sweep).replace("NaN", "n/a"));
+    s.push_str("```\n");
+    s
+}
+
+/// One scenario's table of controllers.
+fn scenario_table(o: &Outcome) -> String {
+    let mut s = format!("### {}\n\n", o.scenario.name);
+    s.push_str(
+        "| controller | RMS error RUD / FE (rad) | max error RUD / FE (rad) | tremor-band \
+         reduction RUD / FE | max abs torque (N m) | QP solve median / p99 (us) | within 0.07 \
+         rad |\n|---|---|---|---|---|---|---|\n",
+    );
+    let pair = |v: [f64; 2], p: usize| format!("{} / {}", num(v[0], p), num(v[1], p));
+    for run in &o.result.runs {
+        let m = &run.metrics;
+        let red = o
+            .result
+            .band_reduction(&run.key)
+            .map_or("-".to_string(), |r| {
+                format!("{} / {}", pct(r[0]), pct(r[1]))
+            });
+        let solve = m
+            .solve_time_us
+            .map_or("-".to_string(), |p| pair([p.median, p.p99], 1));
+        let within = if m.max_error.iter().all(|e| *e <= 0.07) {
+            "yes"
+        } else {
+            "no"
+        };
+        let early = run
+            .trace
+            .ended_early
+            .as_ref()
+            .map_or(String::new(), |(t, _)| {
+                format!(" (ended at t = {} s)", num(*t, 2))
+            });
+        let _ = writeln!(
+            s,
+            "| {}{early} | {} | {} | {red} | {} | {solve} | {within} |",
+            run.key,
+            pair(m.rms_error, 4),
+            pair(m.max_error, 4),
+            pair(m.max_abs_torque, 2),
+        );
+    }
+    let figs: Vec<String> = o
+        .figures
+        .iter()
+        .map(|f| format!("[{f}]({}/{f}.png)", o.dir))
+        .collect();
+    let _ = writeln!(s, "\nFigures: {}.\n", figs.join(", "));
+    s
+}
+
+/// One estimator's accuracy on one recorded channel.
+struct EstimatorRow {
+    /// `file:channel`.
+    channel: String,
+    /// What the channel recorded.
+    what: &'static str,
+    /// The estimator's name.
+    estimator: &'static str,
+    /// One step ahead.
+    one: Accuracy,
+    /// 40 ms ahead.
+    far: Accuracy,
+}
+
+/// The estimator-accuracy section (`rows` as measured with `set`).
+fn estimators_section(rows: &[EstimatorRow], set: &AccuracySettings) -> String {
+    let (lo, hi) = set.band_hz;
+    let mut s = format!(
+        "## Estimator accuracy on recorded tremor\n\nEach estimator runs causally over a recorded \
+         F/E gyroscope channel of Parkinsonian tremor (deg/s, {} Hz) and predicts it one sample \
+         and 40 ms ahead. Accuracy = 1 - RMS(error) / RMS(signal), where the **signal is the \
+         tremor reference**: the recording band-passed zero-phase over {lo}-{hi} Hz (4th-order \
+         Butterworth high- and low-pass run forwards and backwards: offset, drift and voluntary \
+         motion removed, no phase shift), as `tremor::estimator::accuracy` defines it. The first \
+         {} s (convergence) and the last period of the low corner are not scored; 1 is perfect, \
+         0 no better than predicting zero. The fit column is the a-posteriori accuracy (the \
+         estimate of a sample right after the update with it): not a prediction, but the figure \
+         most BMFLC papers give; published BMFLC variants report about 90-98 % on such data, to \
+         be compared with that column. Estimators at their defaults scaled to the rate; all \
+         values also in `estimators.csv`.\n\n| channel | estimator | one step | 40 ms | fit |\n\
+         |---|---|---|---|---|\n",
+        num(set.rate_hz, 0),
+        num(set.skip_s, 1),
+    );
+    for r in rows {
+        let (one, far, fit) = (
+            pct(r.one.accuracy),
+            pct(r.far.accuracy),
+            pct(r.one.posterior),
+        );
+        let _ = writeln!(
+            s,
+            "| {} ({}) | {} | {one} | {far} | {fit} |",
+            r.channel, r.what, r.estimator
+        );
+    }
+    let mut names: Vec<&str> = Vec::new();
+    for r in rows {
+        if !names.contains(&r.estimator) {
+            names.push(r.estimator);
+        }
+    }
+    let means: Vec<String> = names
+        .iter()
+        .map(|n| {
+            let mine: Vec<&EstimatorRow> = rows.iter().filter(|r| r.estimator == *n).collect();
+            let k = mine.len() as f64;
+            let one = mine.iter().map(|r| r.one.accuracy).sum::<f64>() / k;
+            let far = mine.iter().map(|r| r.far.accuracy).sum::<f64>() / k;
+            format!("{n} {} / {}", pct(one), pct(far))
+        })
+        .collect();
+    let channels = rows.len() / names.len().max(1);
+    let _ = writeln!(
+        s,
+        "\nMean over the {channels} channels (one step / 40 ms): {}.\n",
+        means.join("; ")
+    );
+    s
+}
+
+/// The sweep's fronts in words, per axis.
+fn fronts(points: &[SweepPoint]) -> String {
+    let mut s = String::from(
+        "## Effort against suppression: the fronts (tawe-tremor sweep)\n\nEach family's \
+         non-dominated points (less AC-RMS wrist torque and less tremor-band power are both \
+         better), [sweep](sweep/sweep.png); every point is in the table at the end.\n\n",
+    );
+    for (a, axis) in ["RUD", "FE"].iter().enumerate() {
+        let fams: Vec<(&str, Vec<(f64, f64)>)> = FAMILIES
+            .iter()
+            .map(|fam| {
+                let pts: Vec<(f64, f64)> = points
+                    .iter()
+                    .filter(|p| p.family == *fam)
+                    .map(|p| (p.ac_rms_torque[a], p.reduction_db[a]))
+                    .filter(|p| p.0.is_finite() && p.1.is_finite())
+                    .collect();
+                (*fam, front(&pts))
+            })
+            .filter(|(_, f)| !f.is_empty())
+            .collect();
+        let spans: Vec<String> = fams
+            .iter()
+            .map(|(fam, f)| {
+                let (lo, hi) = (f[0], f[f.len() - 1]);
+                let (d0, e0, d1, e1) = (num(lo.1, 1), num(lo.0, 3), num(hi.1, 1), num(hi.0, 3));
+                format!("{fam}'s front runs from {d0} dB at {e0} N m to {d1} dB at {e1} N m")
+            })
+            .collect();
+        let _ = writeln!(
+            s,
+            "- **{axis}**: {}; {}",
+            spans.join("; "),
+            dominance(&fams)
+        );
+    }
+    s + "\n"
+}
+
+/// In words, which family's front is lowest at each effort, with its margin over the next.
+fn dominance(fams: &[(&str, Vec<(f64, f64)>)]) -> String {
+    let best_on = |f: &[(f64, f64)], e: f64| {
+        f.iter()
+            .filter(|p| p.0 <= e)
+            .map(|p| p.1)
+            .min_by(f64::total_cmp)
+    };
+    let mut efforts: Vec<f64> = fams
+        .iter()
+        .flat_map(|(_, f)| f.iter().map(|p| p.0))
+        .collect();
+    efforts.sort_by(f64::total_cmp);
+    efforts.dedup();
+    // (from this effort, the lowest family, its margins over the runner-up in dB)
+    let mut segs: Vec<(f64, &str, Vec<f64>)> = Vec::new();
+    for e in efforts {
+        let mut best: Vec<(&str, f64)> = fams
+            .iter()
+            .filter_map(|(n, f)| best_on(f, e).map(|d| (*n, d)))
+            .collect();
+        best.sort_by(|x, y| x.1.total_cmp(&y.1));
+        let margin = best.get(1).map(|r| r.1 - best[0].1);
+        match segs.last_mut() {
+            Some(last) if last.1 == best[0].0 => last.2.extend(margin),
+            _ => segs.push((e, best[0].0, margin.into_iter().collect())),
+        }
+    }
+    let parts: Vec<String> = segs
+        .iter()
+        .enumerate()
+        .map(|(i, (from, fam, m))| {
+            let range = match segs.get(i + 1) {
+                Some(next) => format!("from {} to {} N m", num(*from, 3), num(next.0, 3)),
+                None => format!("at every effort above {} N m", num(*from, 3)),
+            };
+            let (lo, hi) = (
+                m.iter().copied().reduce(f64::min),
+                m.iter().copied().reduce(f64::max),
+            );
+            let by = match (lo, hi) {
+                (Some(lo), Some(hi)) => format!("{}-{} dB below the next", num(lo, 1), num(hi, 1)),
+                _ => "the only family there".to_string(),
+            };
+            format!("{range} {fam}'s front lies lowest ({by})")
+        })
+        .collect();
+    format!("{}.", parts.join("; "))
 }

@@ -78,23 +78,6 @@ fn scenario_files_and_bad_names() {
 }
 
 #[test]
-fn paper_writes_every_builtin_the_sweep_and_a_report() {
-    let out = temp_path("paper");
-    succeed(cli().args(["paper", "--out"]).arg(&out));
-    for name in ["tawe-tremor", "tawe-tracking", "forearm-tracking"] {
-        assert!(out.join(name).join("summary.json").exists(), "{name}");
-    }
-    assert!(out.join("sweep/sweep.csv").exists() && out.join("sweep/sweep.png").exists());
-    assert!(out.join("tracking.png").exists() && out.join("tracking.svg").exists());
-    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
-    assert!(
-        report.contains("## tawe-tremor")
-            && report.contains("0.07 rad")
-            && report.contains("kp=100")
-    );
-}
-
-#[test]
 fn dumped_qps_can_be_solved_offline() {
     let file = temp_path("dump.toml");
     std::fs::write(

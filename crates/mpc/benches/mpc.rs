@@ -9,7 +9,7 @@ use exo_models::{ForearmModel, TaweModel, TaweParams};
 use mpc::{ActiveMpc, ActiveSettings, EstimatorKind, Mpc, MpcSettings};
 use multibody::Plant;
 use nalgebra::{Vector2, Vector4};
-use tremor::{HarmonicSum, Signal, TremorPreset};
+use tremor::{HarmonicSum, TremorPreset};
 
 fn bench_model<P: Plant + Clone>(c: &mut Criterion, plant: P) {
     let name = plant.name().to_string();

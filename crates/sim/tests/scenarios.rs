@@ -137,8 +137,7 @@ fn the_sweep_compares_pd_and_mpc_at_equal_effort() {
             .filter(|p| p.family == "mpc_active")
             .min_by(|x, y| x.reduction_db[a].total_cmp(&y.reduction_db[a]))
             .unwrap();
-        let pd = sim::sweep::best_within(&points, "pd", a, best.ac_rms_torque[a])
-            .unwrap_or(0.0);
+        let pd = sim::sweep::best_within(&points, "pd", a, best.ac_rms_torque[a]).unwrap_or(0.0);
         assert!(
             best.reduction_db[a] <= pd - 10.0,
             "axis {a}: mpc_active {} dB at {} N m, best PD within it {pd} dB",

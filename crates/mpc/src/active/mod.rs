@@ -256,7 +256,7 @@ impl<P: Plant> ActiveMpc<P> {
         x_pred: &Vector4<f64>,
         x_ref: &[Vector4<f64>],
     ) -> Result<(), ControlError> {
-        let (n, dt) = (self.mpc.settings().horizon, self.mpc.settings().dt);
+        let n = self.mpc.settings().horizon;
         if x_ref.len() != n + 1 {
             return Err(ControlError::Dimension(format!(
                 "prepare needs {} references (got {})",
