@@ -68,7 +68,7 @@ impl QpStats {
 pub trait Controller {
     /// Short name (`passive`, `pd`, `mpc`).
     fn name(&self) -> &str;
-    /// Device torque [N m] at time `t`, inside the limits.
+    /// Device torque \[N m\] at time `t`, inside the limits.
     fn step(
         &mut self,
         t: f64,

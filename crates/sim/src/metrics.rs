@@ -55,9 +55,9 @@ pub struct Metrics {
     /// RMS of the angles' content in the voluntary band \[rad\] (one Hann-windowed
     /// periodogram of the whole run after settling, mean removed; `None` if too short).
     pub voluntary_amplitude: Option<[f64; 2]>,
-    /// RMS device torque [N m].
+    /// RMS device torque \[N m\].
     pub rms_torque: [f64; 2],
-    /// Peak |device torque| [N m].
+    /// Peak |device torque| \[N m\].
     pub max_abs_torque: [f64; 2],
     /// Samples with a device torque outside the limits (must be 0).
     pub torque_limit_violations: usize,

@@ -72,11 +72,11 @@ pub struct Trace {
     pub x: Vec<Vector4<f64>>,
     /// Reference.
     pub x_ref: Vec<Vector4<f64>>,
-    /// Device torque [N m].
+    /// Device torque \[N m\].
     pub u: Vec<Vector2<f64>>,
-    /// Wrist torque `B u` [N m].
+    /// Wrist torque `B u` \[N m\].
     pub tau: Vec<Vector2<f64>>,
-    /// Human (tremor) torque [N m].
+    /// Human (tremor) torque \[N m\].
     pub h: Vec<Vector2<f64>>,
     /// Set when the plant left the model's range (or could not be integrated) before the end:
     /// the time \[s\] and why. The trace then holds the steps up to that time.

@@ -40,7 +40,7 @@ pub struct ActiveSettings {
     /// cancelled; 0: follow the wearer, the low-frequency torque that of the gravity hold, for
     /// when the wearer's intended motion is not known).
     pub hold: f64,
-    /// Bound of the forecast human torque per axis [N m] (default 5).
+    /// Bound of the forecast human torque per axis \[N m\] (default 5).
     pub max_torque: f64,
 }
 

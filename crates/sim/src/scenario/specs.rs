@@ -217,18 +217,18 @@ pub enum EstimatorSpec {
 pub struct ActiveSpec {
     /// `kalman` (default), `bmflc` or `wflc`.
     pub estimator: EstimatorSpec,
-    /// Estimator band [Hz] (default 2.5-13).
+    /// Estimator band \[Hz\] (default 2.5-13).
     pub band: [f64; 2],
-    /// BMFLC frequency spacing [Hz] (default 0.5).
+    /// BMFLC frequency spacing \[Hz\] (default 0.5).
     pub spacing: f64,
     /// Adaptation gain per sample (default 0.004).
     pub mu: f64,
-    /// Voluntary low-pass corner [Hz] (default 1).
+    /// Voluntary low-pass corner \[Hz\] (default 1).
     pub voluntary_hz: f64,
     /// Pull towards the scenario's reference, 0..=1 (default: 1, hold it, except for a `free`
     /// reference: 0, follow the wearer).
     pub hold: Option<f64>,
-    /// Bound of the forecast torque [N m] (default 5).
+    /// Bound of the forecast torque \[N m\] (default 5).
     pub max_torque: f64,
 }
 
