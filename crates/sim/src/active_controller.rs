@@ -51,21 +51,15 @@ impl<P: Plant> Controller for MpcActiveController<P> {
         reference: &dyn Reference,
     ) -> Result<Vector2<f64>, ControlError> {
         let dt = self.active.mpc().settings().dt;
-        for (k, r) in self.refs.iter_mut().enumerate() {
-            *r = reference.state(t + k as f64 * dt);
-        }
+        crate::reference::fill_horizon(&mut self.refs, reference, t, dt);
         let start = Instant::now();
         self.active.observe(t, &m.x);
         self.active.prepare(t, &m.x, &self.refs)?;
         let prepared = Instant::now();
         let out = self.active.feedback(&m.x)?;
         let done = Instant::now();
-        self.stats.record(
-            &out,
-            (prepared - start).as_secs_f64() * 1e6,
-            (done - prepared).as_secs_f64() * 1e6,
-            self.active.mpc_stats(),
-        );
+        self.stats
+            .record(&out, [start, prepared, done], self.active.mpc_stats());
         Ok(out.u)
     }
 

@@ -59,20 +59,14 @@ impl<P: Plant> Controller for MpcBmflcPaperController<P> {
         reference: &dyn Reference,
     ) -> Result<Vector2<f64>, ControlError> {
         let dt = self.mpc.settings().mpc.dt;
-        for (k, r) in self.refs.iter_mut().enumerate() {
-            *r = reference.state(t + k as f64 * dt);
-        }
+        crate::reference::fill_horizon(&mut self.refs, reference, t, dt);
         let start = Instant::now();
         self.mpc.prepare(t, &m.x, &self.refs, &self.h_pred)?;
         let prepared = Instant::now();
         let out = self.mpc.feedback(&m.x)?;
         let done = Instant::now();
-        self.stats.record(
-            &out,
-            (prepared - start).as_secs_f64() * 1e6,
-            (done - prepared).as_secs_f64() * 1e6,
-            self.mpc.stats(),
-        );
+        self.stats
+            .record(&out, [start, prepared, done], self.mpc.stats());
         if self.record_qps {
             self.stats.qps.push((t, self.mpc.qp().clone()));
         }

@@ -6,6 +6,7 @@ use crate::reference::Reference;
 use mpc::{pd_gravity_input, ControlError, ControlOutput, Limits, Mpc, MpcSettings, MpcStats};
 use multibody::Plant;
 use nalgebra::{Vector2, Vector4};
+use std::time::Instant;
 
 /// What a controller sees at a control step.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -46,17 +47,12 @@ impl QpStats {
         }
     }
 
-    /// Records one step: its output, the wall times of its prepare and feedback phases \[us\],
-    /// and the MPC's counters after it.
-    pub fn record(
-        &mut self,
-        out: &ControlOutput,
-        prepare_us: f64,
-        feedback_us: f64,
-        mpc: &MpcStats,
-    ) {
-        self.prepare_times_us.push(prepare_us);
-        self.feedback_times_us.push(feedback_us);
+    /// Records one step: its output, the instants its prepare phase started, its feedback
+    /// phase started and it ended, and the MPC's counters after it.
+    pub fn record(&mut self, out: &ControlOutput, phases: [Instant; 3], mpc: &MpcStats) {
+        let us = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e6;
+        self.prepare_times_us.push(us(phases[0], phases[1]));
+        self.feedback_times_us.push(us(phases[1], phases[2]));
         self.solve_times_us.push(out.solve_time_us);
         self.iterations.push(out.iterations);
         self.failures = mpc.qp_failures;
@@ -181,20 +177,14 @@ impl<P: Plant> Controller for MpcController<P> {
         reference: &dyn Reference,
     ) -> Result<Vector2<f64>, ControlError> {
         let dt = self.mpc.settings().dt;
-        for (k, r) in self.refs.iter_mut().enumerate() {
-            *r = reference.state(t + k as f64 * dt);
-        }
-        let start = std::time::Instant::now();
+        crate::reference::fill_horizon(&mut self.refs, reference, t, dt);
+        let start = Instant::now();
         self.mpc.prepare(&m.x, &self.refs, &self.h_pred)?;
-        let prepared = std::time::Instant::now();
+        let prepared = Instant::now();
         let out = self.mpc.feedback(&m.x)?;
-        let done = std::time::Instant::now();
-        self.stats.record(
-            &out,
-            (prepared - start).as_secs_f64() * 1e6,
-            (done - prepared).as_secs_f64() * 1e6,
-            self.mpc.stats(),
-        );
+        let done = Instant::now();
+        self.stats
+            .record(&out, [start, prepared, done], self.mpc.stats());
         if self.record_qps {
             self.stats.qps.push((t, self.mpc.qp().clone()));
         }

@@ -9,6 +9,13 @@ pub trait Reference {
     fn state(&self, t: f64) -> Vector4<f64>;
 }
 
+/// Writes the reference at `t, t + dt, ...` into `refs` (one per stage of a horizon).
+pub(crate) fn fill_horizon(refs: &mut [Vector4<f64>], reference: &dyn Reference, t: f64, dt: f64) {
+    for (k, r) in refs.iter_mut().enumerate() {
+        *r = reference.state(t + k as f64 * dt);
+    }
+}
+
 /// Hold a constant pose `[RUD, FE]` \[rad\].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Hold(pub [f64; 2]);
