@@ -41,31 +41,25 @@
 //! by the active set and Clarabel). Alternatives considered: one wide stage-0 input carrying
 //! `phi` would widen every stage (the format's `nu` is uniform: `2 + 4 n` inputs at each of the
 //! `N` stages, a Riccati recursion about 3.5 times dearer than the loading stages'); Clarabel
-//! on the sparse form allocates and rebuilds its problem at every solve (~14 ms a solve here).
+//! on the sparse form allocates and rebuilds its problem at every solve.
 //! `S` is restricted to `s I` (the rotation needs an `S` that commutes with it; the paper only
 //! requires `S = S' > 0`).
 //!
 //! # Cost
 //!
-//! The 28 amplitudes (`n = 7`) couple every stage, so every stage carries them: `nx = 32` over
-//! `34` stages instead of `nx = 4` over `20`. Measured with the default active set on TAWE
-//! (this project's shared 2-core machine, medians): a re-linearising `prepare` ~3.7 ms (the
-//! condensing; plain MPC ~0.16 ms), other `prepare`s ~0.08 ms, `feedback` ~0.05 ms; ~0.9 ms a
-//! step on average against ~0.04 ms for the plain MPC. `n = 3` costs ~0.12 ms a step. The
-//! Riccati interior point is slower at this size (~6.5 ms a solve), Clarabel more so.
+//! The `4 n` amplitudes couple every stage, so every stage carries them: `nx = 4 + 4 n` over
+//! `2 n + N` stages instead of `nx = 4` over `N`. The re-linearising steps (the active set's
+//! condensing) dominate; at `n = 7` they exceed the 2 ms control period, so the variant is a
+//! study of the paper's method, not a real-time controller (figures in docs/performance.md).
 //!
 //! # Behaviour
 //!
 //! `phi` is chosen by the optimiser, not fitted to measured tremor (the paper notes this as the
 //! likely reason for its weak result). In the prediction the virtual input is then a second
 //! actuator priced by `S` alone: the MPC plans `u_k + u_tr` and applies only `u_0`, so the torque
-//! applied is smaller than the plain MPC's, and the closed loop can only lose. On TAWE holding
-//! `[-0.1, 0.3]` under the `tawe-tremor` Parkinsonian tremor (3 s, tremor-band 3-6 Hz error
-//! power after 1 s, against the passive hold) the plain MPC removes 72 % (RUD) and 96 % (FE);
-//! this variant 30 % and 89 % with `s = 4`, 71 % and 96 % with `s = 400`, and with `s = 0.04`
-//! the wrist leaves its range (test `closed_loop_comparison_with_the_plain_mpc_on_tawe`). The
-//! paper's "slight improvement in FE, none in RUD" is thus not reproduced as an improvement:
-//! there is none in either axis, and none for any `s`; `s -> inf` recovers the plain MPC.
+//! applied is smaller than the plain MPC's, and the closed loop can only lose; `s -> inf`
+//! recovers the plain MPC (test `closed_loop_comparison_with_the_plain_mpc_on_tawe`; figures in
+//! docs/performance.md).
 //!
 //! Linearisation, transcription, fallback and clamp follow [`crate::Mpc`] (one linearisation
 //! per `linearize_every` steps at the predicted state and the last applied torque; on a failed
@@ -76,7 +70,9 @@
 //! the previous iterate. `feedback` itself allocates nothing (the solvers as for `Mpc`: the
 //! active set and the interior point do not, Clarabel does).
 
-use crate::controller::{ControlError, ControlOutput, MpcSettings, MpcStats};
+use crate::controller::{
+    check_prepare, linearize_at, ControlError, ControlOutput, MpcSettings, MpcStats,
+};
 use crate::discretize::StageModel;
 use crate::pd::pd_gravity_input;
 use crate::transcribe::{allocate, transcribe_into};
@@ -346,43 +342,21 @@ impl<P: Plant> MpcBmflcPaper<P> {
     ) -> Result<(), ControlError> {
         let m = self.settings.mpc;
         let n = m.horizon;
-        if x_ref.len() != n + 1 || h_pred.len() != n {
-            return Err(ControlError::Dimension(format!(
-                "prepare needs {} references and {n} predicted torques (got {} and {})",
-                n + 1,
-                x_ref.len(),
-                h_pred.len()
-            )));
-        }
+        check_prepare(n, x_pred, x_ref, h_pred)?;
         if !t.is_finite() {
             return Err(ControlError::NonFinite("time"));
-        }
-        if x_pred.iter().any(|v| !v.is_finite()) {
-            return Err(ControlError::NonFinite("predicted state"));
-        }
-        if x_ref
-            .iter()
-            .flat_map(|r| r.iter())
-            .chain(h_pred.iter().flat_map(|h| h.iter()))
-            .any(|v| !v.is_finite())
-        {
-            return Err(ControlError::NonFinite("reference or predicted torque"));
         }
         self.x_ref0 = x_ref[0];
         self.t0 = t;
         if self.step.is_multiple_of(m.linearize_every) || self.stats.linearizations == 0 {
-            let lin = self
-                .plant
-                .linearize(x_pred, &self.u_last, &h_pred[0])
-                .map_err(ControlError::Model)?;
-            let stage = StageModel::new(
-                &lin,
+            let stage = linearize_at(
+                &self.plant,
                 x_pred,
                 &self.u_last,
                 &h_pred[0],
                 m.dt,
                 m.discretization,
-            );
+            )?;
             self.stages.fill(stage);
             self.wrist_map = self
                 .plant

@@ -121,6 +121,48 @@ impl MpcSettings {
     }
 }
 
+/// Checks the inputs of a prepare step over a horizon of `n`: lengths, and finite values.
+pub(crate) fn check_prepare(
+    n: usize,
+    x_pred: &Vector4<f64>,
+    x_ref: &[Vector4<f64>],
+    h_pred: &[Vector2<f64>],
+) -> Result<(), ControlError> {
+    if x_ref.len() != n + 1 || h_pred.len() != n {
+        return Err(ControlError::Dimension(format!(
+            "prepare needs {} references and {n} predicted torques (got {} and {})",
+            n + 1,
+            x_ref.len(),
+            h_pred.len()
+        )));
+    }
+    if x_pred.iter().any(|v| !v.is_finite()) {
+        return Err(ControlError::NonFinite("predicted state"));
+    }
+    if x_ref
+        .iter()
+        .flat_map(|r| r.iter())
+        .chain(h_pred.iter().flat_map(|h| h.iter()))
+        .any(|v| !v.is_finite())
+    {
+        return Err(ControlError::NonFinite("reference or predicted torque"));
+    }
+    Ok(())
+}
+
+/// The stage model of `plant` linearised at `(x, u, h)` and discretised over `dt`.
+pub(crate) fn linearize_at<P: Plant>(
+    plant: &P,
+    x: &Vector4<f64>,
+    u: &Vector2<f64>,
+    h: &Vector2<f64>,
+    dt: f64,
+    method: Discretization,
+) -> Result<StageModel, ControlError> {
+    let lin = plant.linearize(x, u, h).map_err(ControlError::Model)?;
+    Ok(StageModel::new(&lin, x, u, h, dt, method))
+}
+
 /// Misuse and bad input of the controller.
 #[derive(Debug, Clone, PartialEq)]
 pub enum ControlError {
@@ -297,25 +339,7 @@ impl<P: Plant> Mpc<P> {
         if u_ref.is_some_and(|u| u.iter().flat_map(|v| v.iter()).any(|v| !v.is_finite())) {
             return Err(ControlError::NonFinite("input reference"));
         }
-        if x_ref.len() != n + 1 || h_pred.len() != n {
-            return Err(ControlError::Dimension(format!(
-                "prepare needs {} references and {n} predicted torques (got {} and {})",
-                n + 1,
-                x_ref.len(),
-                h_pred.len()
-            )));
-        }
-        if x_pred.iter().any(|v| !v.is_finite()) {
-            return Err(ControlError::NonFinite("predicted state"));
-        }
-        if x_ref
-            .iter()
-            .flat_map(|r| r.iter())
-            .chain(h_pred.iter().flat_map(|h| h.iter()))
-            .any(|v| !v.is_finite())
-        {
-            return Err(ControlError::NonFinite("reference or predicted torque"));
-        }
+        check_prepare(n, x_pred, x_ref, h_pred)?;
         self.x_ref0 = x_ref[0];
         if self.step.is_multiple_of(self.settings.linearize_every) || self.stats.linearizations == 0
         {
@@ -346,11 +370,8 @@ impl<P: Plant> Mpc<P> {
                     self.stats.linearizations += 1;
                 }
             } else {
-                let lin = self
-                    .plant
-                    .linearize(x_pred, &self.u_last, &h_pred[0])
-                    .map_err(ControlError::Model)?;
-                let stage = StageModel::new(&lin, x_pred, &self.u_last, &h_pred[0], dt, method);
+                let stage =
+                    linearize_at(&self.plant, x_pred, &self.u_last, &h_pred[0], dt, method)?;
                 self.stages.fill(stage);
             }
             self.wrist_map = self

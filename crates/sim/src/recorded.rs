@@ -11,15 +11,10 @@ use std::fmt;
 use tremor::recording::{RecordedSignal, Recording};
 use tremor::Signal;
 
-/// The default tremor band \[Hz\]: 3-7 Hz, chosen from the F/E channels of the shared
-/// recordings (Welch PSD of the rate, 5.12-s segments). The tremor peaks are at 4.7 Hz (chfig3
-/// right hand), 4.5 Hz (chfig4), 5.3 Hz (chfig6 left hand), 4.3 Hz with a second peak at 5.5 Hz
-/// (chfig7 left hand) and 5.3 Hz (chfig7 right hand, a weak channel: 3 deg/s RMS against 65).
-/// On chfig7's left hand the PSD falls to 0.4 % of its peak at 3 Hz and 0.3 % at 7 Hz, so the
-/// cut edges sit on the noise floor (3-6 Hz would cut the 5.5-Hz peak's skirt: 6.1 Hz is still
-/// at 3 %); 94-96 % of the rate's power of every such channel lies in 3-7 Hz but for chfig6's
-/// right hand F/E (6.4 Hz, during voluntary pronation/supination, skirt to 7.6 Hz), which
-/// wants 3-8 Hz. The metrics' tremor band stays 3-6 Hz (the synthetic Parkinsonian preset's).
+/// The default tremor band \[Hz\]: 3-7 Hz, where the tremor of the shared recordings' F/E
+/// channels lies (their peaks are at 4.3-6.4 Hz; 3-6 Hz would cut the skirt of the peaks near
+/// 5.5 Hz). The spectra are in docs/performance.md. A `recorded-motion` scenario's metrics use
+/// its own band.
 pub const DEFAULT_BAND_HZ: (f64, f64) = (3.0, 7.0);
 
 /// Names accepted by [`builtin_recording`].

@@ -112,12 +112,10 @@ fn estimator(s: &ActiveSettings, dt: f64) -> Result<Estimator, ControlError> {
                 ..KalmanSettings::default()
             };
             if s.hold == 0.0 {
-                // Following the wearer, nothing feeds back what the fit gets wrong: the
-                // process-noise shaping (power averages over 0.3 s) modulates the fit slowly
-                // and its slow content reaches the cancelling torque (tawe-voluntary-tremor
-                // without voluntary torque: 0.050 / 0.025 rad of slow motion against
-                // passive's 0.001; voluntary ratio 1.23 / 0.91). Without shaping, with a
-                // smaller random walk: 0.006 / 0.009 rad, ratio 1.085 / 1.030.
+                // Following the wearer nothing feeds back what the fit gets wrong, and the
+                // process-noise shaping (power averages) modulates the fit slowly: its slow
+                // content reaches the cancelling torque and moves the wrist. Unshaped, with a
+                // smaller random walk (docs/performance.md).
                 k.adapt_time_s = 0.0;
                 k.q = 2e-4;
             }

@@ -11,7 +11,7 @@ pub enum EstimatorKind {
     /// Weighted-frequency Fourier linear combiner (one adaptive fundamental and harmonics).
     Wflc,
     /// BMFLC with a Kalman-filter update of its weights (default: O(n^2) per sample, but its
-    /// forecasts 2-40 ms ahead are several times more accurate than LMS's).
+    /// multi-step forecasts are far more accurate than LMS's).
     #[default]
     Kalman,
 }
@@ -24,10 +24,9 @@ pub struct ActiveSettings {
     /// Band of the estimators' frequencies \[Hz\] (default 2.5-13: Parkinsonian 3-6 Hz and
     /// essential 4-12 Hz tremor both inside, with a margin; the voluntary band below 1 Hz out).
     pub band_hz: [f64; 2],
-    /// Spacing of the BMFLC frequencies \[Hz\] (default 0.5: on `tawe-tremor-active` and
-    /// `tawe-voluntary-tremor` the Kalman BMFLC at 0.5 Hz cut more than at 0.25 Hz, 99.9 /
-    /// 99.97 % against 99.8 / 99.9 %, and at 0.25 Hz it let the voluntary FE motion drift,
-    /// at a quarter of the cost).
+    /// Spacing of the BMFLC frequencies \[Hz\] (default 0.5: for the Kalman BMFLC it cut more
+    /// than 0.25 Hz, at a quarter of the cost, and at 0.25 Hz the fit let the voluntary motion
+    /// drift; docs/performance.md).
     pub spacing_hz: f64,
     /// Adaptation gain of the estimators: the LMS step `mu` of BMFLC and of WFLC's amplitudes,
     /// per sample (default 0.004, for 500 Hz).

@@ -14,10 +14,10 @@
 //!
 //! With `N` frequencies in all, `x'x = N`, so LMS is stable for `0 < mu < 1/N`.
 //!
-//! LMS-BMFLC is a weak *predictor*: on the recorded tremor its one-step-ahead prediction scores
-//! 0.2-0.3 (repeating the last sample scores about 0.65) and at 40 ms it is worse than
-//! predicting zero (see `accuracy`): a correction at `t` reaches `t + tau` through the kernel `sum_i cos(w_i tau)`
-//! of the band, negative at 40 ms for 2-13 Hz. Its a-posteriori fit (`predict(t)` right after
+//! LMS-BMFLC is a weak *predictor*: on the recorded tremor its one-step-ahead prediction is worse
+//! than repeating the last sample, and at 40 ms worse than predicting zero (figures in
+//! docs/performance.md): a correction at `t` reaches `t + tau` through the kernel
+//! `sum_i cos(w_i tau)` of the band, negative at 40 ms for 2-13 Hz. Its a-posteriori fit (`predict(t)` right after
 //! `update(t, y)`) is good, which is what the literature's 90-98 % figures measure. Prefer
 //! [`super::KalmanBmflc`] or [`super::Wflc`] for predictions; shaping the LMS steps by the
 //! fitted spectrum (as the KF does with its process noise) was tried and makes the LMS weights
