@@ -1,16 +1,14 @@
 //! `tremor-mpc run SCENARIO`: simulate a scenario's controllers and write `trace.csv`,
 //! `summary.json` and a printed table.
 
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
 use clap::Args;
-use serde_json::{json, Map, Value};
-use sim::scenario::TremorSpec;
+use serde_json::json;
 use sim::sweep::{sweep, SweepPoint};
 use sim::{run_scenario_with_progress, Scenario, ScenarioResult};
 use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
-use tremor::recording::Recording;
 
 /// Arguments of `run`.
 #[derive(Debug, Args)]
@@ -31,95 +29,7 @@ pub struct RunArgs {
 }
 
 fn load(arg: &str) -> Result<Scenario> {
-    if let Some(s) = Scenario::builtin(arg) {
-        return Ok(s);
-    }
-    let path = Path::new(arg);
-    if !path.exists() {
-        let names: Vec<String> = Scenario::builtins().into_iter().map(|s| s.name).collect();
-        bail!(
-            "`{arg}` is neither a built-in scenario ({}) nor a file",
-            names.join(", ")
-        );
-    }
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    let mut scenario = Scenario::from_toml(&text, &path.display().to_string())?;
-    let recorded = match &scenario.tremor {
-        TremorSpec::Recorded {
-            file,
-            has_time,
-            rate_hz,
-            ..
-        }
-        | TremorSpec::RecordedMotion {
-            file,
-            has_time,
-            rate_hz,
-            ..
-        } if !file.starts_with("builtin:") => Some((file, has_time, rate_hz)),
-        _ => None,
-    };
-    if let Some((file, has_time, rate_hz)) = recorded {
-        // Relative to the scenario file.
-        let csv = path.parent().unwrap_or(Path::new(".")).join(file);
-        let data = std::fs::read_to_string(&csv).with_context(|| {
-            format!(
-                "{}: `tremor.file`: reading {}",
-                path.display(),
-                csv.display()
-            )
-        })?;
-        let name = csv.display().to_string();
-        scenario.recording = Some(Recording::parse_csv(&data, &name, *has_time, *rate_hz)?);
-    }
-    Ok(scenario)
-}
-
-fn pair(v: [f64; 2]) -> Value {
-    json!([v[0], v[1]])
-}
-
-/// The `summary.json` of a result.
-pub fn summary(result: &ScenarioResult) -> Value {
-    let mut controllers = Map::new();
-    for run in &result.runs {
-        let m = &run.metrics;
-        let times = |p: Option<sim::Percentiles>| {
-            p.map_or(
-                Value::Null,
-                |p| json!({"median": p.median, "p99": p.p99, "max": p.max}),
-            )
-        };
-        controllers.insert(
-            run.key.clone(),
-            json!({
-                "rms_error_rad": pair(m.rms_error),
-                "max_error_rad": pair(m.max_error),
-                "tremor_band_power_rad2": m.band_power.map_or(Value::Null, pair),
-                "tremor_band_power_reduction": result.band_reduction(&run.key).map_or(Value::Null, pair),
-                "tremor_band_power_reduction_db": result.band_reduction(&run.key).map_or(Value::Null, |r| pair(r.map(|f| 10.0 * (1.0 - f).log10()))),
-                "voluntary_band_amplitude_rad": m.voluntary_amplitude.map_or(Value::Null, pair),
-                "voluntary_band_amplitude_ratio": result.voluntary_ratio(&run.key).map_or(Value::Null, pair),
-                "rms_wrist_torque_nm": pair(m.rms_wrist_torque),
-                "max_abs_wrist_torque_nm": pair(m.max_abs_wrist_torque),
-                "fallbacks": m.fallbacks,
-                "qp_iterations": {"median": m.qp_iterations[0], "max": m.qp_iterations[1]},
-                "rms_torque_nm": pair(m.rms_torque),
-                "max_abs_torque_nm": pair(m.max_abs_torque),
-                "torque_limit_violations": m.torque_limit_violations,
-                "state_limit_violations": m.state_limit_violations,
-                "worst_state_violation": m.worst_state_violation,
-                "qp_failures": m.qp_failures,
-                "solve_time_us": times(m.solve_time_us),
-                "prepare_time_us": times(m.prepare_time_us),
-                "feedback_time_us": times(m.feedback_time_us),
-                "realtime_factor": run.realtime_factor,
-                "ended_early": run.trace.ended_early.as_ref().map_or(Value::Null, |(t, why)| json!({"t": t, "reason": why})),
-            }),
-        );
-    }
-    json!({"scenario": result.name, "controllers": controllers})
+    Ok(Scenario::load(arg)?)
 }
 
 fn write_trace(path: &Path, result: &ScenarioResult) -> Result<()> {
@@ -210,7 +120,7 @@ pub(crate) fn write_result(
     let summary_path = out.join("summary.json");
     std::fs::write(
         &summary_path,
-        serde_json::to_string_pretty(&summary(result))?,
+        serde_json::to_string_pretty(&sim::summary(result))?,
     )
     .with_context(|| format!("writing {}", summary_path.display()))?;
     crate::plots::write_all(out, result, scenario.tremor_band())

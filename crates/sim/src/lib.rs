@@ -19,6 +19,7 @@ mod run;
 mod runner;
 pub mod scenario;
 mod sensor;
+mod summary;
 pub mod sweep;
 
 pub use active_controller::MpcActiveController;
@@ -34,3 +35,4 @@ pub use runner::{
 };
 pub use scenario::{Scenario, ScenarioError};
 pub use sensor::{Sensor, SensorSettings};
+pub use summary::summary;

@@ -65,6 +65,7 @@
 use serde::Deserialize;
 
 mod builtins;
+mod load;
 mod specs;
 
 pub use builtins::BUILTINS;
