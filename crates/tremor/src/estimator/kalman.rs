@@ -16,15 +16,22 @@
 //! signal's units: the gains do not depend on the data. `q` acts per sample: scale it with
 //! `500 / f_s` ([`KalmanSettings::for_rate`]).
 //!
-//! # Cost
+//! # Cost, and the steady gain
 //!
 //! `O(N^2)` per sample: the product `P x` and the rank-one downdate of the `2N x 2N` covariance,
 //! about `4 (2N)^2` flops (defaults, `N = 81`: ~105 k flops, tens of microseconds), and
 //! `(2N)^2` doubles of memory (205 kB). Predictions cost as for the BMFLC. Without the guard
 //! bands (`N = 45`) the update is ~3 times cheaper.
+//!
+//! Without shaping (`adapt_time_s = 0`) and for samples at a fixed rate the filter has a
+//! steady-state gain: `steady_rate_hz = Some(f_s)` computes it once at construction (the
+//! `steady` module derives it) and each sample then costs `O(N)` (about `10 N` flops). Gaps in
+//! the samples are bridged exactly (the gain is rotated by the phasors of each sample's time);
+//! only the optimality of the gain assumes the rate.
 
 use super::regressors::Regressors;
 use super::shaping::Shaping;
+use super::steady::SteadyGain;
 use super::{axpy, check_range, dot, EstimatorError, Grid, GridSpec, TremorEstimator};
 use alloc::vec;
 use alloc::vec::Vec;
@@ -61,6 +68,16 @@ pub struct KalmanSettings {
     /// Floor of the shaping factors relative to the strongest frequency's, in `[0, 1]`.
     /// Default 1e-3.
     pub adapt_floor: f64,
+    /// Process-noise multiplier of the frequencies at or below `slow_max_hz` (guards in the
+    /// voluntary band adapt faster and so take slow content the band would otherwise absorb),
+    /// in `[1, 1e4]`. Default 1.
+    pub slow_q_scale: f64,
+    /// Highest frequency \[Hz\] `slow_q_scale` applies to, in `[0, f_min_hz)`. Default 0.
+    pub slow_max_hz: f64,
+    /// `Some(f_s)`: use the steady-state gain for samples at `f_s` \[Hz\] (`O(N)` per sample;
+    /// needs `adapt_time_s = 0` and `q > 0`; `f_s` above twice the highest frequency). `None`
+    /// (default): the time-varying gain.
+    pub steady_rate_hz: Option<f64>,
 }
 
 impl Default for KalmanSettings {
@@ -76,6 +93,9 @@ impl Default for KalmanSettings {
             p0: 0.1,
             adapt_time_s: 0.3,
             adapt_floor: 1e-3,
+            slow_q_scale: 1.0,
+            slow_max_hz: 0.0,
+            steady_rate_hz: None,
         }
     }
 }
@@ -98,6 +118,16 @@ impl KalmanSettings {
             ..self
         }
     }
+
+    /// These settings for samples at `rate_hz` with the steady-state gain: `q` scaled as by
+    /// [`KalmanSettings::for_rate`], no shaping, `steady_rate_hz = Some(rate_hz)`.
+    pub fn steady(self, rate_hz: f64) -> Self {
+        Self {
+            adapt_time_s: 0.0,
+            steady_rate_hz: Some(rate_hz),
+            ..self.for_rate(rate_hz)
+        }
+    }
 }
 
 /// The KF-BMFLC tremor estimator; see the module docs.
@@ -107,11 +137,15 @@ pub struct KalmanBmflc {
     grid: Grid,
     /// `[w_sin, w_cos]` of the band, then of the guards.
     w: Vec<f64>,
-    /// Covariance, `2N x 2N`, row-major.
+    /// Covariance, `2N x 2N`, row-major (empty with the steady gain).
     p: Vec<f64>,
     u: Vec<f64>,
     shaping: Shaping,
     regs: Regressors,
+    /// Random-walk variance per frequency and sample (`q`, times `slow_q_scale` where it
+    /// applies).
+    q: Vec<f64>,
+    steady: Option<SteadyGain>,
 }
 
 impl KalmanBmflc {
@@ -149,14 +183,54 @@ impl KalmanBmflc {
             (0.0, true),
             (1.0, true),
         )?;
+        check_range(
+            "kalman.slow_q_scale",
+            s.slow_q_scale,
+            (1.0, true),
+            (1e4, true),
+        )?;
+        check_range(
+            "kalman.slow_max_hz",
+            s.slow_max_hz,
+            (0.0, true),
+            (s.f_min_hz, false),
+        )?;
+        let q: Vec<f64> = grid
+            .freqs
+            .iter()
+            .map(|f| {
+                s.q * if *f <= s.slow_max_hz {
+                    s.slow_q_scale
+                } else {
+                    1.0
+                }
+            })
+            .collect();
+        let steady = match s.steady_rate_hz {
+            Some(_) if s.adapt_time_s != 0.0 => {
+                return Err(EstimatorError::new(
+                    "kalman.steady_rate_hz",
+                    alloc::format!(
+                        "kalman.steady_rate_hz needs kalman.adapt_time_s = 0 (it is {}): the \
+                         shaped process noise changes the gain",
+                        s.adapt_time_s
+                    ),
+                ))
+            }
+            Some(rate) => Some(SteadyGain::solve(&grid, rate, (&q, s.r, s.p0))?),
+            None => None,
+        };
         let nf = grid.freqs.len();
+        let m = if steady.is_some() { 0 } else { 2 * nf };
         let mut est = Self {
             settings,
             regs: Regressors::new(&grid),
             w: vec![0.0; 2 * nf],
-            p: vec![0.0; 4 * nf * nf],
-            u: vec![0.0; 2 * nf],
+            p: vec![0.0; m * m],
+            u: vec![0.0; m],
             shaping: Shaping::new(nf, s.adapt_time_s, s.adapt_floor),
+            q,
+            steady,
             grid,
         };
         est.reset_covariance();
@@ -164,7 +238,7 @@ impl KalmanBmflc {
     }
 
     fn reset_covariance(&mut self) {
-        let m = self.w.len();
+        let m = self.u.len();
         self.p.fill(0.0);
         for i in 0..m {
             self.p[i * m + i] = self.settings.p0;
@@ -198,9 +272,10 @@ impl KalmanBmflc {
     }
 
     /// The covariance of all `2N` weights (band sines, band cosines, guard sines, guard
-    /// cosines), row-major.
+    /// cosines), row-major; with the steady gain, the steady a-priori covariance in phasor
+    /// coordinates (the `steady` module's; real parts at the cosine indices).
     pub fn covariance(&self) -> &[f64] {
-        &self.p
+        self.steady.as_ref().map_or(&self.p, |g| &g.covariance)
     }
 
     /// `P += diag(q_j)`; the 0 Hz sine weight (its regressor is always 0) is left alone.
@@ -208,7 +283,7 @@ impl KalmanBmflc {
         let m = self.w.len();
         self.shaping.prepare();
         for j in 0..self.grid.freqs.len() {
-            let qj = self.settings.q * self.shaping.factor(j);
+            let qj = self.q[j] * self.shaping.factor(j);
             let (is, ic) = self.grid.pair(j);
             if self.grid.dc != Some(j) {
                 self.p[is * m + is] += qj;
@@ -222,6 +297,11 @@ impl TremorEstimator for KalmanBmflc {
     fn update(&mut self, t: f64, y: f64) {
         let prev = self.regs.last_time();
         if !self.regs.update(t, y) {
+            return;
+        }
+        if let Some(gain) = &self.steady {
+            let x = self.regs.x();
+            gain.apply(&self.grid, y - dot(&self.w, x), x, &mut self.w);
             return;
         }
         let m = self.w.len();
@@ -309,6 +389,44 @@ mod tests {
         }
     }
 
+    /// The steady gain is the limit of the time-varying one: once the time-varying filter has
+    /// converged both hold the same weights, on a noisy two-tone signal with a gap.
+    #[test]
+    fn steady_gain_is_the_converged_filter() {
+        let base = KalmanSettings {
+            f_min_hz: 2.5,
+            spacing_hz: 0.5,
+            adapt_time_s: 0.0,
+            ..Default::default()
+        };
+        let mut tv = KalmanBmflc::new(base.for_rate(500.0)).unwrap();
+        let mut st = KalmanBmflc::new(base.steady(500.0)).unwrap();
+        let mut seed = 7u64;
+        let mut worst = 0.0f64;
+        for i in 0..15_000 {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let noise = 0.1 * ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5);
+            if (5000..5003).contains(&i) {
+                continue;
+            }
+            let t = i as f64 / 500.0;
+            let y = libm::sin(TAU * 4.2 * t) + 0.5 * libm::cos(TAU * 6.0 * t + 1.0) + noise;
+            tv.update(t, y);
+            st.update(t, y);
+            if i >= 12_000 {
+                for (a, b) in tv.w.iter().zip(&st.w) {
+                    worst = worst.max((a - b).abs());
+                }
+            }
+        }
+        assert!(worst < 1e-6, "weights differ by {worst}");
+        // The steady filter's weights move: it is not a frozen fit.
+        assert!(st.weights().iter().any(|w| w.abs() > 0.1));
+        assert!(st.covariance().len() == tv.covariance().len());
+    }
+
     #[test]
     fn rejects_bad_settings() {
         let d = KalmanSettings::default();
@@ -337,6 +455,18 @@ mod tests {
             "kalman.adapt_time_s"
         );
         assert!(d.for_rate(100.0).q > d.q);
+        assert_eq!(
+            bad(KalmanSettings {
+                steady_rate_hz: Some(500.0),
+                ..d
+            }),
+            "kalman.steady_rate_hz"
+        );
+        assert_eq!(bad(d.steady(30.0)), "kalman.steady_rate_hz");
+        assert_eq!(
+            bad(KalmanSettings { q: 0.0, ..d }.steady(500.0)),
+            "kalman.q"
+        );
         assert!(KalmanBmflc::new(KalmanSettings::plain()).is_ok());
     }
 }

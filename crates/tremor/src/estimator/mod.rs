@@ -51,6 +51,7 @@ pub mod kalman;
 mod phasors;
 mod regressors;
 mod shaping;
+mod steady;
 pub mod wflc;
 
 pub use bmflc::{Bmflc, BmflcSettings};
