@@ -6,8 +6,8 @@ use anyhow::{Context, Result};
 use clap::{Args, Subcommand, ValueEnum};
 use exo_models::workspace::{scan, WorkspaceReport};
 use exo_models::{
-    equilibrium, info_eigenvalues, Bounds, Evaluation, ForearmModel, PoseFrame, ReducedWrist,
-    TaweModel, TaweParams, WristModel, WristStateLimits, WristTorqueLimits,
+    Bounds, Evaluation, ForearmModel, PoseFrame, ReducedWrist, TaweModel, TaweParams, WristModel,
+    WristStateLimits,
 };
 use multibody::{Constraints, Plant};
 use nalgebra::{Complex, Matrix2, Vector2, Vector4};
@@ -156,6 +156,27 @@ fn build(args: &ModelArgs) -> Result<Box<dyn WristModelDyn>> {
     })
 }
 
+/// The first output of `ev` with a non-finite entry, by its JSON key.
+fn non_finite(ev: &Evaluation) -> Option<&'static str> {
+    let fields: [(&'static str, &[f64]); 8] = [
+        ("q", &ev.q),
+        ("qd", &ev.qd),
+        ("M", ev.mass.as_slice()),
+        ("bias", ev.bias.as_slice()),
+        ("B", ev.b.as_slice()),
+        ("B_h", ev.b_h.as_slice()),
+        ("qdd", ev.qdd.as_slice()),
+        (
+            "constraint_residual",
+            std::slice::from_ref(&ev.constraint_residual),
+        ),
+    ];
+    fields
+        .into_iter()
+        .find(|(_, v)| v.iter().any(|x| !x.is_finite()))
+        .map(|(name, _)| name)
+}
+
 fn rows(m: &Matrix2<f64>) -> Value {
     json!([[m[(0, 0)], m[(0, 1)]], [m[(1, 0)], m[(1, 1)]]])
 }
@@ -171,6 +192,25 @@ pub fn run(cmd: ModelCommand) -> Result<()> {
             let ev = model.evaluate(&x, &u, &h).with_context(|| {
                 format!("evaluating the {} model at state {}", model.name(), a.state)
             })?;
+            if let Some(field) = non_finite(&ev) {
+                // Blame the state if it alone, without torques, already overflows.
+                let zero = Vector2::zeros();
+                let state_alone = model
+                    .evaluate(&x, &zero, &zero)
+                    .map_or(true, |e| non_finite(&e).is_some());
+                let arg = if state_alone {
+                    format!("--state {}", a.state)
+                } else {
+                    format!("--input {} / --human {}", a.input, a.human)
+                };
+                anyhow::bail!(
+                    "{arg}: the {} model's `{field}` is not finite there (the values are too \
+                     large for its dynamics; the paper's limits are |dRUD|, |dFE| <= {:.2} \
+                     rad/s and torques of a few N m)",
+                    model.name(),
+                    WristStateLimits::paper().rate.max
+                );
+            }
             let out = json!({
                 "model": model.name(),
                 "coordinates": model.names(),
@@ -294,19 +334,19 @@ fn summary<C, const NQ: usize, const NF: usize, const NC: usize>(
 where
     C: Constraints<NQ, NF, NC>,
 {
-    let p = model.params();
-    let names = model.coordinate_names();
-    let zero = Vector2::zeros();
+    let info = model.info()?;
+    let p = &info.params;
+    let names = info.coordinates;
     let mut s = String::new();
     writeln!(
         s,
         "model: {} ({} coordinates: {}; {} constraints)",
-        Plant::name(model),
+        info.name,
         names.len(),
         names.join(", "),
-        NC
+        info.constraints
     )?;
-    writeln!(s, "state x = [RUD, FE, dRUD, dFE] (rad, rad/s); device inputs {:?}, human torques at RUD, FE (N m)", model.input_names())?;
+    writeln!(s, "state x = [RUD, FE, dRUD, dFE] (rad, rad/s); device inputs {:?}, human torques at RUD, FE (N m)", info.inputs)?;
     writeln!(s, "\nparameters")?;
     writeln!(s, "  gravity g = {} m/s^2 (hand: {} m/s^2)", p.g, p.g_hand)?;
     writeln!(
@@ -317,10 +357,9 @@ where
     writeln!(
         s,
         "  hand mass = {} kg, total body mass in the model = {:.3} kg",
-        p.hand.mass,
-        model.tree().total_mass()
+        p.hand.mass, info.total_mass
     )?;
-    let origin = WristModel::evaluate(model, &Vector4::zeros(), &zero, &zero)?;
+    let origin = &info.origin;
     writeln!(s, "\nat the origin (RUD, FE) = (0, 0), at rest")?;
     writeln!(s, "  q: {}", fmt_q(names, &origin.q))?;
     writeln!(s, "  M_red = {} kg m^2", fmt_m(&origin.mass))?;
@@ -335,26 +374,20 @@ where
         "  qdd (no input) = [{:.3}, {:.3}] rad/s^2",
         origin.qdd[0], origin.qdd[1]
     )?;
-    let lin0 = model.linearize(&Vector4::zeros(), &zero, &zero)?;
     writeln!(
         s,
         "  linearised eigenvalues: {}",
-        fmt_eig(&info_eigenvalues(&lin0))
+        fmt_eig(&info.origin_eigenvalues)
     )?;
-    let eq =
-        equilibrium(model, Vector2::zeros(), &zero, &zero).context("searching the equilibrium")?;
-    let at = WristModel::evaluate(
-        model,
-        &Vector4::new(eq.q[0], eq.q[1], 0.0, 0.0),
-        &zero,
-        &zero,
-    )?;
+    let (eq, at) = info
+        .equilibrium
+        .clone()
+        .context("searching the equilibrium")?;
     writeln!(s, "\nstatic equilibrium with zero input")?;
     writeln!(s, "  q: {}", fmt_q(names, &at.q))?;
     writeln!(s, "  M_red = {} kg m^2", fmt_m(&at.mass))?;
     writeln!(s, "  linearised eigenvalues: {}", fmt_eig(&eq.eigenvalues))?;
-    let limits = WristTorqueLimits::paper();
-    let state = WristStateLimits::paper();
+    let (limits, state) = (info.torque_limits, info.state_limits);
     writeln!(s, "\nlimits (sign convention: +FE extension, +RUD radial)")?;
     writeln!(
         s,
@@ -366,11 +399,10 @@ where
         "  wrist torque: RUD [{}, {}] N m, FE [{}, {}] N m",
         limits.rud.min, limits.rud.max, limits.fe.min, limits.fe.max
     )?;
-    let hold = model.input_for_wrist_torque(&Vector4::zeros(), &origin.bias)?;
     writeln!(
         s,
         "  device input that holds the origin against gravity: [{:.4}, {:.4}] N m",
-        hold[0], hold[1]
+        info.hold_input[0], info.hold_input[1]
     )?;
     Ok(s)
 }

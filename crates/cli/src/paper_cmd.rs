@@ -20,9 +20,13 @@ use tremor::recording::Recording;
 /// Arguments of `paper`.
 #[derive(Debug, Args)]
 pub struct PaperArgs {
-    /// Output folder (default results/paper).
+    /// Output folder (default results/paper). An existing folder is refused unless --force.
     #[arg(long, default_value = "results/paper")]
     out: PathBuf,
+    /// Replace an existing output folder whole (only if it holds nothing but tremor-mpc's
+    /// outputs: .csv, .json, .png, .svg, .md files and folders of them).
+    #[arg(long)]
+    force: bool,
     /// Folder of the shared tremor recordings (chfig*.csv, 100 Hz gyroscope): the estimator
     /// table then covers every F/E hand channel there (default: the embedded chfig7 only).
     #[arg(long)]
@@ -48,8 +52,9 @@ const MASS_SCALES: [f64; 2] = [0.7, 1.3];
 
 /// Runs `paper`: every built-in, the sweep on `tawe-tremor`, and `report.md`.
 pub fn run_paper(a: PaperArgs) -> Result<()> {
-    // The recordings first: a missing file fails before minutes of simulation.
+    // The recordings and the output folder first: either fails before minutes of simulation.
     let channels = channels(a.recordings.as_deref())?;
+    crate::out_dir::OutDir::check(&a.out, a.force, "--out")?.create()?;
     let mut builtins = Vec::new();
     for scenario in Scenario::builtins() {
         let dir = scenario.name.clone();

@@ -461,3 +461,50 @@ pub fn write_comparison(
         },
     )
 }
+
+/// Named sets of values: (curve name, values).
+pub type ValueSets = Vec<(String, Vec<f64>)>;
+
+/// Empirical distribution functions: per panel (y label), one curve per named set of values,
+/// the fraction of values at or below x (e.g. a Monte Carlo study's tremor-band reductions).
+pub fn write_cdfs(
+    dir: &Path,
+    stem: &str,
+    title: &str,
+    x_label: &str,
+    panels: Vec<(String, ValueSets)>,
+) -> Result<()> {
+    let panels = panels
+        .into_iter()
+        .map(|(label, sets)| {
+            let series = sets
+                .into_iter()
+                .map(|(name, mut values)| {
+                    values.retain(|v| v.is_finite());
+                    values.sort_by(f64::total_cmp);
+                    let n = values.len().max(1) as f64;
+                    Series {
+                        name,
+                        points: values
+                            .iter()
+                            .enumerate()
+                            .map(|(i, v)| (*v, (i + 1) as f64 / n))
+                            .collect(),
+                        dashed: false,
+                        markers: false,
+                        front: Vec::new(),
+                    }
+                })
+                .collect();
+            (label, series)
+        })
+        .collect();
+    let fig = Figure {
+        title: title.into(),
+        x_label: x_label.into(),
+        panels,
+        band: None,
+        log_y: false,
+    };
+    save(dir, stem, &fig)
+}

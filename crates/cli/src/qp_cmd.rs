@@ -1,13 +1,30 @@
-//! `tremor-mpc qp solve|bench`: solve QP files of the `ocp-qp-json/1` format offline.
+//! `tremor-mpc qp solve|bench`: solve QP files of the `ocp-qp-json/1` format offline. A QP
+//! not solved is an [`Unsolved`] error: exit code [`UNSOLVED_EXIT_CODE`].
 
 use anyhow::{Context, Result};
 use clap::{Args, Subcommand, ValueEnum};
 use ocp_qp::{
     json, ActiveSetSettings, Backend, IpmSettings, OcpQp, OcpQpSol, OcpSolver, SolveInfo,
-    SolverKind,
+    SolveStatus, SolverKind,
 };
 use sim::Percentiles;
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+
+/// The exit code of a `qp` command that left a QP unsolved (1 is every other error).
+pub const UNSOLVED_EXIT_CODE: u8 = 2;
+
+/// Some QP was not solved: what, and with which statuses.
+#[derive(Debug)]
+pub struct Unsolved(String);
+
+impl std::fmt::Display for Unsolved {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for Unsolved {}
 
 /// Which QP solver.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -34,10 +51,12 @@ impl Solver {
 #[derive(Debug, Subcommand)]
 pub enum QpCommand {
     /// Solve one QP file and print the solution JSON (status, iterations, objective, x, u,
-    /// solve_time_us, solver).
+    /// solve_time_us, solver). Exit code 0 if solved, 2 for any other status (the JSON is
+    /// printed all the same), 1 for a file that cannot be read.
     Solve(SolveArgs),
     /// Time repeated solves of QP files in-process: median / p90 / p99 / max microseconds and
-    /// iterations per solver.
+    /// iterations per solver over the solved solves, and how many ended with each other
+    /// status (not timed). Exit code 2 if any solve failed.
     Bench(BenchArgs),
 }
 
@@ -126,6 +145,15 @@ pub fn run(cmd: QpCommand) -> Result<()> {
                     a.solver.kind().name()
                 ))?
             );
+            if info.status != SolveStatus::Solved {
+                return Err(Unsolved(format!(
+                    "{}: not solved by {}: status `{}`",
+                    a.file.display(),
+                    a.solver.kind().name(),
+                    info.status.as_str()
+                ))
+                .into());
+            }
         }
         QpCommand::Bench(a) => {
             anyhow::ensure!(a.repeat >= 1, "--repeat must be >= 1");
@@ -140,12 +168,14 @@ pub fn run(cmd: QpCommand) -> Result<()> {
                 a.solver.clone()
             };
             println!(
-                "{:<12} {:>8} {:>10} {:>10} {:>10} {:>10} {:>6}",
-                "solver", "solves", "median_us", "p90_us", "p99_us", "max_us", "iters"
+                "{:<12} {:>8} {:>8} {:>10} {:>10} {:>10} {:>10} {:>6}  not solved",
+                "solver", "solves", "solved", "median_us", "p90_us", "p99_us", "max_us", "iters"
             );
+            let mut failed = Vec::new();
             for solver in solvers {
                 let mut times = Vec::new();
                 let mut iters = Vec::new();
+                let mut others: BTreeMap<&str, usize> = BTreeMap::new();
                 let mut solver_obj = backend(&qps[0], solver, a.tolerance, false)?;
                 let mut dims = &qps[0].dims;
                 for qp in &qps {
@@ -156,24 +186,47 @@ pub fn run(cmd: QpCommand) -> Result<()> {
                     let mut sol = OcpQpSol::new(&qp.dims);
                     for _ in 0..a.repeat {
                         let info = solver_obj.solve(qp, &mut sol)?;
-                        times.push(info.solve_time_us);
-                        iters.push(info.iterations as f64);
+                        if info.status == SolveStatus::Solved {
+                            times.push(info.solve_time_us);
+                            iters.push(info.iterations as f64);
+                        } else {
+                            *others.entry(info.status.as_str()).or_default() += 1;
+                        }
                     }
                 }
-                let (t, it) = match (Percentiles::of(&times), Percentiles::of(&iters)) {
-                    (Some(t), Some(it)) => (t, it),
-                    _ => continue,
+                let cell = |p: Option<Percentiles>, f: fn(&Percentiles) -> f64, prec| {
+                    p.map_or("-".to_string(), |p| format!("{:.prec$}", f(&p)))
                 };
+                let (t, it) = (Percentiles::of(&times), Percentiles::of(&iters));
+                let not_solved: Vec<String> =
+                    others.iter().map(|(s, n)| format!("{s} {n}")).collect();
+                let name = solver.kind().name();
                 println!(
-                    "{:<12} {:>8} {:>10.1} {:>10.1} {:>10.1} {:>10.1} {:>6}",
-                    solver.kind().name(),
+                    "{:<12} {:>8} {:>8} {:>10} {:>10} {:>10} {:>10} {:>6}  {}",
+                    name,
+                    qps.len() * a.repeat,
                     times.len(),
-                    t.median,
-                    t.p90,
-                    t.p99,
-                    t.max,
-                    it.median
+                    cell(t, |p| p.median, 1),
+                    cell(t, |p| p.p90, 1),
+                    cell(t, |p| p.p99, 1),
+                    cell(t, |p| p.max, 1),
+                    cell(it, |p| p.median, 0),
+                    if not_solved.is_empty() {
+                        "-".to_string()
+                    } else {
+                        not_solved.join(", ")
+                    }
                 );
+                if !others.is_empty() {
+                    failed.push(format!("{name}: {}", not_solved.join(", ")));
+                }
+            }
+            if !failed.is_empty() {
+                return Err(Unsolved(format!(
+                    "solves that failed (not timed): {}",
+                    failed.join("; ")
+                ))
+                .into());
             }
         }
     }

@@ -1,9 +1,11 @@
 //! `tremor-mpc run SCENARIO`: simulate a scenario's controllers and write `trace.csv`,
 //! `summary.json` and a printed table.
 
+use crate::out_dir::{distinct, OutDir};
 use anyhow::{Context, Result};
 use clap::Args;
 use serde_json::json;
+use sim::scenario::Override;
 use sim::sweep::{sweep, SweepPoint};
 use sim::{run_scenario_with_progress, Scenario, ScenarioResult};
 use std::fmt::Write as _;
@@ -16,9 +18,14 @@ pub struct RunArgs {
     /// A built-in scenario name (see --list) or a TOML file.
     #[arg(required_unless_present = "list")]
     scenario: Option<String>,
-    /// Output folder (default results/NAME).
+    /// Output folder (default results/NAME). An existing folder is refused unless --force.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Replace existing output folders (--out, --dump-qp) whole: they are removed and written
+    /// anew, and only if they hold nothing but tremor-mpc's outputs (.csv, .json, .png, .svg,
+    /// .md files). Without it an existing folder is an error, found before simulating.
+    #[arg(long)]
+    force: bool,
     /// List the built-in scenarios.
     #[arg(long)]
     list: bool,
@@ -26,10 +33,52 @@ pub struct RunArgs {
     /// time in `meta`), to re-solve offline with `tremor-mpc qp solve`.
     #[arg(long)]
     dump_qp: Option<PathBuf>,
+    #[command(flatten)]
+    overrides: OverrideArgs,
+    /// Print the scenario as TOML with every default filled in and the overrides applied
+    /// (what would run), and exit.
+    #[arg(long)]
+    show: bool,
 }
 
-fn load(arg: &str) -> Result<Scenario> {
-    Ok(Scenario::load(arg)?)
+/// Overrides of a scenario's keys, checked as the file's are.
+#[derive(Debug, Args)]
+pub struct OverrideArgs {
+    /// Override a scenario key: a dotted path of the file format and a TOML value, e.g.
+    /// `--set tremor.amplitude=0.2 --set mpc.solver=riccati --set mpc.q=[1,2,3,4]` (a bare
+    /// word is a string). Repeatable; applied in order, before --seed and --duration.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// Override the scenario's seed (`seed`), 0..=2^63-1.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Override the simulated duration (`duration`, s).
+    #[arg(long, allow_hyphen_values = true)]
+    duration: Option<f64>,
+}
+
+impl OverrideArgs {
+    /// The overrides in the order they apply.
+    fn list(&self) -> Result<Vec<Override>> {
+        let mut out = self
+            .set
+            .iter()
+            .map(|s| Override::parse(s))
+            .collect::<Result<Vec<_>, _>>()?;
+        if let Some(seed) = self.seed {
+            out.push(Override::seed(seed)?);
+        }
+        out.extend(self.duration.map(Override::duration));
+        Ok(out)
+    }
+}
+
+fn load(arg: &str, overrides: &OverrideArgs) -> Result<Scenario> {
+    let scenario = Scenario::load_with(arg, &overrides.list()?)?;
+    for w in scenario.warnings() {
+        eprintln!("warning: `{arg}`: {w}");
+    }
+    Ok(scenario)
 }
 
 fn write_trace(path: &Path, result: &ScenarioResult) -> Result<()> {
@@ -71,13 +120,14 @@ fn table(result: &ScenarioResult) -> String {
     let _ = writeln!(s, "scenario {}", result.name);
     let _ = writeln!(
         s,
-        "{:<15} {:>17} {:>17} {:>17} {:>15} {:>12} {:>8}",
+        "{:<15} {:>17} {:>17} {:>17} {:>15} {:>12} {:>13} {:>8}",
         "ctrl",
         "rms err RUD/FE",
         "max err RUD/FE",
         "band red. RUD/FE",
         "max |u| (N m)",
         "solve med us",
+        "QP fail/fallb",
         "RT x"
     );
     for run in &result.runs {
@@ -93,17 +143,34 @@ fn table(result: &ScenarioResult) -> String {
         let solve = m
             .solve_time_us
             .map_or("-".to_string(), |p| format!("{:.1}", p.median));
+        let failures = m.solve_time_us.map_or("-".to_string(), |_| {
+            format!("{}/{}", m.qp_failures, m.fallbacks)
+        });
         let _ = writeln!(
             s,
-            "{:<15} {:>17} {:>17} {:>17} {:>15} {:>12} {:>8.1}",
+            "{:<15} {:>17} {:>17} {:>17} {:>15} {:>12} {:>13} {:>8.1}",
             run.key,
             format!("{:.4}/{:.4}", m.rms_error[0], m.rms_error[1]),
             format!("{:.4}/{:.4}", m.max_error[0], m.max_error[1]),
             red,
             format!("{:.2}/{:.2}", m.max_abs_torque[0], m.max_abs_torque[1]),
             solve,
+            failures,
             run.realtime_factor
         );
+        if m.fallbacks > 0 {
+            let _ = writeln!(
+                s,
+                "{:<15} {} of {} QPs failed; the fallback torque ran {} steps",
+                "",
+                m.qp_failures,
+                run.solve_times_us.len(),
+                m.fallbacks
+            );
+        }
+        if let Some(line) = sim::faults::describe(&run.trace) {
+            let _ = writeln!(s, "{:<15} {line}", "");
+        }
     }
     s
 }
@@ -120,14 +187,14 @@ pub(crate) fn write_result(
     let summary_path = out.join("summary.json");
     std::fs::write(
         &summary_path,
-        serde_json::to_string_pretty(&sim::summary(result))?,
+        serde_json::to_string_pretty(&sim::summary(scenario, result))?,
     )
     .with_context(|| format!("writing {}", summary_path.display()))?;
     crate::plots::write_all(out, result, scenario.tremor_band())
 }
 
-fn dump_qps(dir: &Path, scenario: &Scenario, result: &ScenarioResult) -> Result<()> {
-    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+fn dump_qps(dir: &OutDir, scenario: &Scenario, result: &ScenarioResult) -> Result<()> {
+    let dir = dir.create()?;
     let mut n = 0;
     for run in &result.runs {
         for (k, (t, qp)) in run.qps.iter().enumerate() {
@@ -171,11 +238,24 @@ pub fn run(a: RunArgs) -> Result<()> {
         }
         return Ok(());
     }
-    let mut scenario = load(a.scenario.as_deref().unwrap_or_default())?;
+    let mut scenario = load(a.scenario.as_deref().unwrap_or_default(), &a.overrides)?;
+    if a.show {
+        print!("{}", scenario.to_toml()?);
+        return Ok(());
+    }
     scenario.record_qps = a.dump_qp.is_some();
     let out = a
         .out
         .unwrap_or_else(|| PathBuf::from("results").join(&scenario.name));
+    let out = OutDir::check(&out, a.force, "--out")?;
+    let dump = match &a.dump_qp {
+        Some(d) => {
+            let dump = OutDir::check(d, a.force, "--dump-qp")?;
+            distinct(&out, &dump, ("--out", "--dump-qp"))?;
+            Some(dump)
+        }
+        None => None,
+    };
     eprintln!(
         "running `{}` ({} controllers, {} s simulated each)...",
         scenario.name,
@@ -186,14 +266,14 @@ pub fn run(a: RunArgs) -> Result<()> {
         run_scenario_with_progress(&scenario, done)
     })
     .with_context(|| format!("running scenario `{}`", scenario.name))?;
-    let figures = write_result(&out, &scenario, &result)?;
-    if let Some(dir) = &a.dump_qp {
+    let figures = write_result(out.create()?, &scenario, &result)?;
+    if let Some(dir) = &dump {
         dump_qps(dir, &scenario, &result)?;
     }
     print!("{}", table(&result));
     eprintln!(
         "wrote {}: trace.csv, summary.json and {} (PNG + SVG)",
-        out.display(),
+        out.path().display(),
         figures.join(", ")
     );
     Ok(())
@@ -205,9 +285,16 @@ pub struct SweepArgs {
     /// A built-in scenario name or a TOML file (its tremor and reference are used).
     #[arg(default_value = "tawe-tremor")]
     scenario: String,
-    /// Output folder (default results/NAME-sweep).
+    /// Output folder (default results/NAME-sweep). An existing folder is refused unless
+    /// --force.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Replace an existing output folder whole (only if it holds nothing but tremor-mpc's
+    /// outputs: .csv, .json, .png, .svg, .md files).
+    #[arg(long)]
+    force: bool,
+    #[command(flatten)]
+    overrides: OverrideArgs,
 }
 
 pub(crate) fn write_sweep(out: &Path, scenario: &Scenario) -> Result<Vec<SweepPoint>> {
@@ -254,12 +341,16 @@ pub(crate) fn sweep_table(points: &[SweepPoint]) -> String {
 
 /// Runs `sweep`.
 pub fn run_sweep(a: SweepArgs) -> Result<()> {
-    let scenario = load(&a.scenario)?;
+    let scenario = load(&a.scenario, &a.overrides)?;
     let out = a
         .out
         .unwrap_or_else(|| PathBuf::from("results").join(format!("{}-sweep", scenario.name)));
-    let points = write_sweep(&out, &scenario)?;
+    let out = OutDir::check(&out, a.force, "--out")?;
+    let points = write_sweep(out.create()?, &scenario)?;
     print!("{}", sweep_table(&points));
-    eprintln!("wrote {}: sweep.csv, sweep.png, sweep.svg", out.display());
+    eprintln!(
+        "wrote {}: sweep.csv, sweep.png, sweep.svg",
+        out.path().display()
+    );
     Ok(())
 }

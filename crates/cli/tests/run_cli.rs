@@ -84,7 +84,7 @@ fn dumped_qps_can_be_solved_offline() {
         &file,
         sim::scenario::BUILTINS[0]
             .1
-            .replace("duration = 5.0", "duration = 0.1"),
+            .replace("duration = 5.0", "duration = 0.1\nsettle = 0.0"),
     )
     .unwrap();
     let (out, dump) = (temp_path("dump-run"), temp_path("dump-qps"));

@@ -15,24 +15,41 @@ use nalgebra::{SMatrix, SVector, Vector1};
 /// Number of frames of the forearm tree (WORLD, 8 chain frames, 4 tetrahedron corners).
 pub const FOREARM_FRAMES: usize = 13;
 
-/// The wrist SP constraint on the coordinates RUD, FE, SP of a tree (any number of frames).
-#[derive(Debug, Clone, Copy, Default)]
-pub struct WristConstraint;
+/// The wrist SP constraint on the coordinates RUD, FE, SP of a tree (any number of frames),
+/// with its coupling scaled by `coupling` ([`TaweParams::sp_coupling`]): the residual is
+/// `r7(RUD, FE, SP / coupling)`, so the SP it gives is `coupling` times the nominal one.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WristConstraint {
+    /// Scale of the SP coupling (dimensionless, > 0; 1 is the authors' constraint).
+    pub coupling: f64,
+}
+
+impl Default for WristConstraint {
+    fn default() -> Self {
+        Self { coupling: 1.0 }
+    }
+}
 
 impl WristConstraint {
     /// Residual and Jacobian row (over `NQ` coordinates) of the wrist constraint.
-    pub fn row<T: Scalar, const NQ: usize>(q: &SVector<T, NQ>) -> (T, SMatrix<T, 1, NQ>) {
-        let (r, g) = wrist::gradient([q[RUD], q[FE], q[SP]]);
+    pub fn row<T: Scalar, const NQ: usize>(&self, q: &SVector<T, NQ>) -> (T, SMatrix<T, 1, NQ>) {
+        let k = 1.0 / self.coupling;
+        let (r, g) = wrist::gradient([q[RUD], q[FE], q[SP] * k]);
         let mut row = SMatrix::<T, 1, NQ>::zeros();
         row[RUD] = g[0];
         row[FE] = g[1];
-        row[SP] = g[2];
+        row[SP] = g[2] * k;
         (r, row)
     }
 
     /// `dJ/dt qd` of the wrist constraint.
-    pub fn velocity_term<T: Scalar, const NQ: usize>(q: &SVector<T, NQ>, qd: &SVector<T, NQ>) -> T {
-        wrist::velocity_product([q[RUD], q[FE], q[SP]], [qd[RUD], qd[FE], qd[SP]])
+    pub fn velocity_term<T: Scalar, const NQ: usize>(
+        &self,
+        q: &SVector<T, NQ>,
+        qd: &SVector<T, NQ>,
+    ) -> T {
+        let k = 1.0 / self.coupling;
+        wrist::velocity_product([q[RUD], q[FE], q[SP] * k], [qd[RUD], qd[FE], qd[SP] * k])
     }
 }
 
@@ -45,7 +62,7 @@ impl<const NF: usize> Constraints<3, NF, 1> for WristConstraint {
         _kin: &Kinematics<T, NF>,
         q: &SVector<T, 3>,
     ) -> ConstraintEval<T, 3, 1> {
-        let (r, jacobian) = Self::row(q);
+        let (r, jacobian) = self.row(q);
         ConstraintEval {
             residual: Vector1::new(r),
             jacobian,
@@ -59,7 +76,7 @@ impl<const NF: usize> Constraints<3, NF, 1> for WristConstraint {
         q: &SVector<T, 3>,
         qd: &SVector<T, 3>,
     ) -> SVector<T, 1> {
-        Vector1::new(Self::velocity_term(q, qd))
+        Vector1::new(self.velocity_term(q, qd))
     }
 }
 
@@ -83,7 +100,9 @@ impl ReducedWrist<WristConstraint, 3, FOREARM_FRAMES, 1> {
         add_forearm(&mut b, params)?;
         Self::assemble(
             b.build()?,
-            WristConstraint,
+            WristConstraint {
+                coupling: params.sp_coupling,
+            },
             HUMAN_INPUTS,
             params,
             WristKind {
@@ -92,5 +111,33 @@ impl ReducedWrist<WristConstraint, 3, FOREARM_FRAMES, 1> {
                 inputs: ["u_RUD", "u_FE"],
             },
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Vector4;
+
+    #[test]
+    fn the_sp_coupling_scales_the_supination_the_constraint_gives() {
+        let x = Vector4::<f64>::new(0.3, -0.6, 0.0, 0.0);
+        let sp = |coupling: f64| {
+            let params = TaweParams {
+                sp_coupling: coupling,
+                ..TaweParams::simulation()
+            };
+            ForearmModel::new(&params).unwrap().reduced(&x).unwrap().q[SP]
+        };
+        let nominal: f64 = sp(1.0);
+        assert!((nominal - 0.3 * 0.6 / 4.0).abs() < 5e-3, "{nominal}");
+        for c in [0.5, 1.3] {
+            assert!((sp(c) - c * nominal).abs() < 1e-9, "{c}: {}", sp(c));
+        }
+        let bad = TaweParams {
+            sp_coupling: 0.0,
+            ..TaweParams::simulation()
+        };
+        assert!(ForearmModel::new(&bad).is_err());
     }
 }

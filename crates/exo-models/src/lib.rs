@@ -24,7 +24,7 @@ pub mod wrist;
 pub use chain::{FE, RUD, SP};
 pub use evaluation::{Evaluation, WristModel};
 pub use forearm::{ForearmModel, WristConstraint, FOREARM_FRAMES};
-pub use info::{eigenvalues as info_eigenvalues, equilibrium, Equilibrium};
+pub use info::{eigenvalues as info_eigenvalues, equilibrium, Equilibrium, ModelInfo};
 pub use limits::{
     ActuatorLimits, Bounds, WristStateLimits, WristTorqueConstraint, WristTorqueLimits,
 };

@@ -43,6 +43,10 @@ pub struct TaweParams {
     pub b_h: f64,
     /// Viscous damping on w1..w6 [N m s/rad] (P_Sys 5).
     pub b_e: f64,
+    /// Scale of the wrist SP constraint's coupling (dimensionless, > 0; 1 in both of the
+    /// authors' sets): the supination-pronation the constraint gives at `(RUD, FE)` is this
+    /// times the nominal one (to second order `SP ~ -sp_coupling RUD FE / 4`).
+    pub sp_coupling: f64,
     /// Size of the virtual load tetrahedron on the hand \[m\] (P_Sys 6).
     pub r_t: f64,
     /// Origin of ArmBaseDevFrame in ArmIMU1Frame \[m\].
@@ -88,6 +92,7 @@ impl TaweParams {
             soft_constraint: 100.0,
             b_h: 0.1,
             b_e: 0.05,
+            sp_coupling: 1.0,
             r_t: 0.2 * 6f64.sqrt() / 3.0,
             l11: [-0.00628, 0.070, -0.041],
             l12: [-0.0010113746008375165, 0.061987350495216205, 0.02798],
@@ -161,8 +166,16 @@ impl TaweParams {
         p
     }
 
-    /// Checks ranges: finite values, non-negative gravity, damping and masses.
+    /// Checks ranges: finite values, non-negative gravity, damping and masses, a positive SP
+    /// coupling.
     pub fn validate(&self) -> Result<(), ModelError> {
+        if !(self.sp_coupling.is_finite() && self.sp_coupling > 0.0) {
+            return Err(ModelError::InvalidParameter {
+                name: "sp_coupling",
+                value: self.sp_coupling,
+                allowed: "finite and > 0",
+            });
+        }
         let scalars: [(&'static str, f64); 6] = [
             ("g", self.g),
             ("g_hand", self.g_hand),

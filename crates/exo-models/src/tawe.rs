@@ -36,6 +36,8 @@ pub struct TaweConstraints {
     /// `R_2^T`: the transpose of the world rotation of ArmIMU1Frame (the forearm axes in which
     /// the position error is expressed).
     forearm_t: Matrix3<f64>,
+    /// The wrist SP constraint (row 7).
+    wrist: WristConstraint,
 }
 
 impl TaweConstraints {
@@ -85,7 +87,7 @@ impl Constraints<9, TAWE_FRAMES, 7> for TaweConstraints {
                 .fixed_view_mut::<3, 1>(3, c)
                 .copy_from(&vec_part(&Self::transport(&e, &w_b, &w_a)));
         }
-        let (r7, row7) = WristConstraint::row(q);
+        let (r7, row7) = self.wrist.row(q);
         residual[6] = r7;
         jacobian.fixed_rows_mut::<1>(6).copy_from(&row7);
         ConstraintEval { residual, jacobian }
@@ -109,7 +111,7 @@ impl Constraints<9, TAWE_FRAMES, 7> for TaweConstraints {
         let y = Self::transport(&e_dot, &b.omega, &a.omega);
         out.fixed_rows_mut::<3>(3)
             .copy_from(&(vec_part(&x) + vec_part(&y)));
-        out[6] = WristConstraint::velocity_term(q, qd);
+        out[6] = self.wrist.velocity_term(q, qd);
         out
     }
 }
@@ -180,6 +182,9 @@ impl ReducedWrist<TaweConstraints, 9, TAWE_FRAMES, 7> {
             hand: arm.imu2,
             exo,
             forearm_t,
+            wrist: WristConstraint {
+                coupling: params.sp_coupling,
+            },
         };
         Self::assemble(
             tree,

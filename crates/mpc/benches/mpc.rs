@@ -53,6 +53,7 @@ fn bench_active<P: Plant + Clone>(c: &mut Criterion, plant: P) {
     let refs = vec![Vector4::new(-0.1, 0.3, 0.0, 0.0); settings.horizon + 1];
     for (name, estimator) in [
         ("kalman", EstimatorKind::Kalman),
+        ("kalman-shaped", EstimatorKind::KalmanShaped),
         ("bmflc", EstimatorKind::Bmflc),
         ("wflc", EstimatorKind::Wflc),
     ] {

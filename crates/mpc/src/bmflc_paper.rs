@@ -61,19 +61,21 @@
 //! recovers the plain MPC (test `closed_loop_comparison_with_the_plain_mpc_on_tawe`; figures in
 //! docs/performance.md).
 //!
-//! Linearisation, transcription, fallback and clamp follow [`crate::Mpc`] (one linearisation
-//! per `linearize_every` steps at the predicted state and the last applied torque; on a failed
-//! QP the previous plan shifted, else the saturated PD + gravity feed-forward; every torque
-//! clamped to the device box). `along_prediction` is not supported. The receding-horizon shift
+//! Linearisation, transcription, the measurement guard, fault responses and counters, fallback
+//! and clamp follow [`crate::Mpc`] (one linearisation per `linearize_every` steps at the
+//! predicted state and the last applied torque, the last stage model kept when one fails; on a
+//! failed QP the previous plan shifted, else the saturated PD + gravity feed-forward; every
+//! torque clamped to the device box). `along_prediction` is not supported. The receding-horizon shift
 //! of the warm start is not used (it would move the loading stages into each other): the
 //! active set keeps its working set in place (its default), the interior point restarts from
 //! the previous iterate. `feedback` itself allocates nothing (the solvers as for `Mpc`: the
 //! active set and the interior point do not, Clarabel does).
 
 use crate::controller::{
-    check_prepare, linearize_at, ControlError, ControlOutput, MpcSettings, MpcStats,
+    cap_iterations, check_prepare, linearize_at, ControlError, ControlOutput, MpcSettings, MpcStats,
 };
 use crate::discretize::StageModel;
+use crate::guard::{safe_hold, Guarded, MeasurementGuard};
 use crate::pd::pd_gravity_input;
 use crate::transcribe::{allocate, transcribe_into};
 use multibody::{Plant, NU, NX};
@@ -192,6 +194,12 @@ pub struct MpcBmflcPaper<P: Plant> {
     have_plan: bool,
     /// `phi` of the last solved QP (eq. 15, absolute time) \[N m\].
     phi: Vec<f64>,
+    /// A linearisation has succeeded; the last one failed (retry at the next prepare).
+    have_model: bool,
+    relinearize: bool,
+    /// The predicted human torque of the first stage at the last prepare.
+    h_last: Vector2<f64>,
+    guard: MeasurementGuard,
     stats: MpcStats,
 }
 
@@ -272,6 +280,10 @@ impl<P: Plant> MpcBmflcPaper<P> {
             plan_age: 0,
             have_plan: false,
             phi: vec![0.0; 4 * nf],
+            have_model: false,
+            relinearize: false,
+            h_last: Vector2::zeros(),
+            guard: MeasurementGuard::new(m.guard, &m.limits),
             stats: MpcStats::default(),
             settings,
         })
@@ -348,22 +360,38 @@ impl<P: Plant> MpcBmflcPaper<P> {
         }
         self.x_ref0 = x_ref[0];
         self.t0 = t;
-        if self.step.is_multiple_of(m.linearize_every) || self.stats.linearizations == 0 {
-            let stage = linearize_at(
-                &self.plant,
-                x_pred,
-                &self.u_last,
-                &h_pred[0],
-                m.dt,
-                m.discretization,
-            )?;
-            self.stages.fill(stage);
-            self.wrist_map = self
+        self.h_last = h_pred[0];
+        if self.relinearize
+            || self.step.is_multiple_of(m.linearize_every)
+            || self.stats.linearizations == 0
+        {
+            let lin = self
                 .plant
                 .wrist_terms(x_pred)
-                .map_err(ControlError::Model)?
-                .b;
-            self.stats.linearizations += 1;
+                .map_err(ControlError::Model)
+                .and_then(|w| {
+                    let (u, h) = (&self.u_last, &h_pred[0]);
+                    Ok((
+                        w.b,
+                        linearize_at(&self.plant, x_pred, u, h, m.dt, m.discretization)?,
+                    ))
+                });
+            match lin {
+                Ok((b, stage)) => {
+                    self.stages.fill(stage);
+                    self.wrist_map = b;
+                    self.stats.linearizations += 1;
+                    (self.have_model, self.relinearize) = (true, false);
+                }
+                Err(_) => {
+                    self.stats.faults.linearization_failed += 1;
+                    self.relinearize = true;
+                }
+            }
+        }
+        if !self.have_model {
+            // Nothing to transcribe with: `feedback` applies the fallback.
+            return Ok(());
         }
         transcribe_into(
             &mut self.base,
@@ -429,24 +457,75 @@ impl<P: Plant> MpcBmflcPaper<P> {
         }
     }
 
-    /// Solves for the measured state `x` and returns the device torque `u_0` to apply (always
-    /// inside the device box; the fallback as [`crate::Mpc::feedback`]'s).
+    /// The first call of a control step: judges the sample `x` as [`crate::Mpc::guard`] does.
+    pub fn guard(&mut self, x: &Vector4<f64>, fresh: bool) -> Guarded {
+        let (stage, u, h) = (self.stages[0], self.u_last, self.h_last);
+        let model = self.have_model;
+        self.guard.check(&mut self.stats.faults, x, fresh, |t| {
+            model.then(|| stage.step(t, &u, &h))
+        })
+    }
+
+    /// The safe hold towards `x_ref`, as [`crate::Mpc::hold`].
+    pub fn hold(&mut self, x_ref: &Vector4<f64>) -> ControlOutput {
+        let limits = &self.settings.mpc.limits;
+        let trusted = self.guard.trusted();
+        let u = safe_hold(&self.plant, trusted.as_ref(), x_ref, &self.u_last, limits);
+        self.fallback_output(u)
+    }
+
+    /// Counts a step whose torque `u` (inside the limits) is not the QP's.
+    fn fallback_output(&mut self, u: Vector2<f64>) -> ControlOutput {
+        self.step += 1;
+        self.stats.steps += 1;
+        self.stats.fallbacks += 1;
+        self.plan_age += 1;
+        self.u_last = u;
+        ControlOutput {
+            u,
+            status: None,
+            fallback: true,
+            iterations: 0,
+            solve_time_us: 0.0,
+        }
+    }
+
+    /// Caps the QP iterations, as [`crate::Mpc::set_iteration_cap`].
+    pub fn set_iteration_cap(&mut self, cap: Option<usize>) -> Result<(), ControlError> {
+        cap_iterations(&mut self.solver, &self.settings.mpc, cap)
+    }
+
+    /// The saturated PD + gravity feed-forward towards the current reference at `x`, the last
+    /// torque if the model cannot be evaluated (not clamped).
+    fn pd_fallback(&self, x: &Vector4<f64>) -> Vector2<f64> {
+        let [kp, kd] = self.settings.mpc.fallback_pd;
+        pd_gravity_input(&self.plant, x, &self.x_ref0, [kp; 2], [kd; 2]).unwrap_or(self.u_last)
+    }
+
+    /// Solves for the state `x` (measured, or the guard's prediction) and returns the device
+    /// torque `u_0` to apply (always finite and inside the device box; the fallbacks as
+    /// [`crate::Mpc::feedback`]'s).
     pub fn feedback(&mut self, x: &Vector4<f64>) -> Result<ControlOutput, ControlError> {
+        let limits = self.settings.mpc.limits;
         if x.iter().any(|v| !v.is_finite()) {
-            return Err(ControlError::NonFinite("measured state"));
+            self.stats.faults.non_finite += 1;
+            self.stats.faults.hold_steps += 1;
+            let x_ref = self.x_ref0;
+            return Ok(self.hold(&x_ref));
+        }
+        if !self.have_model {
+            let u = limits.clamp_input(&self.pd_fallback(x));
+            return Ok(self.fallback_output(u));
         }
         for i in 0..NX {
             self.qp.x0[i] = x[i];
         }
         self.step += 1;
         self.stats.steps += 1;
-        let limits = self.settings.mpc.limits;
-        let info = self
-            .solver
-            .solve_prepared(&self.qp, &mut self.sol)
-            .map_err(ControlError::Qp)?;
+        let info = self.solver.solve_prepared(&self.qp, &mut self.sol).ok();
+        let status = info.map(|i| i.status);
         let nl = 2 * self.settings.n_freq;
-        let solved = info.status == SolveStatus::Solved
+        let solved = status == Some(SolveStatus::Solved)
             && self.sol.u[nl].iter().all(|v| v.is_finite())
             && self.sol.x[nl].iter().all(|v| v.is_finite());
         let (u, fallback) = if solved {
@@ -457,23 +536,22 @@ impl<P: Plant> MpcBmflcPaper<P> {
         } else {
             self.stats.qp_failures += 1;
             self.stats.fallbacks += 1;
+            self.stats.faults.qp_not_solved(status);
             self.plan_age += 1;
             let shifted = if self.have_plan && self.plan_age < self.settings.mpc.horizon {
                 self.plan[self.plan_age]
             } else {
-                let [kp, kd] = self.settings.mpc.fallback_pd;
-                pd_gravity_input(&self.plant, x, &self.x_ref0, [kp; 2], [kd; 2])
-                    .unwrap_or(self.u_last)
+                self.pd_fallback(x)
             };
             (limits.clamp_input(&shifted), true)
         };
         self.u_last = u;
         Ok(ControlOutput {
             u,
-            status: info.status,
+            status,
             fallback,
-            iterations: info.iterations,
-            solve_time_us: info.solve_time_us,
+            iterations: info.map_or(0, |i| i.iterations),
+            solve_time_us: info.map_or(0.0, |i| i.solve_time_us),
         })
     }
 

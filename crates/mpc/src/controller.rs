@@ -6,11 +6,24 @@
 //! * [`Mpc::feedback`] (when the measurement arrives): set `x_0`, solve (warm-started), apply
 //!   `u_0` clamped to the torque limits.
 //!
-//! If the QP is not solved, a documented fallback is applied and counted: the previous plan
-//! shifted by one step (while it lasts), else a saturated PD + gravity feed-forward towards the
-//! reference; either is clamped to the limits. The torque returned is always inside the limits. `feedback` allocates nothing.
+//! A control step starts with [`Mpc::guard`] on the sample (see [`crate::guard`]: a NaN,
+//! stale or implausible sample is replaced by the stage model's prediction for a few steps,
+//! then [`Mpc::hold`] applies the safe hold). Faults and their responses, each counted in
+//! [`MpcStats::faults`]:
+//!
+//! * the QP not solved (its iteration cap reached, infeasible, a numerical error, a non-finite
+//!   solution, a solver error): the previous plan shifted by one step (while it lasts), else a
+//!   saturated PD + gravity feed-forward towards the reference;
+//! * a linearisation failing (the predicted state outside the model's range, a projection not
+//!   converged): the last stage model is kept and the linearisation retried at the next step;
+//!   with none yet, the PD fallback as above;
+//! * a non-finite state given to `feedback` directly: the safe hold.
+//!
+//! Every torque is clamped to the limits: the torque returned is always finite and inside
+//! them. `guard`, `hold` and `feedback` allocate nothing.
 
 use crate::discretize::{Discretization, StageModel};
+use crate::guard::{safe_hold, FaultCounts, GuardSettings, Guarded, MeasurementGuard};
 use crate::pd::pd_gravity_input;
 use crate::transcribe::{allocate, transcribe_into, Limits, Weights};
 use multibody::{ModelError, Plant, NU, NX};
@@ -48,6 +61,8 @@ pub struct MpcSettings {
     /// Gains `[Kp, Kd]` (N m/rad, N m s/rad) of the saturated PD + gravity feed-forward fallback
     /// used when no solved plan is left (default 10, 0.1).
     pub fallback_pd: [f64; 2],
+    /// The measurement guard (default [`GuardSettings::default`]).
+    pub guard: GuardSettings,
 }
 
 impl Default for MpcSettings {
@@ -70,6 +85,7 @@ impl Default for MpcSettings {
             },
             along_prediction: false,
             fallback_pd: [10.0, 0.1],
+            guard: GuardSettings::default(),
         }
     }
 }
@@ -114,6 +130,7 @@ impl MpcSettings {
         {
             return bad("fallback PD gains must be finite and >= 0");
         }
+        self.guard.validate().map_err(ControlError::Settings)?;
         self.ipm
             .validate()
             .and_then(|_| self.active_set.validate())
@@ -163,6 +180,37 @@ pub(crate) fn linearize_at<P: Plant>(
     Ok(StageModel::new(&lin, x, u, h, dt, method))
 }
 
+/// Sets the iteration cap of `solver` (built with `s`) to `cap`, or back to its setting.
+pub(crate) fn cap_iterations(
+    solver: &mut Backend,
+    s: &MpcSettings,
+    cap: Option<usize>,
+) -> Result<(), ControlError> {
+    let err = |e: OcpError| ControlError::Settings(format!("iteration cap: {e}"));
+    match solver {
+        Backend::ActiveSet(a) => a
+            .set_settings(ActiveSetSettings {
+                max_iterations: cap.unwrap_or(s.active_set.max_iterations),
+                ..s.active_set
+            })
+            .map_err(err),
+        Backend::Riccati(r) => r
+            .set_settings(IpmSettings {
+                max_iterations: cap.unwrap_or(s.ipm.max_iterations),
+                ..s.ipm
+            })
+            .map_err(err),
+        Backend::Clarabel(c) => {
+            let cap = cap.unwrap_or(s.ipm.max_iterations);
+            if cap == 0 {
+                return Err(ControlError::Settings("iteration cap must be >= 1".into()));
+            }
+            c.max_iterations = u32::try_from(cap).unwrap_or(u32::MAX);
+            Ok(())
+        }
+    }
+}
+
 /// Misuse and bad input of the controller.
 #[derive(Debug, Clone, PartialEq)]
 pub enum ControlError {
@@ -197,8 +245,9 @@ impl std::error::Error for ControlError {}
 pub struct ControlOutput {
     /// Device torque to apply [N m], inside the limits.
     pub u: Vector2<f64>,
-    /// QP status of this step.
-    pub status: SolveStatus,
+    /// QP status of this step (`None`: no QP solved, the safe hold or no model yet, or a
+    /// solver error).
+    pub status: Option<SolveStatus>,
     /// `true` if the fallback torque was applied instead of the QP's.
     pub fallback: bool,
     /// QP iterations.
@@ -218,6 +267,8 @@ pub struct MpcStats {
     pub fallbacks: usize,
     /// Linearisations.
     pub linearizations: usize,
+    /// Faults by kind, and the steps of the degraded responses.
+    pub faults: FaultCounts,
 }
 
 /// The successive-linearisation MPC for a plant `P`.
@@ -239,6 +290,13 @@ pub struct Mpc<P: Plant> {
     plan: Vec<Vector2<f64>>,
     plan_age: usize,
     have_plan: bool,
+    /// A linearisation has succeeded (the stage models are the plant's).
+    have_model: bool,
+    /// The last linearisation failed: retry at the next prepare.
+    relinearize: bool,
+    /// The predicted human torque of the first stage at the last prepare.
+    h_last: Vector2<f64>,
+    guard: MeasurementGuard,
     stats: MpcStats,
 }
 
@@ -275,6 +333,10 @@ impl<P: Plant> Mpc<P> {
             x_ref0: Vector4::zeros(),
             plan_age: 0,
             have_plan: false,
+            have_model: false,
+            relinearize: false,
+            h_last: Vector2::zeros(),
+            guard: MeasurementGuard::new(settings.guard, &settings.limits),
             stats: MpcStats::default(),
         })
     }
@@ -341,47 +403,22 @@ impl<P: Plant> Mpc<P> {
         }
         check_prepare(n, x_pred, x_ref, h_pred)?;
         self.x_ref0 = x_ref[0];
-        if self.step.is_multiple_of(self.settings.linearize_every) || self.stats.linearizations == 0
+        self.h_last = h_pred[0];
+        if self.relinearize
+            || self.step.is_multiple_of(self.settings.linearize_every)
+            || self.stats.linearizations == 0
         {
-            let (dt, method) = (self.settings.dt, self.settings.discretization);
-            // Along the prediction only right after a solved plan (`sol` then holds it).
-            let along = self.settings.along_prediction && self.have_plan && self.plan_age == 0;
-            if along {
-                // One linearisation per stage, at the last plan's predicted state and input
-                // (shifted one step to the new horizon); falls back to x_pred where the plan's
-                // state leaves the model's range.
-                let n = self.settings.horizon;
-                for k in 0..n {
-                    let j = (k + 1).min(n);
-                    let xk = if k == 0 {
-                        *x_pred
-                    } else {
-                        Vector4::from_fn(|i, _| self.sol.x[j][i])
-                    };
-                    let uk = self.plan[(k + 1).min(n - 1)];
-                    let lin = match self.plant.linearize(&xk, &uk, &h_pred[k]) {
-                        Ok(lin) => lin,
-                        Err(_) => self
-                            .plant
-                            .linearize(x_pred, &self.u_last, &h_pred[k])
-                            .map_err(ControlError::Model)?,
-                    };
-                    self.stages[k] = StageModel::new(&lin, &xk, &uk, &h_pred[k], dt, method);
-                    self.stats.linearizations += 1;
+            match self.relinearize_at(x_pred, h_pred) {
+                Ok(()) => (self.have_model, self.relinearize) = (true, false),
+                Err(_) => {
+                    self.stats.faults.linearization_failed += 1;
+                    self.relinearize = true;
                 }
-            } else {
-                let stage =
-                    linearize_at(&self.plant, x_pred, &self.u_last, &h_pred[0], dt, method)?;
-                self.stages.fill(stage);
             }
-            self.wrist_map = self
-                .plant
-                .wrist_terms(x_pred)
-                .map_err(ControlError::Model)?
-                .b;
-            if !along {
-                self.stats.linearizations += 1;
-            }
+        }
+        if !self.have_model {
+            // Nothing to transcribe with: `feedback` applies the fallback.
+            return Ok(());
         }
         transcribe_into(
             &mut self.qp,
@@ -400,6 +437,55 @@ impl<P: Plant> Mpc<P> {
         self.solver.prepare(&self.qp).map_err(ControlError::Qp)
     }
 
+    /// Re-linearises at `x_pred` (or along the last plan) and refreshes the wrist map; on an
+    /// error the stage models not yet rewritten are kept.
+    fn relinearize_at(
+        &mut self,
+        x_pred: &Vector4<f64>,
+        h_pred: &[Vector2<f64>],
+    ) -> Result<(), ControlError> {
+        let (dt, method) = (self.settings.dt, self.settings.discretization);
+        let wrist_map = self
+            .plant
+            .wrist_terms(x_pred)
+            .map_err(ControlError::Model)?
+            .b;
+        // Along the prediction only right after a solved plan (`sol` then holds it).
+        let along = self.settings.along_prediction && self.have_plan && self.plan_age == 0;
+        if along {
+            // One linearisation per stage, at the last plan's predicted state and input
+            // (shifted one step to the new horizon); falls back to x_pred where the plan's
+            // state leaves the model's range.
+            let n = self.settings.horizon;
+            for k in 0..n {
+                let j = (k + 1).min(n);
+                let xk = if k == 0 {
+                    *x_pred
+                } else {
+                    Vector4::from_fn(|i, _| self.sol.x[j][i])
+                };
+                let uk = self.plan[(k + 1).min(n - 1)];
+                let lin = match self.plant.linearize(&xk, &uk, &h_pred[k]) {
+                    Ok(lin) => lin,
+                    Err(_) => self
+                        .plant
+                        .linearize(x_pred, &self.u_last, &h_pred[k])
+                        .map_err(ControlError::Model)?,
+                };
+                self.stages[k] = StageModel::new(&lin, &xk, &uk, &h_pred[k], dt, method);
+                self.stats.linearizations += 1;
+            }
+        } else {
+            let stage = linearize_at(&self.plant, x_pred, &self.u_last, &h_pred[0], dt, method)?;
+            self.stages.fill(stage);
+        }
+        self.wrist_map = wrist_map;
+        if !along {
+            self.stats.linearizations += 1;
+        }
+        Ok(())
+    }
+
     /// The QP solver's name.
     pub fn solver_name(&self) -> &'static str {
         self.solver.name()
@@ -413,11 +499,66 @@ impl<P: Plant> Mpc<P> {
         pd_gravity_input(&self.plant, x, &self.x_ref0, [kp; 2], [kd; 2]).unwrap_or(self.u_last)
     }
 
-    /// Solves for the measured state `x` and returns the torque to apply (always inside the
-    /// limits; see the module docs for the fallback).
+    /// The first call of a control step: judges the sample `x` (`fresh = false`: none arrived)
+    /// against the stage model's one-step prediction from the last state used and the torque
+    /// applied (see [`crate::guard`]). Prepare and feed back with the state it returns, or call
+    /// [`Mpc::hold`] on [`Guarded::Hold`].
+    pub fn guard(&mut self, x: &Vector4<f64>, fresh: bool) -> Guarded {
+        let (stage, u, h) = (self.stages[0], self.u_last, self.h_last);
+        let model = self.have_model;
+        self.guard.check(&mut self.stats.faults, x, fresh, |t| {
+            model.then(|| stage.step(t, &u, &h))
+        })
+    }
+
+    /// The safe hold towards the reference `x_ref` for a step without a trusted state: the
+    /// passive gravity hold ([`safe_hold`]), no QP solved; counted as a fallback.
+    pub fn hold(&mut self, x_ref: &Vector4<f64>) -> ControlOutput {
+        let u = safe_hold(
+            &self.plant,
+            self.guard.trusted().as_ref(),
+            x_ref,
+            &self.u_last,
+            &self.settings.limits,
+        );
+        self.fallback_output(u)
+    }
+
+    /// Counts a step whose torque `u` (inside the limits) is not the QP's.
+    fn fallback_output(&mut self, u: Vector2<f64>) -> ControlOutput {
+        self.step += 1;
+        self.stats.steps += 1;
+        self.stats.fallbacks += 1;
+        self.plan_age += 1;
+        self.u_last = u;
+        ControlOutput {
+            u,
+            status: None,
+            fallback: true,
+            iterations: 0,
+            solve_time_us: 0.0,
+        }
+    }
+
+    /// Caps the QP solver's iterations from the next solve on (`None`: the configured cap), a
+    /// bounded-time mode for steps whose deadline is near; a solve stopped by the cap counts as
+    /// `qp_iteration_limit` and the QP fallback applies. Allocates nothing.
+    pub fn set_iteration_cap(&mut self, cap: Option<usize>) -> Result<(), ControlError> {
+        cap_iterations(&mut self.solver, &self.settings, cap)
+    }
+
+    /// Solves for the state `x` (measured, or the guard's prediction) and returns the torque to
+    /// apply: always finite and inside the limits (see the module docs for the fallbacks).
     pub fn feedback(&mut self, x: &Vector4<f64>) -> Result<ControlOutput, ControlError> {
         if x.iter().any(|v| !v.is_finite()) {
-            return Err(ControlError::NonFinite("measured state"));
+            self.stats.faults.non_finite += 1;
+            self.stats.faults.hold_steps += 1;
+            let x_ref = self.x_ref0;
+            return Ok(self.hold(&x_ref));
+        }
+        if !self.have_model {
+            let u = self.settings.limits.clamp_input(&self.pd_fallback(x));
+            return Ok(self.fallback_output(u));
         }
         for i in 0..NX {
             self.qp.x0[i] = x[i];
@@ -429,12 +570,10 @@ impl<P: Plant> Mpc<P> {
             // Receding-horizon warm start: the previous plan and multipliers, one stage on.
             self.solver.shift(&mut self.sol);
         }
-        let info = self
-            .solver
-            .solve_prepared(&self.qp, &mut self.sol)
-            .map_err(ControlError::Qp)?;
+        let info = self.solver.solve_prepared(&self.qp, &mut self.sol).ok();
+        let status = info.map(|i| i.status);
         let solved =
-            info.status == SolveStatus::Solved && self.sol.u[0].iter().all(|v| v.is_finite());
+            status == Some(SolveStatus::Solved) && self.sol.u[0].iter().all(|v| v.is_finite());
         let (u, fallback) = if solved {
             for (p, u) in self.plan.iter_mut().zip(&self.sol.u) {
                 *p = Vector2::new(u[0], u[1]);
@@ -445,6 +584,7 @@ impl<P: Plant> Mpc<P> {
         } else {
             self.stats.qp_failures += 1;
             self.stats.fallbacks += 1;
+            self.stats.faults.qp_not_solved(status);
             self.plan_age += 1;
             let shifted = if self.have_plan && self.plan_age < self.settings.horizon {
                 self.plan[self.plan_age]
@@ -456,10 +596,10 @@ impl<P: Plant> Mpc<P> {
         self.u_last = u;
         Ok(ControlOutput {
             u,
-            status: info.status,
+            status,
             fallback,
-            iterations: info.iterations,
-            solve_time_us: info.solve_time_us,
+            iterations: info.map_or(0, |i| i.iterations),
+            solve_time_us: info.map_or(0.0, |i| i.solve_time_us),
         })
     }
 }

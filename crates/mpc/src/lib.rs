@@ -10,11 +10,16 @@
 //! fallback. [`ActiveMpc`] (module [`active`]) is the active tremor suppression built on it:
 //! an observer of the wearer's torque, tremor estimators forecasting it over the horizon, and
 //! the voluntary motion let through.
+//!
+//! Faults (a NaN, stale or implausible measurement, a QP not solved, a linearisation failing)
+//! have documented responses and counters ([`guard`], [`FaultCounts`]); the torque is always
+//! finite and inside the limits.
 
 pub mod active;
 mod bmflc_paper;
 mod controller;
 mod discretize;
+pub mod guard;
 mod pd;
 mod transcribe;
 
@@ -22,5 +27,6 @@ pub use active::{ActiveMpc, ActiveSettings, ActiveStats, EstimatorKind};
 pub use bmflc_paper::{BmflcPaperSettings, MpcBmflcPaper, MAX_BMFLC_FREQUENCIES};
 pub use controller::{ControlError, ControlOutput, Mpc, MpcSettings, MpcStats};
 pub use discretize::{Discretization, StageModel};
+pub use guard::{FaultCounts, GuardSettings, Guarded, MeasurementGuard};
 pub use pd::pd_gravity_input;
 pub use transcribe::{allocate, transcribe_into, Limits, Weights, WristLimits};

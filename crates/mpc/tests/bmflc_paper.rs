@@ -415,10 +415,10 @@ fn bad_settings_are_errors_naming_the_setting() {
         c.prepare(0.0, &Vector4::zeros(), &r[..n], &h),
         Err(ControlError::Dimension(_))
     ));
-    assert!(matches!(
-        c.feedback(&Vector4::new(f64::NAN, 0.0, 0.0, 0.0)),
-        Err(ControlError::NonFinite(_))
-    ));
+    // A non-finite state is a counted fault answered by the safe hold, not an error.
+    let out = c.feedback(&Vector4::new(f64::NAN, 0.0, 0.0, 0.0)).unwrap();
+    assert!(out.u.iter().all(|v| v.is_finite()) && out.fallback);
+    assert_eq!(c.stats().faults.non_finite, 1);
 }
 
 fn rk4<P: Plant>(

@@ -1,6 +1,6 @@
 //! The receding-horizon controller on the forearm and TAWE models: holds a pose against
 //! gravity and tremor, never exceeds the torque limits, falls back when the QP fails, rejects
-//! bad measurements, and allocates nothing in `feedback`.
+//! bad input, and allocates nothing in `feedback`.
 #![allow(unsafe_code)] // the counting global allocator
 
 use exo_models::{ForearmModel, TaweModel, TaweParams};
@@ -156,10 +156,11 @@ fn bad_input_is_an_error() {
         Err(ControlError::Dimension(_))
     ));
     mpc.prepare(&Vector4::zeros(), &refs, &h).unwrap();
-    assert!(matches!(
-        mpc.feedback(&Vector4::new(0.0, f64::INFINITY, 0.0, 0.0)),
-        Err(ControlError::NonFinite(_))
-    ));
+    // A non-finite state is a fault, not misuse: the safe hold (tests/faults.rs).
+    let out = mpc
+        .feedback(&Vector4::new(0.0, f64::INFINITY, 0.0, 0.0))
+        .unwrap();
+    assert!(out.fallback && out.status.is_none());
     let bad = MpcSettings {
         horizon: 0,
         ..MpcSettings::default()
@@ -180,11 +181,21 @@ fn feedback_allocates_nothing() {
         vec![Vector2::zeros(); n],
     );
     let mut x = Vector4::zeros();
-    for _ in 0..10 {
-        mpc.prepare(&x, &refs, &h).unwrap();
+    for k in 0..12 {
+        // The fault paths too: a NaN sample, a stale one, the cap, the hold, a NaN state.
+        let sample = if k == 4 { Vector4::repeat(f64::NAN) } else { x };
         let before = allocations();
-        let out = mpc.feedback(&x).unwrap();
-        assert_eq!(allocations() - before, 0, "feedback allocated");
+        let state = mpc.guard(&sample, k != 6).state().unwrap_or(x);
+        let guarded = allocations() - before;
+        mpc.prepare(&state, &refs, &h).unwrap();
+        let before = allocations();
+        mpc.set_iteration_cap((k == 7).then_some(1)).unwrap();
+        let out = match k {
+            8 => mpc.hold(&refs[0]),
+            9 => mpc.feedback(&Vector4::repeat(f64::NAN)).unwrap(),
+            _ => mpc.feedback(&state).unwrap(),
+        };
+        assert_eq!(allocations() - before + guarded, 0, "step {k} allocated");
         x[1] += 0.001 * out.u[1];
     }
 }

@@ -3,6 +3,12 @@
 //!
 //! Extension (an extra key, ignored by other readers): `"soft_x": [null | {"l1": .., "l2": ..}]`
 //! per stage (and in `terminal`) makes the state bounds of that component soft.
+//!
+//! Stricter than the format's text: a key the format does not define is an error naming it
+//! (a misspelt `"ubx"` would otherwise drop a bound unnoticed), except `meta` at the root,
+//! which holds anything. Sizes are capped before anything is allocated: N up to
+//! [`MAX_HORIZON`], `nx`, `nu` and each stage's general rows up to [`MAX_STAGE_SIZE`], and the
+//! problem's matrices and vectors together up to [`MAX_QP_BYTES`].
 
 use crate::error::OcpError;
 use crate::problem::{OcpDims, OcpQp, SoftPenalty};
@@ -13,8 +19,90 @@ use serde_json::{json, Map, Value};
 /// The format tag.
 pub const FORMAT: &str = "ocp-qp-json/1";
 
+/// The largest horizon `N` the reader accepts.
+pub const MAX_HORIZON: usize = 10_000;
+
+/// The largest `nx`, `nu` and number of general rows of one stage the reader accepts.
+pub const MAX_STAGE_SIZE: usize = 1_000;
+
+/// The largest problem the reader builds \[bytes\]: 8 per entry of every stage's matrices and
+/// vectors.
+pub const MAX_QP_BYTES: usize = 1 << 30;
+
+/// The keys of the root object (`meta` holds anything).
+const ROOT_KEYS: [&str; 8] = [
+    "format", "N", "nx", "nu", "x0", "stages", "terminal", "meta",
+];
+
+/// The keys of a stage object.
+const STAGE_KEYS: [&str; 17] = [
+    "A", "B", "c", "Q", "S", "R", "q", "r", "lbu", "ubu", "lbx", "ubx", "C", "D", "lg", "ug",
+    "soft_x",
+];
+
+/// The keys of the terminal object.
+const TERMINAL_KEYS: [&str; 8] = ["Q", "q", "lbx", "ubx", "C", "lg", "ug", "soft_x"];
+
+/// The keys of a soft-bound penalty.
+const SOFT_KEYS: [&str; 2] = ["l1", "l2"];
+
 fn err(key: &str, what: impl core::fmt::Display) -> OcpError {
     OcpError::Format(format!("`{key}`: {what}"))
+}
+
+/// Errors on the first key of `obj` (at `path`) that is not one of `keys`.
+fn known_keys(obj: &Map<String, Value>, path: &str, keys: &[&str]) -> Result<(), OcpError> {
+    match obj.keys().find(|k| !keys.contains(&k.as_str())) {
+        None => Ok(()),
+        Some(k) => {
+            let at = if path.is_empty() {
+                k.clone()
+            } else {
+                format!("{path}.{k}")
+            };
+            Err(err(
+                &at,
+                format!("unknown key (expected one of {})", keys.join(", ")),
+            ))
+        }
+    }
+}
+
+/// Errors unless `v` (the value of `key`) is at most `max`.
+fn at_most(key: &str, v: usize, max: usize) -> Result<(), OcpError> {
+    if v <= max {
+        Ok(())
+    } else {
+        Err(err(key, format!("{v} is over the reader's cap of {max}")))
+    }
+}
+
+/// Errors if the matrices and vectors of a QP of these sizes (`ng` general rows per stage)
+/// would take more than [`MAX_QP_BYTES`] (saturating arithmetic: any sizes are safe).
+fn storage_fits(n: usize, nx: usize, nu: usize, ng: &[usize]) -> Result<(), OcpError> {
+    let m = |a: usize, b: usize| a.saturating_mul(b);
+    let stage = m(2, m(nx, nx))
+        .saturating_add(m(2, m(nx, nu)))
+        .saturating_add(m(nu, nu))
+        .saturating_add(m(4, nx))
+        .saturating_add(m(3, nu));
+    let rows = ng.iter().fold(0usize, |a, g| {
+        a.saturating_add(m(*g, nx.saturating_add(nu).saturating_add(2)))
+    });
+    let bytes = m(8, m(n.saturating_add(1), stage).saturating_add(rows));
+    if bytes <= MAX_QP_BYTES {
+        Ok(())
+    } else {
+        Err(err(
+            "N/nx/nu",
+            format!(
+                "N = {n}, nx = {nx}, nu = {nu} would take {:.1} GB, over the reader's cap of \
+                 {:.1} GB",
+                bytes as f64 / 1e9,
+                MAX_QP_BYTES as f64 / 1e9
+            ),
+        ))
+    }
 }
 
 /// A present, non-null key.
@@ -164,6 +252,7 @@ fn soft(
         let o = e
             .as_object()
             .ok_or_else(|| err(&format!("{p}[{i}]"), "expected null or {\"l1\", \"l2\"}"))?;
+        known_keys(o, &format!("{p}[{i}]"), &SOFT_KEYS)?;
         let w = |k: &str| {
             o.get(k)
                 .map(|x| number(x, &format!("{p}[{i}].{k}")))
@@ -185,6 +274,7 @@ pub fn from_str(text: &str) -> Result<OcpQp, OcpError> {
     let obj = root
         .as_object()
         .ok_or_else(|| err("(root)", "expected an object"))?;
+    known_keys(obj, "", &ROOT_KEYS)?;
     match obj.get("format").and_then(Value::as_str) {
         Some(FORMAT) => {}
         Some(other) => {
@@ -198,6 +288,9 @@ pub fn from_str(text: &str) -> Result<OcpQp, OcpError> {
     let n = usize_of(obj, "N")?;
     let nx = usize_of(obj, "nx")?;
     let nu = usize_of(obj, "nu")?;
+    at_most("N", n, MAX_HORIZON)?;
+    at_most("nx", nx, MAX_STAGE_SIZE)?;
+    at_most("nu", nu, MAX_STAGE_SIZE)?;
     let stages = obj
         .get("stages")
         .and_then(Value::as_array)
@@ -215,6 +308,7 @@ pub fn from_str(text: &str) -> Result<OcpQp, OcpError> {
             .as_object()
             .ok_or_else(|| err("terminal", "expected an object"))?,
     };
+    known_keys(terminal, "terminal", &TERMINAL_KEYS)?;
     let mut dims = OcpDims::new(n, nx, nu).map_err(|e| err("N/nx/nu", e))?;
     let mut stage_objs = Vec::with_capacity(n + 1);
     for (k, s) in stages.iter().enumerate() {
@@ -222,10 +316,14 @@ pub fn from_str(text: &str) -> Result<OcpQp, OcpError> {
         let o = s
             .as_object()
             .ok_or_else(|| err(&path, "expected an object"))?;
+        known_keys(o, &path, &STAGE_KEYS)?;
         dims.ng[k] = general_rows(o, &path)?;
+        at_most(&format!("{path}.lg"), dims.ng[k], MAX_STAGE_SIZE)?;
         stage_objs.push((path, o));
     }
     dims.ng[n] = general_rows(terminal, "terminal")?;
+    at_most("terminal.lg", dims.ng[n], MAX_STAGE_SIZE)?;
+    storage_fits(n, nx, nu, &dims.ng)?;
     stage_objs.push(("terminal".to_string(), terminal));
     let mut qp = OcpQp::new(dims.clone())?;
     qp.x0 = vector(obj.get("x0").ok_or_else(|| err("x0", "missing"))?, "x0", nx)?;

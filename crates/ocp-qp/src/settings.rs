@@ -13,7 +13,8 @@ pub struct IpmSettings {
     pub tol_feasibility: f64,
     /// Tolerance on the mean complementarity `mu` (default 1e-8).
     pub tol_complementarity: f64,
-    /// Iteration limit (default 50).
+    /// Iteration limit of a solve, the iterations of every attempt of a warm start together
+    /// (default 50).
     pub max_iterations: usize,
     /// Fraction of the distance to the boundary a step may take (default 0.995); a warm
     /// start's steps go five times closer (`1 - (1 - f) / 5`: 0.999 at the default).
@@ -23,7 +24,7 @@ pub struct IpmSettings {
     /// start does not converge, stalls (a step under 1 %) or starts less centred than a cold
     /// start would, the solve goes on from its iterate with every slack and multiplier lifted
     /// to at least 1, and if that stalls too or has not converged within 16 iterations,
-    /// restarts cold (the iterations of all attempts count). The first solve (no multipliers
+    /// restarts cold (the iterations of all attempts count against `max_iterations`). The first solve (no multipliers
     /// kept) starts from the given primal point, centred like a cold start.
     pub warm_start: bool,
     /// Diagonal regularisation added to the Riccati input Hessians (default 1e-12).

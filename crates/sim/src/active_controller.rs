@@ -3,7 +3,7 @@
 
 use crate::controllers::{Controller, Measurement, QpStats};
 use crate::reference::Reference;
-use mpc::{ActiveMpc, ActiveSettings, ControlError, MpcSettings};
+use mpc::{ActiveMpc, ActiveSettings, ControlError, FaultCounts, Guarded, MpcSettings};
 use multibody::Plant;
 use nalgebra::{Vector2, Vector4};
 use std::time::Instant;
@@ -53,10 +53,18 @@ impl<P: Plant> Controller for MpcActiveController<P> {
         let dt = self.active.mpc().settings().dt;
         crate::reference::fill_horizon(&mut self.refs, reference, t, dt);
         let start = Instant::now();
-        self.active.observe(t, &m.x);
-        self.active.prepare(t, &m.x, &self.refs)?;
-        let prepared = Instant::now();
-        let out = self.active.feedback(&m.x)?;
+        let g = self.active.guard(&m.x, m.fresh);
+        if let Guarded::Measured(x) = g {
+            self.active.observe(t, &x);
+        }
+        let (out, prepared) = match g.state() {
+            Some(x) => {
+                self.active.prepare(t, &x, &self.refs)?;
+                let prepared = Instant::now();
+                (self.active.feedback(&x)?, prepared)
+            }
+            None => (self.active.hold(&self.refs[0]), Instant::now()),
+        };
         let done = Instant::now();
         self.stats
             .record(&out, [start, prepared, done], self.active.mpc_stats());
@@ -65,5 +73,13 @@ impl<P: Plant> Controller for MpcActiveController<P> {
 
     fn qp_stats(&self) -> Option<&QpStats> {
         Some(&self.stats)
+    }
+
+    fn faults(&self) -> FaultCounts {
+        self.active.mpc_stats().faults
+    }
+
+    fn set_iteration_cap(&mut self, cap: Option<usize>) -> Result<(), ControlError> {
+        self.active.set_iteration_cap(cap)
     }
 }

@@ -4,7 +4,7 @@
 
 use crate::controllers::{Controller, Measurement, QpStats};
 use crate::reference::Reference;
-use mpc::{BmflcPaperSettings, ControlError, MpcBmflcPaper};
+use mpc::{BmflcPaperSettings, ControlError, FaultCounts, MpcBmflcPaper};
 use multibody::Plant;
 use nalgebra::{Vector2, Vector4};
 use std::time::Instant;
@@ -61,9 +61,14 @@ impl<P: Plant> Controller for MpcBmflcPaperController<P> {
         let dt = self.mpc.settings().mpc.dt;
         crate::reference::fill_horizon(&mut self.refs, reference, t, dt);
         let start = Instant::now();
-        self.mpc.prepare(t, &m.x, &self.refs, &self.h_pred)?;
-        let prepared = Instant::now();
-        let out = self.mpc.feedback(&m.x)?;
+        let (out, prepared) = match self.mpc.guard(&m.x, m.fresh).state() {
+            Some(x) => {
+                self.mpc.prepare(t, &x, &self.refs, &self.h_pred)?;
+                let prepared = Instant::now();
+                (self.mpc.feedback(&x)?, prepared)
+            }
+            None => (self.mpc.hold(&self.refs[0]), Instant::now()),
+        };
         let done = Instant::now();
         self.stats
             .record(&out, [start, prepared, done], self.mpc.stats());
@@ -75,6 +80,14 @@ impl<P: Plant> Controller for MpcBmflcPaperController<P> {
 
     fn qp_stats(&self) -> Option<&QpStats> {
         Some(&self.stats)
+    }
+
+    fn faults(&self) -> FaultCounts {
+        self.mpc.stats().faults
+    }
+
+    fn set_iteration_cap(&mut self, cap: Option<usize>) -> Result<(), ControlError> {
+        self.mpc.set_iteration_cap(cap)
     }
 }
 

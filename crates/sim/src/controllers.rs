@@ -1,9 +1,15 @@
 //! Controllers behind one trait: `passive` (hold the reference pose against gravity), `pd` (the
 //! paper's baseline: PD + gravity feed-forward in wrist space) and `mpc` (the paper's MPC).
-//! Every torque returned is clamped to the device input limits.
+//! Every torque returned is clamped to the device input limits, and every controller checks its
+//! measurements with a [`mpc::MeasurementGuard`] (NaN, stale and implausible samples; see
+//! `mpc::guard`), so a bad sample never gives a non-finite torque.
 
 use crate::reference::Reference;
-use mpc::{pd_gravity_input, ControlError, ControlOutput, Limits, Mpc, MpcSettings, MpcStats};
+use mpc::guard::safe_hold;
+use mpc::{
+    pd_gravity_input, ControlError, ControlOutput, FaultCounts, GuardSettings, Limits,
+    MeasurementGuard, Mpc, MpcSettings, MpcStats,
+};
 use multibody::Plant;
 use nalgebra::{Vector2, Vector4};
 use std::time::Instant;
@@ -13,6 +19,9 @@ use std::time::Instant;
 pub struct Measurement {
     /// Measured state `[RUD, FE, dRUD, dFE]` (rad, rad/s).
     pub x: Vector4<f64>,
+    /// `false` when the sensor delivered no new sample this period (`x` is then the last one
+    /// it delivered, as a device register holds it).
+    pub fresh: bool,
 }
 
 /// QP statistics of controllers that solve QPs.
@@ -75,6 +84,13 @@ pub trait Controller {
     fn qp_stats(&self) -> Option<&QpStats> {
         None
     }
+    /// The faults seen so far, by kind (see [`FaultCounts`]).
+    fn faults(&self) -> FaultCounts;
+    /// Caps the QP iterations from the next step on (`None`: the configured cap), for fault
+    /// injection; controllers without QPs ignore it.
+    fn set_iteration_cap(&mut self, _cap: Option<usize>) -> Result<(), ControlError> {
+        Ok(())
+    }
 }
 
 /// The paper's baseline: `tau = bias(q_ref, 0) + Kp e + Kd e'` in wrist space (e = reference -
@@ -87,6 +103,10 @@ pub struct PdGravity<P: Plant> {
     model: P,
     limits: Limits,
     name: &'static str,
+    guard: MeasurementGuard,
+    faults: FaultCounts,
+    /// The time \[s\] and torque of the last step (for the guard's prediction).
+    last: Option<(f64, Vector2<f64>)>,
     /// Proportional gains `[RUD, FE]` [N m/rad] (default 10).
     pub kp: [f64; 2],
     /// Derivative gains [N m s/rad] (default 0.1).
@@ -99,11 +119,21 @@ impl<P: Plant> PdGravity<P> {
     pub fn new(model: P, limits: Limits) -> Self {
         Self {
             model,
+            guard: MeasurementGuard::new(GuardSettings::default(), &limits),
             limits,
             name: "pd",
+            faults: FaultCounts::default(),
+            last: None,
             kp: [10.0; 2],
             kd: [0.1; 2],
         }
+    }
+
+    /// The same with the measurement guard's `settings` (prediction: one Euler step of the
+    /// model under the last torque, no human torque).
+    pub fn with_guard(mut self, settings: GuardSettings) -> Self {
+        self.guard = MeasurementGuard::new(settings, &self.limits);
+        self
     }
 
     /// The `passive` controller: gravity feed-forward only, `tau = bias(q_ref, 0)`.
@@ -128,9 +158,37 @@ impl<P: Plant> Controller for PdGravity<P> {
         m: &Measurement,
         reference: &dyn Reference,
     ) -> Result<Vector2<f64>, ControlError> {
-        let u = pd_gravity_input(&self.model, &m.x, &reference.state(t), self.kp, self.kd)
-            .map_err(ControlError::Model)?;
-        Ok(self.limits.clamp_input(&u))
+        let x_ref = reference.state(t);
+        let (model, last) = (&self.model, self.last);
+        let g = self.guard.check(&mut self.faults, &m.x, m.fresh, |x| {
+            let (t0, u) = last?;
+            let f = model.dynamics(x, &u, &Vector2::zeros()).ok()?;
+            Some(x + f * (t - t0))
+        });
+        let u_last = last.map_or(Vector2::zeros(), |l| l.1);
+        let u = match g.state() {
+            Some(x) => match pd_gravity_input(&self.model, &x, &x_ref, self.kp, self.kd) {
+                Ok(u) => self.limits.clamp_input(&u),
+                Err(_) => {
+                    // The model cannot be evaluated here: the hold's last resort, `u_last`.
+                    self.faults.linearization_failed += 1;
+                    safe_hold(&self.model, Some(&x), &x_ref, &u_last, &self.limits)
+                }
+            },
+            None => safe_hold(
+                &self.model,
+                self.guard.trusted().as_ref(),
+                &x_ref,
+                &u_last,
+                &self.limits,
+            ),
+        };
+        self.last = Some((t, u));
+        Ok(u)
+    }
+
+    fn faults(&self) -> FaultCounts {
+        self.faults
     }
 }
 
@@ -179,9 +237,14 @@ impl<P: Plant> Controller for MpcController<P> {
         let dt = self.mpc.settings().dt;
         crate::reference::fill_horizon(&mut self.refs, reference, t, dt);
         let start = Instant::now();
-        self.mpc.prepare(&m.x, &self.refs, &self.h_pred)?;
-        let prepared = Instant::now();
-        let out = self.mpc.feedback(&m.x)?;
+        let (out, prepared) = match self.mpc.guard(&m.x, m.fresh).state() {
+            Some(x) => {
+                self.mpc.prepare(&x, &self.refs, &self.h_pred)?;
+                let prepared = Instant::now();
+                (self.mpc.feedback(&x)?, prepared)
+            }
+            None => (self.mpc.hold(&self.refs[0]), Instant::now()),
+        };
         let done = Instant::now();
         self.stats
             .record(&out, [start, prepared, done], self.mpc.stats());
@@ -193,5 +256,13 @@ impl<P: Plant> Controller for MpcController<P> {
 
     fn qp_stats(&self) -> Option<&QpStats> {
         Some(&self.stats)
+    }
+
+    fn faults(&self) -> FaultCounts {
+        self.mpc.stats().faults
+    }
+
+    fn set_iteration_cap(&mut self, cap: Option<usize>) -> Result<(), ControlError> {
+        self.mpc.set_iteration_cap(cap)
     }
 }

@@ -12,13 +12,16 @@
 mod active_controller;
 mod bmflc_paper_controller;
 mod controllers;
+pub mod faults;
 mod metrics;
+pub mod montecarlo;
 mod recorded;
 mod reference;
 mod run;
 mod runner;
 pub mod scenario;
 mod sensor;
+pub mod soak;
 mod summary;
 pub mod sweep;
 
@@ -28,11 +31,11 @@ pub use controllers::{Controller, Measurement, MpcController, PdGravity, QpStats
 pub use metrics::{metrics, MetricSettings, Metrics, Percentiles};
 pub use recorded::*;
 pub use reference::{Hold, Quasiperiodic, Reference};
-pub use run::{simulate, RunError, RunSettings, Trace};
+pub use run::{simulate, simulate_with_faults, RunError, RunSettings, Trace};
 pub use runner::{
     mpc_settings, run_configs, run_configs_with_progress, run_scenario, run_scenario_with_progress,
     ControllerConfig, ControllerRun, ScenarioResult,
 };
 pub use scenario::{Scenario, ScenarioError};
-pub use sensor::{Sensor, SensorSettings};
+pub use sensor::{Sensor, SensorFault, SensorSettings};
 pub use summary::summary;

@@ -2,10 +2,11 @@
 //! device torque held over each control period (zero-order hold) and the human torque
 //! evaluated continuously; measurements through a [`Sensor`] (ideal by default).
 
-use crate::controllers::{Controller, Measurement};
+use crate::controllers::Controller;
+use crate::faults::FaultSchedule;
 use crate::reference::Reference;
 use crate::sensor::{Sensor, SensorSettings};
-use mpc::ControlError;
+use mpc::{ControlError, FaultCounts};
 use multibody::{ModelError, Plant};
 use nalgebra::{Vector2, Vector4};
 use tremor::Signal;
@@ -81,6 +82,10 @@ pub struct Trace {
     /// Set when the plant left the model's range (or could not be integrated) before the end:
     /// the time \[s\] and why. The trace then holds the steps up to that time.
     pub ended_early: Option<(f64, String)>,
+    /// The controller's fault counters at the end of the run.
+    pub faults: FaultCounts,
+    /// The injected faults: start time \[s\] and kind (see [`crate::faults`]).
+    pub injected: Vec<(f64, &'static str)>,
 }
 
 fn rk4<P: Plant, S: Signal + ?Sized>(
@@ -112,6 +117,19 @@ pub fn simulate<P: Plant, S: Signal + ?Sized>(
     human: &S,
     settings: &RunSettings,
 ) -> Result<Trace, RunError> {
+    let mut none = FaultSchedule::default();
+    simulate_with_faults(plant, controller, reference, human, settings, &mut none)
+}
+
+/// [`simulate`] with the faults of `faults` injected (the sensor's and the controller's).
+pub fn simulate_with_faults<P: Plant, S: Signal + ?Sized>(
+    plant: &P,
+    controller: &mut dyn Controller,
+    reference: &dyn Reference,
+    human: &S,
+    settings: &RunSettings,
+    faults: &mut FaultSchedule,
+) -> Result<Trace, RunError> {
     if !(settings.duration.is_finite()
         && settings.duration > 0.0
         && settings.dt.is_finite()
@@ -130,16 +148,21 @@ pub fn simulate<P: Plant, S: Signal + ?Sized>(
         u: Vec::with_capacity(steps),
         tau: Vec::with_capacity(steps),
         h: Vec::with_capacity(steps),
-        ended_early: None,
+        ..Trace::default()
     };
     let mut x = settings.x0.unwrap_or_else(|| reference.state(0.0));
-    let mut sensor = Sensor::new(settings.sensor, settings.seed);
+    let mut sensor =
+        Sensor::new(settings.sensor, settings.seed).with_faults(faults.sensor_faults());
     let sub = settings.dt / settings.substeps as f64;
-    for k in 0..steps {
+    'steps: for k in 0..steps {
         let t = k as f64 * settings.dt;
-        let measured = sensor.measure(&x);
+        let measured = sensor.read(k, &x);
+        faults.apply(k, controller).map_err(RunError::Control)?;
+        trace
+            .injected
+            .extend(faults.starting(k).map(|name| (t, name)));
         let u = controller
-            .step(t, &Measurement { x: measured }, reference)
+            .step(t, &measured, reference)
             .map_err(RunError::Control)?;
         let terms = match plant.wrist_terms(&x) {
             Ok(terms) => terms,
@@ -159,10 +182,11 @@ pub fn simulate<P: Plant, S: Signal + ?Sized>(
                 Ok(next) => x = next,
                 Err(e) => {
                     trace.ended_early = Some((t + settings.dt, format!("plant: {e}")));
-                    return Ok(trace);
+                    break 'steps;
                 }
             }
         }
     }
+    trace.faults = controller.faults();
     Ok(trace)
 }

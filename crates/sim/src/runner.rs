@@ -4,10 +4,11 @@
 use crate::active_controller::MpcActiveController;
 use crate::bmflc_paper_controller::MpcBmflcPaperController;
 use crate::controllers::{Controller, MpcController, PdGravity};
-use crate::metrics::{metrics, MetricSettings, Metrics};
+use crate::faults::{guard_settings, FaultSchedule, FaultyModel};
+use crate::metrics::{metrics, Metrics};
 use crate::recorded::{builtin_recording, motion_torque, RecordedMotion};
 use crate::reference::{Hold, Quasiperiodic, Reference};
-use crate::run::{simulate, RunError, RunSettings, Trace};
+use crate::run::{simulate_with_faults, RunError, RunSettings, Trace};
 use crate::scenario::{
     ControllerKind, DiscretizationSpec, ModelKind, ParamSet, ReferenceSpec, Scenario, TremorSpec,
 };
@@ -18,7 +19,7 @@ use multibody::Plant;
 use rayon::prelude::*;
 use std::time::Instant;
 use tremor::recording::Recording;
-use tremor::{band_limited, HarmonicSum, Signal, TremorPreset, Zero};
+use tremor::{band_limited, HarmonicSum, Signal, Zero};
 
 /// A controller to run, with its parameters.
 #[derive(Debug, Clone, PartialEq)]
@@ -180,6 +181,7 @@ pub fn mpc_settings(s: &Scenario) -> MpcSettings {
         limits: s.mpc.limits(),
         along_prediction: s.mpc.along_prediction,
         qp_solver: s.mpc.solver.kind(),
+        guard: guard_settings(s),
         ..base
     }
 }
@@ -201,9 +203,8 @@ pub fn run_configs_with_progress(
     s.validate("scenario")
         .map_err(|e| RunError::Settings(e.0))?;
     let model = params(s.params);
-    // The plant's hand may be heavier or lighter than the controllers' model.
-    let mut plant = model;
-    plant.hand.mass *= s.plant.mass_scale;
+    // The plant may depart from the controllers' (nominal) model.
+    let plant = s.plant.apply(&model);
     // Each task builds its own plant: the models keep a Newton warm start in a `Cell`.
     configs
         .par_iter()
@@ -290,18 +291,14 @@ fn recording<'a>(s: &'a Scenario, file: &str) -> Result<std::borrow::Cow<'a, Rec
 fn tremor_torque<P: Plant>(s: &Scenario, plant: &P) -> Result<Box<dyn Signal>, RunError> {
     Ok(match s.tremor {
         TremorSpec::None => Box::new(Zero),
-        TremorSpec::Parkinsonian { amplitude } => Box::new(HarmonicSum::tremor(
-            TremorPreset::Parkinsonian,
-            amplitude,
-            s.seed,
-        )),
-        TremorSpec::Essential { amplitude } => Box::new(HarmonicSum::tremor(
-            TremorPreset::Essential,
-            amplitude,
-            s.seed,
-        )),
-        TremorSpec::Noise { amplitude } => {
-            Box::new(band_limited(3.0, 6.0, [amplitude; 2], 64, s.seed))
+        // The kind's band (`HarmonicSum::tremor`'s preset) unless `tremor.band` replaces it.
+        TremorSpec::Parkinsonian { amplitude, .. } | TremorSpec::Essential { amplitude, .. } => {
+            let (lo, hi) = s.tremor_band();
+            Box::new(HarmonicSum::random(lo, hi, 7, [amplitude; 2], s.seed))
+        }
+        TremorSpec::Noise { amplitude, .. } => {
+            let (lo, hi) = s.tremor_band();
+            Box::new(band_limited(lo, hi, [amplitude; 2], 64, s.seed))
         }
         TremorSpec::Recorded {
             ref file,
@@ -311,6 +308,15 @@ fn tremor_torque<P: Plant>(s: &Scenario, plant: &P) -> Result<Box<dyn Signal>, R
             ..
         } => {
             let rec = recording(s, file)?;
+            // Never held at its last sample: a recording must cover the whole run.
+            if rec.duration() < s.duration {
+                return Err(RunError::Settings(format!(
+                    "`tremor.file`: the recording `{file}` is {} s long, shorter than \
+                     `duration` = {} s; shorten `duration` or use a longer recording",
+                    rec.duration(),
+                    s.duration
+                )));
+            }
             Box::new(
                 rec.signal([rud_channel, fe_channel], [gain; 2])
                     .map_err(|e| RunError::Settings(e.to_string()))?,
@@ -354,7 +360,7 @@ fn run_config<P: Plant + Clone>(
         duration: s.duration,
         dt: s.dt,
         substeps: s.substeps,
-        x0: None,
+        x0: s.faults.start.map(nalgebra::Vector4::from),
         sensor: SensorSettings {
             noise_std: s.measurement.noise_std,
             quantization: s.measurement.quantization,
@@ -364,10 +370,15 @@ fn run_config<P: Plant + Clone>(
     };
     let steps = (s.duration / s.dt).round() as usize;
     let limits = s.mpc.limits();
+    let mut faults = FaultSchedule::new(&s.faults, s.dt);
+    let model = &FaultyModel::new(model.clone(), faults.linearization_switch());
+    let guard = guard_settings(s);
     let mut controller: Box<dyn Controller> = match config {
-        ControllerConfig::Passive => Box::new(PdGravity::passive(model.clone(), limits)),
+        ControllerConfig::Passive => {
+            Box::new(PdGravity::passive(model.clone(), limits).with_guard(guard))
+        }
         ControllerConfig::Pd { kp, kd } => {
-            let mut pd = PdGravity::new(model.clone(), limits);
+            let mut pd = PdGravity::new(model.clone(), limits).with_guard(guard);
             pd.kp = *kp;
             pd.kd = *kd;
             Box::new(pd)
@@ -389,23 +400,16 @@ fn run_config<P: Plant + Clone>(
     };
     let (reference, human) = (reference(s), human(s, plant)?);
     let start = Instant::now();
-    let trace = simulate(
+    let trace = simulate_with_faults(
         plant,
         controller.as_mut(),
         reference.as_ref(),
         human.as_ref(),
         &settings,
+        &mut faults,
     )?;
     let wall = start.elapsed().as_secs_f64();
-    let metrics = metrics(
-        &trace,
-        controller.qp_stats(),
-        &limits,
-        &MetricSettings {
-            band: s.tremor_band(),
-            ..MetricSettings::default()
-        },
-    );
+    let metrics = metrics(&trace, controller.qp_stats(), &limits, &s.metric_settings());
     let solve_times_us = controller
         .qp_stats()
         .map_or_else(Vec::new, |q| q.solve_times_us.clone());

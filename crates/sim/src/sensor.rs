@@ -1,7 +1,9 @@
 //! The measurement model: additive Gaussian noise, quantisation of the angles (an encoder's
 //! resolution) and a delay of whole control periods. Ideal by default. Deterministic from its
-//! seed.
+//! seed. Injected sensor faults ([`SensorFault`]) corrupt the delivered sample over given steps.
 
+use crate::controllers::Measurement;
+use core::ops::Range;
 use nalgebra::Vector4;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -18,12 +20,29 @@ pub struct SensorSettings {
     pub delay_steps: usize,
 }
 
-/// A sensor with state (noise generator, delay line).
+/// A fault of the delivered sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SensorFault {
+    /// State entry `0..4` reads NaN.
+    Nan(usize),
+    /// State entry `0..4` reads +infinity.
+    Infinite(usize),
+    /// No new sample: the last delivered one is repeated, marked not fresh.
+    Dropout,
+    /// This is added to the sample (rad, rad/s).
+    Spike([f64; 4]),
+}
+
+/// A sensor with state (noise generator, delay line, injected faults).
 #[derive(Debug, Clone)]
 pub struct Sensor {
     settings: SensorSettings,
     rng: ChaCha8Rng,
     line: VecDeque<Vector4<f64>>,
+    /// Injected faults and the control steps they cover.
+    faults: Vec<(Range<usize>, SensorFault)>,
+    /// The last sample delivered (what a dropout repeats).
+    last: Option<Vector4<f64>>,
 }
 
 impl Sensor {
@@ -33,7 +52,39 @@ impl Sensor {
             settings,
             rng: ChaCha8Rng::seed_from_u64(seed ^ 0x5e45_0b5e),
             line: VecDeque::with_capacity(settings.delay_steps + 1),
+            faults: Vec::new(),
+            last: None,
         }
+    }
+
+    /// The same sensor with `faults` injected over their control steps.
+    pub fn with_faults(mut self, faults: Vec<(Range<usize>, SensorFault)>) -> Self {
+        self.faults = faults;
+        self
+    }
+
+    /// The sample delivered at control step `k` for the true state `x`: [`Sensor::measure`]
+    /// with the faults covering `k` applied (entries out of range are ignored).
+    pub fn read(&mut self, k: usize, x: &Vector4<f64>) -> Measurement {
+        let mut m = self.measure(x);
+        let mut fresh = true;
+        for (steps, fault) in &self.faults {
+            if !steps.contains(&k) {
+                continue;
+            }
+            match *fault {
+                SensorFault::Nan(i) if i < 4 => m[i] = f64::NAN,
+                SensorFault::Infinite(i) if i < 4 => m[i] = f64::INFINITY,
+                SensorFault::Spike(d) => m += Vector4::from(d),
+                SensorFault::Dropout => fresh = false,
+                _ => {}
+            }
+        }
+        if !fresh {
+            m = self.last.unwrap_or(m);
+        }
+        self.last = Some(m);
+        Measurement { x: m, fresh }
     }
 
     /// A standard normal sample (Box-Muller).
@@ -121,6 +172,37 @@ mod tests {
             n2.measure(&Vector4::zeros())[0],
             samples[0],
             "same seed, same noise"
+        );
+    }
+
+    #[test]
+    fn injected_faults_corrupt_only_their_steps() {
+        let mut s = Sensor::new(SensorSettings::default(), 1).with_faults(vec![
+            (1..2, SensorFault::Nan(1)),
+            (2..3, SensorFault::Infinite(3)),
+            (3..5, SensorFault::Dropout),
+            (5..6, SensorFault::Spike([0.0, 0.5, 0.0, 0.0])),
+        ]);
+        let x = |k: usize| Vector4::new(0.0, 0.01 * k as f64, 0.0, 0.0);
+        let out: Vec<Measurement> = (0..7).map(|k| s.read(k, &x(k))).collect();
+        assert_eq!(
+            out[0],
+            Measurement {
+                x: x(0),
+                fresh: true
+            }
+        );
+        assert!(out[1].x[1].is_nan() && out[1].x[0] == 0.0 && out[1].fresh);
+        assert_eq!(out[2].x[3], f64::INFINITY);
+        // The dropout repeats the last delivered sample, marked stale.
+        assert!(!out[3].fresh && !out[4].fresh && out[4].x[3] == f64::INFINITY);
+        assert!((out[5].x[1] - 0.55).abs() < 1e-12 && out[5].fresh);
+        assert_eq!(
+            out[6],
+            Measurement {
+                x: x(6),
+                fresh: true
+            }
         );
     }
 }

@@ -1,15 +1,17 @@
 //! `summary.json`: a scenario result's metrics per controller, as JSON (the CLI writes it, the
 //! Python package returns it as a dict).
 
-use crate::{Percentiles, ScenarioResult};
+use crate::{Percentiles, Scenario, ScenarioResult};
 use serde_json::{json, Map, Value};
 
 fn pair(v: [f64; 2]) -> Value {
     json!([v[0], v[1]])
 }
 
-/// The `summary.json` of a result.
-pub fn summary(result: &ScenarioResult) -> Value {
+/// The `summary.json` of `scenario`'s result: besides the metrics per controller, what
+/// reproduces the run (the software's version, the seed, the resolved scenario) and the
+/// settling window the metrics start after.
+pub fn summary(scenario: &Scenario, result: &ScenarioResult) -> Value {
     let mut controllers = Map::new();
     for run in &result.runs {
         let m = &run.metrics;
@@ -39,6 +41,7 @@ pub fn summary(result: &ScenarioResult) -> Value {
                 "state_limit_violations": m.state_limit_violations,
                 "worst_state_violation": m.worst_state_violation,
                 "qp_failures": m.qp_failures,
+                "faults": crate::faults::summary_json(&run.trace),
                 "solve_time_us": times(m.solve_time_us),
                 "prepare_time_us": times(m.prepare_time_us),
                 "feedback_time_us": times(m.feedback_time_us),
@@ -47,5 +50,12 @@ pub fn summary(result: &ScenarioResult) -> Value {
             }),
         );
     }
-    json!({"scenario": result.name, "controllers": controllers})
+    json!({
+        "scenario": result.name,
+        "version": env!("CARGO_PKG_VERSION"),
+        "seed": scenario.seed,
+        "settle_s": scenario.settle,
+        "resolved_scenario": serde_json::to_value(scenario).unwrap_or(Value::Null),
+        "controllers": controllers,
+    })
 }

@@ -76,6 +76,29 @@ fn voluntary_motion_passes_while_the_tremor_is_cut() {
     }
 }
 
+/// Other wearers: the voluntary movement and the tremor of other seeds (the built-in's is
+/// 2026), with no retuning.
+#[test]
+fn voluntary_motion_passes_for_other_wearers() {
+    for seed in [1, 2, 3] {
+        let mut s = Scenario::builtin("tawe-voluntary-tremor").unwrap();
+        s.seed = seed;
+        let r = run(s, &[Passive, MpcActive]);
+        let (cut, ratio) = (
+            reduction(&r, "mpc_active"),
+            r.voluntary_ratio("mpc_active").unwrap(),
+        );
+        println!("seed {seed}: cut {cut:?}, voluntary ratio {ratio:?}");
+        for a in 0..2 {
+            assert!(cut[a] >= 0.95, "seed {seed} axis {a}: cut {cut:?}");
+            assert!(
+                (0.9..=1.1).contains(&ratio[a]),
+                "seed {seed} axis {a}: ratio {ratio:?}"
+            );
+        }
+    }
+}
+
 #[test]
 fn recorded_tremor_is_cut_by_90_percent() {
     let s = Scenario::builtin("tawe-tremor-recorded").unwrap();
@@ -92,16 +115,36 @@ fn the_defaults_generalise_across_poses_tremors_and_noise() {
     let cases = [
         (
             [-0.3, -0.6],
-            TremorSpec::Parkinsonian { amplitude: 0.05 },
+            TremorSpec::Parkinsonian {
+                amplitude: 0.05,
+                band: None,
+            },
             11,
         ),
-        ([0.2, 0.0], TremorSpec::Essential { amplitude: 0.1 }, 12),
+        (
+            [0.2, 0.0],
+            TremorSpec::Essential {
+                amplitude: 0.1,
+                band: None,
+            },
+            12,
+        ),
         (
             [-0.5, 0.3],
-            TremorSpec::Parkinsonian { amplitude: 0.15 },
+            TremorSpec::Parkinsonian {
+                amplitude: 0.15,
+                band: None,
+            },
             13,
         ),
-        ([0.0, -0.3], TremorSpec::Essential { amplitude: 0.15 }, 14),
+        (
+            [0.0, -0.3],
+            TremorSpec::Essential {
+                amplitude: 0.15,
+                band: None,
+            },
+            14,
+        ),
     ];
     for (pose, tremor, seed) in cases {
         let mut s = Scenario::builtin("tawe-tremor-active").unwrap();

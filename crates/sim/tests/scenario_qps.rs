@@ -10,6 +10,7 @@ use sim::{run_scenario, Scenario};
 fn builtin_scenario_qps_are_solved_exactly() {
     for mut s in Scenario::builtins() {
         s.duration = 1.0;
+        s.settle = 0.5;
         s.record_qps = true;
         s.controllers
             .retain(|c| *c == sim::scenario::ControllerKind::Mpc);

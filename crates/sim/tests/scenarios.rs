@@ -270,7 +270,9 @@ fn solver_choice_and_bounded_time_mode_from_a_scenario() {
 /// closed loop: the same trace, sample for sample.
 #[test]
 fn gram_columns_in_the_prepare_phase_from_a_scenario() {
-    let text = BUILTINS[0].1.replace("duration = 5.0", "duration = 1.0");
+    let text = BUILTINS[0]
+        .1
+        .replace("duration = 5.0", "duration = 1.0\nsettle = 0.5");
     let mut runs = Vec::new();
     for eager in [false, true] {
         let mut s = Scenario::from_toml(

@@ -20,6 +20,10 @@ fn bmflc() -> Bmflc {
 fn kf() -> KalmanBmflc {
     KalmanBmflc::new(KalmanSettings::default()).unwrap()
 }
+/// The KF-BMFLC with its steady-state gain for samples `H` apart.
+fn kf_steady() -> KalmanBmflc {
+    KalmanBmflc::new(KalmanSettings::default().steady(1.0 / H)).unwrap()
+}
 fn wflc() -> Wflc {
     Wflc::new(WflcSettings::default()).unwrap()
 }
@@ -76,6 +80,17 @@ fn in_band_sinusoids_are_tracked() {
             rel(&e, (4.0, 6.0), RMS) < 0.045,
             "kf {f} Hz: {}",
             rel(&e, (4.0, 6.0), RMS)
+        );
+    }
+    // The steady gain (one random walk for every frequency) follows an off-grid tone less
+    // well: below 25 % over 1-2 s (19-21 %) and 45 % over 4-6 s (24-40 %: the fit beats
+    // between the neighbouring grid frequencies).
+    for f in [4.3, 4.375, 10.1] {
+        let e = run(&mut kf_steady(), sine(0.1, f), sine(0.1, f), 6.0, H);
+        let (early, late) = (rel(&e, (1.0, 2.0), RMS), rel(&e, (4.0, 6.0), RMS));
+        assert!(
+            early < 0.25 && late < 0.45,
+            "steady kf {f} Hz: {early}, {late}"
         );
     }
     // WFLC: below 4 % over 0.5-1 s (2.7 %), 0.5 % after 1 s (0.2 %); the frequency to 0.01 Hz.
@@ -146,6 +161,13 @@ fn out_of_band_sinusoids_are_rejected() {
         let l = leak(&mut kf(), f);
         assert!(l < bound, "kf {f} Hz: {l}");
     }
+    // The steady gain: 1 Hz and 20 Hz below 1 % (0.2 %, 0.1 %); an off-grid 0.3 Hz drift
+    // leaks (40 %) where the shaped filter's guards take it (in `mpc_active` the split's
+    // low-pass removes the slow part before the fit).
+    for (f, bound) in [(1.0, 0.01), (20.0, 0.01)] {
+        let l = leak(&mut kf_steady(), f);
+        assert!(l < bound, "steady kf {f} Hz: {l}");
+    }
     // BMFLC with its guard bands: 0.3 Hz below 10 % (6.4 %), 20 Hz below 20 % (14 %); the
     // plain BMFLC passes them (22 %, 70 %).
     assert!(leak(&mut bmflc(), 0.3) < 0.1);
@@ -197,6 +219,10 @@ fn a_frequency_step_is_followed() {
         "{}",
         rel(&e, (8.0, 10.0), RMS)
     );
+    // The steady gain: below 30 % 1-2 s after (26 %), 25 % 3-5 s after (19 %).
+    let e = run(&mut kf_steady(), y, y, 10.0, H);
+    let (early, late) = (rel(&e, (6.0, 7.0), RMS), rel(&e, (8.0, 10.0), RMS));
+    assert!(early < 0.3 && late < 0.25, "steady kf: {early}, {late}");
     // LMS-BMFLC: below 45 % 3-5 s after (37 %), from 70 % right after the step.
     let e = run(&mut bmflc(), y, y, 10.0, H);
     assert!(
@@ -426,6 +452,7 @@ proptest! {
             Box::new(bmflc()),
             Box::new(Bmflc::new(BmflcSettings::plain()).unwrap()),
             Box::new(kf()),
+            Box::new(kf_steady()),
             Box::new(wflc()),
             Box::new(Wflc::new(WflcSettings { harmonics: 3, mu_b: 0.01, ..Default::default() }).unwrap()),
         ];

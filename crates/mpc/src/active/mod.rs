@@ -43,6 +43,7 @@ mod settings;
 pub use settings::{ActiveSettings, EstimatorKind};
 
 use crate::controller::{ControlError, ControlOutput, Mpc, MpcSettings, MpcStats};
+use crate::guard::Guarded;
 use multibody::Plant;
 use nalgebra::{Matrix2, Vector2, Vector4};
 use tremor::estimator::{Bmflc, BmflcSettings, KalmanBmflc, KalmanSettings, Wflc, WflcSettings};
@@ -74,6 +75,8 @@ pub struct ActiveMpc<P: Plant> {
     /// The scenario's reference pose the gravity hold is for, and that hold's wrist torque.
     hold_pose: Option<([f64; 2], Vector2<f64>)>,
     last_estimate: Option<Vector2<f64>>,
+    /// The step's state was measured (not the guard's prediction): the observer may use it.
+    measured: bool,
     stats: ActiveStats,
 }
 
@@ -104,7 +107,7 @@ fn estimator(s: &ActiveSettings, dt: f64) -> Result<Estimator, ControlError> {
             })
             .map_err(err)?,
         ),
-        EstimatorKind::Kalman => {
+        EstimatorKind::Kalman | EstimatorKind::KalmanShaped => {
             let mut k = KalmanSettings {
                 f_min_hz,
                 f_max_hz,
@@ -112,14 +115,20 @@ fn estimator(s: &ActiveSettings, dt: f64) -> Result<Estimator, ControlError> {
                 ..KalmanSettings::default()
             };
             if s.hold == 0.0 {
-                // Following the wearer nothing feeds back what the fit gets wrong, and the
-                // process-noise shaping (power averages) modulates the fit slowly: its slow
-                // content reaches the cancelling torque and moves the wrist. Unshaped, with a
-                // smaller random walk (docs/performance.md).
-                k.adapt_time_s = 0.0;
+                // Following the wearer nothing feeds back what the fit gets wrong: a smaller
+                // random walk keeps the fit's slow modulation out of the cancelling torque, and
+                // faster guards in the voluntary band take the voluntary torque the band would
+                // otherwise absorb and cancel (docs/performance.md).
                 k.q = 2e-4;
+                k.slow_q_scale = 10.0;
+                k.slow_max_hz = s.voluntary_hz.min(0.5 * f_min_hz);
             }
-            Box::new(KalmanBmflc::new(k.for_rate(1.0 / dt)).map_err(err)?)
+            let k = if s.estimator == EstimatorKind::Kalman {
+                k.steady(1.0 / dt)
+            } else {
+                k.for_rate(1.0 / dt)
+            };
+            Box::new(KalmanBmflc::new(k).map_err(err)?)
         }
         EstimatorKind::Wflc => Box::new(
             Wflc::new(
@@ -163,6 +172,7 @@ impl<P: Plant> ActiveMpc<P> {
             grid: [vec![0.0; n], vec![0.0; n]],
             hold_pose: None,
             last_estimate: None,
+            measured: true,
             stats: ActiveStats::default(),
         })
     }
@@ -314,11 +324,35 @@ impl<P: Plant> ActiveMpc<P> {
             .prepare_tracking(x_pred, &self.x_ref, Some(&self.u_ref), &self.h_pred)
     }
 
-    /// Solves for the measured state `x` and returns the torque to apply (inside the limits;
-    /// the MPC's fallback rules apply), remembering it for the observer.
+    /// The first call of a control step: the MPC's guard ([`Mpc::guard`]). Feed only a
+    /// [`Guarded::Measured`] state to [`ActiveMpc::observe`]; after a step without one the
+    /// observer starts again (its torque balance needs two measured states).
+    pub fn guard(&mut self, x: &Vector4<f64>, fresh: bool) -> Guarded {
+        let g = self.mpc.guard(x, fresh);
+        self.measured = matches!(g, Guarded::Measured(_));
+        if !self.measured {
+            self.observer.reset();
+        }
+        g
+    }
+
+    /// The safe hold towards `x_ref` ([`Mpc::hold`]).
+    pub fn hold(&mut self, x_ref: &Vector4<f64>) -> ControlOutput {
+        self.mpc.hold(x_ref)
+    }
+
+    /// Caps the QP iterations ([`Mpc::set_iteration_cap`]).
+    pub fn set_iteration_cap(&mut self, cap: Option<usize>) -> Result<(), ControlError> {
+        self.mpc.set_iteration_cap(cap)
+    }
+
+    /// Solves for the state `x` and returns the torque to apply (inside the limits; the MPC's
+    /// fallback rules apply), remembering it for the observer if `x` was measured.
     pub fn feedback(&mut self, x: &Vector4<f64>) -> Result<ControlOutput, ControlError> {
         let out = self.mpc.feedback(x)?;
-        self.observer.applied(x, &out.u);
+        if self.measured {
+            self.observer.applied(x, &out.u);
+        }
         Ok(out)
     }
 }

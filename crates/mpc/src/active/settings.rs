@@ -10,16 +10,19 @@ pub enum EstimatorKind {
     Bmflc,
     /// Weighted-frequency Fourier linear combiner (one adaptive fundamental and harmonics).
     Wflc,
-    /// BMFLC with a Kalman-filter update of its weights (default: O(n^2) per sample, but its
-    /// multi-step forecasts are far more accurate than LMS's).
+    /// BMFLC with a Kalman-filter update of its weights, the steady-state gain (default: O(n)
+    /// per sample, and its multi-step forecasts are far more accurate than LMS's).
     #[default]
     Kalman,
+    /// The Kalman-filter BMFLC with its time-varying gain and the process noise shaped by the
+    /// fitted spectrum: a little more accurate when holding a pose, but O(n^2) per sample.
+    KalmanShaped,
 }
 
 /// Settings of [`super::ActiveMpc`] beyond the MPC's own.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ActiveSettings {
-    /// The estimators (default the Kalman-filter BMFLC).
+    /// The estimators (default the Kalman-filter BMFLC with its steady-state gain).
     pub estimator: EstimatorKind,
     /// Band of the estimators' frequencies \[Hz\] (default 2.5-13: Parkinsonian 3-6 Hz and
     /// essential 4-12 Hz tremor both inside, with a margin; the voluntary band below 1 Hz out).

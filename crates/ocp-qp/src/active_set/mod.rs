@@ -313,11 +313,45 @@ pub struct ActiveSetSolver {
     before_first_solve: bool,
 }
 
+/// Checks the dense workspace of `d` against [`ActiveSetSolver::MAX_WORKSPACE_BYTES`]
+/// (saturating arithmetic: any dimensions are safe to pass).
+fn workspace_fits(d: &OcpDims) -> Result<(), OcpError> {
+    let ng = d.ng.iter().fold(0usize, |a, g| a.saturating_add(*g));
+    let nv = d.n.saturating_mul(d.nu);
+    let m = nv
+        .saturating_add(d.n.saturating_mul(d.nx))
+        .saturating_add(ng);
+    let bytes = m.saturating_mul(m.saturating_add(nv)).saturating_mul(8);
+    let max = ActiveSetSolver::MAX_WORKSPACE_BYTES;
+    if bytes > max {
+        return Err(OcpError::Dimension(alloc::format!(
+            "the active set's dense workspace for N = {}, nx = {}, nu = {} and {ng} general \
+             rows ({m} rows) would take {:.1} GB, over its {:.1} GB cap; the Riccati interior \
+             point's memory grows linearly in N",
+            d.n,
+            d.nx,
+            d.nu,
+            bytes as f64 / 1e9,
+            max as f64 / 1e9
+        )));
+    }
+    Ok(())
+}
+
 impl ActiveSetSolver {
-    /// Sizes all memory for `dims`; `prepare` and `solve` allocate nothing afterwards.
+    /// The largest workspace \[bytes\] [`new`](Self::new) sizes: its dense matrices, the
+    /// working set's factor (rows x rows) and the rows' `H^-1 a_i` (rows x inputs), grow with
+    /// the square of the horizon, so a larger QP is an [`OcpError::Dimension`] before anything
+    /// is allocated (the Riccati interior point's memory grows linearly in N).
+    pub const MAX_WORKSPACE_BYTES: usize = 1 << 31;
+
+    /// Sizes all memory for `dims`; `prepare` and `solve` allocate nothing afterwards. A QP
+    /// whose dense workspace exceeds [`MAX_WORKSPACE_BYTES`](Self::MAX_WORKSPACE_BYTES) is an
+    /// error.
     pub fn new(dims: &OcpDims, settings: ActiveSetSettings) -> Result<Self, OcpError> {
         dims.validate()?;
         settings.validate()?;
+        workspace_fits(dims)?;
         let cond = Condensed::new(dims);
         let (m, nv, nx, n) = (cond.m(), cond.nv, dims.nx, dims.n);
         Ok(Self {
@@ -1517,5 +1551,21 @@ mod tests {
             (Box::new(new(d)), Box::new(base))
         };
         assert_copies_agree(pair, false, 4, 700..740);
+    }
+
+    /// A horizon whose dense workspace would not fit is refused at construction, before any
+    /// allocation; the estimate counts every row the condensing creates.
+    #[test]
+    fn a_workspace_beyond_the_cap_is_an_error_before_allocation() {
+        let huge = OcpDims::new(20_000, 4, 2).unwrap();
+        let e = ActiveSetSolver::new(&huge, ActiveSetSettings::default()).unwrap_err();
+        assert!(
+            matches!(&e, OcpError::Dimension(m) if m.contains("N = 20000") && m.contains("GB")),
+            "{e}"
+        );
+        let mut dims = OcpDims::new(20, 4, 2).unwrap();
+        dims.ng[3] = 2;
+        let solver = ActiveSetSolver::new(&dims, ActiveSetSettings::default()).unwrap();
+        assert_eq!(solver.cond.m(), 20 * 2 + 20 * 4 + 2);
     }
 }

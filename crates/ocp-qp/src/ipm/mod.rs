@@ -347,19 +347,21 @@ impl RiccatiIpm {
         self.setup(sz, qp, sol, warm);
         let first = if warm { Attempt::Warm } else { Attempt::Cold };
         self.kkt.prepare(sz, qp);
-        let mut info = self.iterate(sz, qp, first);
+        let cap = self.settings.max_iterations;
+        let mut info = self.iterate(sz, qp, first, cap);
         // A warm start can leave the iterate badly centred (it stalls, or does not converge):
         // go on from its iterate recentred, then fall back to a cold start (documented on
-        // `IpmSettings::warm_start`). Iterations add up.
+        // `IpmSettings::warm_start`). Iterations add up, and all of them together stay within
+        // `max_iterations`: an attempt gets what the earlier ones left.
         for next in [Attempt::Recentred, Attempt::Cold] {
             let abandoned = matches!(
                 info.status,
                 SolveStatus::MaxIterations | SolveStatus::NumericalError
             );
-            if !warm || !abandoned {
+            let spent = info.iterations;
+            if !warm || !abandoned || spent >= cap {
                 break;
             }
-            let spent = info.iterations;
             if next == Attempt::Recentred {
                 if !self.y.iter().chain(&self.pi).all(|v| v.is_finite()) {
                     continue;
@@ -368,7 +370,7 @@ impl RiccatiIpm {
             } else {
                 self.setup(sz, qp, sol, false);
             }
-            info = self.iterate(sz, qp, next);
+            info = self.iterate(sz, qp, next, cap - spent);
             info.iterations += spent;
         }
         if self.settings.polish && info.status == SolveStatus::Solved {
@@ -627,13 +629,14 @@ impl RiccatiIpm {
             .solve(sz, qp, &self.grad, &self.e, &mut self.dy, &mut self.pi_new);
     }
 
-    /// One interior-point run from the current iterate, in the copy of the kernels
-    /// [`Isa`] picks.
+    /// One interior-point run from the current iterate, of at most `budget` iterations, in
+    /// the copy of the kernels [`Isa`] picks.
     fn iterate<const NX: usize, const NU: usize>(
         &mut self,
         sz: Sz<NX, NU>,
         qp: &OcpQp,
         attempt: Attempt,
+        budget: usize,
     ) -> SolveInfo {
         let isa = self.isa;
         isa.run(Iterate {
@@ -641,6 +644,7 @@ impl RiccatiIpm {
             sz,
             qp,
             attempt,
+            budget,
         })
     }
 
@@ -651,9 +655,11 @@ impl RiccatiIpm {
         sz: Sz<NX, NU>,
         qp: &OcpQp,
         attempt: Attempt,
+        budget: usize,
     ) -> SolveInfo {
         let s = self.settings;
-        let rules = attempt.rules(&s);
+        let mut rules = attempt.rules(&s);
+        rules.cap = rules.cap.min(budget);
         let mut info = SolveInfo {
             status: SolveStatus::MaxIterations,
             iterations: 0,
@@ -818,13 +824,15 @@ struct Iterate<'a, const NX: usize, const NU: usize> {
     sz: Sz<NX, NU>,
     qp: &'a OcpQp,
     attempt: Attempt,
+    budget: usize,
 }
 
 impl<const NX: usize, const NU: usize> Kernel for Iterate<'_, NX, NU> {
     type Out = SolveInfo;
     #[inline(always)]
     fn run(self) -> SolveInfo {
-        self.ipm.iterate_body(self.sz, self.qp, self.attempt)
+        self.ipm
+            .iterate_body(self.sz, self.qp, self.attempt, self.budget)
     }
 }
 

@@ -1,7 +1,7 @@
 //! The built-in scenarios (the paper's settings and the active-suppression studies).
 
 /// The built-in scenarios as TOML (also the examples of the format).
-pub const BUILTINS: [(&str, &str); 6] = [
+pub const BUILTINS: [(&str, &str); 7] = [
     (
         "tawe-tremor",
         r#"name = "tawe-tremor"
@@ -104,6 +104,56 @@ rud_channel = 0
 fe_channel = 1
 gain = [-0.17453292519943295, 0.017453292519943295]
 band = [3.0, 7.0]
+"#,
+    ),
+    (
+        "faults",
+        r#"name = "faults"
+model = "tawe"
+duration = 5.0
+seed = 2026
+controllers = ["passive", "pd", "mpc", "mpc_active"]
+[reference]
+kind = "hold"
+pose = [-0.1, 0.3]
+[tremor]
+kind = "parkinsonian"
+amplitude = 0.1
+# The interior point: capped at one iteration it fails where the start's transient needs more
+# (the warm-started active set often needs none at all, so its cap would not bite).
+[mpc]
+solver = "riccati"
+# Every fault in one run (see sim::faults), each recovered from before the next.
+[faults]
+start = [-0.1, 0.3, -5.0, 0.0]   # dRUD beyond its -4.71 rad/s limit
+[[faults.events]]
+kind = "qp-iteration-cap"       # over the start's transient
+t = 0.0
+steps = 50
+cap = 1
+[[faults.events]]
+kind = "nan"
+t = 1.5
+steps = 5
+state = 1
+[[faults.events]]
+kind = "infinite"
+t = 2.0
+steps = 3
+state = 3
+[[faults.events]]
+kind = "dropout"                # 50 ms: past the 20 ms on the prediction, then the hold
+t = 2.5
+steps = 25
+[[faults.events]]
+kind = "spike"
+t = 3.0
+steps = 2
+size = [0.0, 0.5, 0.0, 0.0]
+[[faults.events]]
+kind = "linearization-failure"
+t = 4.0
+steps = 50
 "#,
     ),
 ];

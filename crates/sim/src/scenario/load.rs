@@ -1,7 +1,7 @@
 //! Finding a scenario by name or path: a built-in, or a TOML file whose recorded tremor (if
 //! any) is read relative to the file.
 
-use super::{Scenario, ScenarioError, TremorSpec};
+use super::{Override, Scenario, ScenarioError, TremorSpec, BUILTINS};
 use std::path::Path;
 use tremor::recording::Recording;
 
@@ -9,8 +9,13 @@ impl Scenario {
     /// A built-in scenario by name, else the TOML file at `arg` (a recorded tremor's `file` is
     /// read relative to it; `builtin:` recordings are embedded).
     pub fn load(arg: &str) -> Result<Self, ScenarioError> {
-        if let Some(s) = Scenario::builtin(arg) {
-            return Ok(s);
+        Self::load_with(arg, &[])
+    }
+
+    /// [`load`](Self::load) with `overrides` applied before validation (see [`Override`]).
+    pub fn load_with(arg: &str, overrides: &[Override]) -> Result<Self, ScenarioError> {
+        if let Some((name, text)) = BUILTINS.iter().find(|(name, _)| *name == arg) {
+            return Scenario::from_toml_with(text, &format!("built-in `{name}`"), overrides);
         }
         let path = Path::new(arg);
         if !path.is_file() {
@@ -23,7 +28,7 @@ impl Scenario {
         let source = path.display().to_string();
         let text = std::fs::read_to_string(path)
             .map_err(|e| ScenarioError(format!("reading {source}: {e}")))?;
-        let mut scenario = Scenario::from_toml(&text, &source)?;
+        let mut scenario = Scenario::from_toml_with(&text, &source, overrides)?;
         let recorded = match &scenario.tremor {
             TremorSpec::Recorded {
                 file,

@@ -2,12 +2,13 @@
 //! out-of-range values are errors naming the source, the key and the allowed range.
 //!
 //! ```toml
-//! name = "tawe-tremor"
+//! name = "tawe-tremor"           # names the output folder: letters, digits, - _ . (<= 64)
 //! model = "tawe"                 # forearm | tawe
 //! params = "simulation"          # the plant's parameter set: simulation | controller
 //! duration = 5.0                 # s
 //! dt = 0.002                     # control period, s
 //! substeps = 1                   # RK4 steps per control period
+//! settle = 1.0                   # s; the metrics start after it (< duration)
 //! seed = 2026
 //! controllers = ["passive", "pd", "mpc"]   # also mpc_active, mpc_bmflc_paper
 //!
@@ -18,6 +19,7 @@
 //! [tremor]                       # none | parkinsonian | essential | noise | recorded |
 //! kind = "parkinsonian"          #   recorded-motion (see TremorSpec)
 //! amplitude = 0.1                # N m (harmonic coefficients; noise: RMS)
+//! band = [3.0, 6.0]              # Hz, optional (default: the kind's, 3-6 or essential 4-12)
 //!
 //! [voluntary]                    # optional: the wearer's own slow torque, added to the tremor
 //! amplitude = [0.05, 0.02]       # N m per axis (harmonic coefficients)
@@ -26,6 +28,10 @@
 //!
 //! [plant]                        # optional: the plant departs from the controllers' model
 //! mass_scale = 1.0               # hand mass and inertia scale
+//! inertia_scale = 1.0            # hand inertia about its centre of mass
+//! com_scale = 1.0                # distance of the hand's centre of mass from the wrist joint
+//! damping_scale = 1.0            # wrist damping (RUD, FE, SP)
+//! sp_coupling = 1.0              # the wrist SP constraint's coupling (SP ~ -c RUD FE / 4)
 //!
 //! [pd]
 //! kp = [10.0, 10.0]              # N m/rad
@@ -53,7 +59,7 @@
 //! u_max = [11.0, 7.0]
 //!
 //! [active]                       # mpc_active (all optional; see mpc::ActiveSettings)
-//! estimator = "kalman"           # kalman | bmflc | wflc
+//! estimator = "kalman"           # kalman (steady gain) | kalman-shaped | bmflc | wflc
 //! band = [2.5, 13.0]             # Hz
 //! spacing = 0.5                  # Hz
 //! mu = 0.004                     # adaptation gain per sample (BMFLC)
@@ -62,13 +68,18 @@
 //! max_torque = 5.0               # N m, forecast bound
 //! ```
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 mod builtins;
+mod checks;
 mod load;
+mod overrides;
+mod plant;
 mod specs;
 
 pub use builtins::BUILTINS;
+pub use checks::{MAX_NAME_LEN, MIN_HORIZON_S};
+pub use overrides::Override;
 pub use specs::{ActiveSpec, DiscretizationSpec, EstimatorSpec, MpcSpec, PdSpec, SolverSpec};
 
 /// A scenario could not be read or is out of range.
@@ -84,7 +95,7 @@ impl core::fmt::Display for ScenarioError {
 impl std::error::Error for ScenarioError {}
 
 /// Which wrist model.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum ModelKind {
     /// Forearm and hand only.
@@ -94,7 +105,7 @@ pub enum ModelKind {
 }
 
 /// Which parameter set.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum ParamSet {
     /// `ppValSim`.
@@ -104,7 +115,7 @@ pub enum ParamSet {
 }
 
 /// Which controllers to compare.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum ControllerKind {
     /// Hold the reference pose against gravity only.
@@ -135,7 +146,7 @@ impl ControllerKind {
 }
 
 /// The reference.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
 pub enum ReferenceSpec {
     /// Hold a pose `[RUD, FE]` (rad).
@@ -158,25 +169,34 @@ pub enum ReferenceSpec {
 }
 
 /// The human (tremor) torque.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
 pub enum TremorSpec {
     /// No tremor.
     None,
-    /// 7 harmonics over 3-6 Hz, coefficients uniform in `+-amplitude` N m.
+    /// 7 harmonics over 3-6 Hz (or `band`), coefficients uniform in `+-amplitude` N m.
     Parkinsonian {
         /// Coefficient bound (N m).
         amplitude: f64,
+        /// The band \[Hz\] instead of 3-6 (also the metrics' tremor band), within [0.5, 30].
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        band: Option<[f64; 2]>,
     },
-    /// 7 harmonics over 4-12 Hz.
+    /// 7 harmonics over 4-12 Hz (or `band`).
     Essential {
         /// Coefficient bound (N m).
         amplitude: f64,
+        /// The band \[Hz\] instead of 4-12, within [0.5, 30].
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        band: Option<[f64; 2]>,
     },
-    /// Band-limited noise over 3-6 Hz with this RMS per axis (N m).
+    /// Band-limited noise over 3-6 Hz (or `band`) with this RMS per axis (N m).
     Noise {
         /// RMS (N m).
         amplitude: f64,
+        /// The band \[Hz\] instead of 3-6, within [0.5, 30].
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        band: Option<[f64; 2]>,
     },
     /// A recorded tremor (CSV of the shared gyroscope format: deg/s, no header) used as a torque
     /// proxy `gain * channel` per axis. The file is read by the caller (see
@@ -231,7 +251,7 @@ fn default_recorded_band() -> [f64; 2] {
 
 /// The wearer's voluntary torque, added to the tremor: a seeded sum of harmonics in a slow
 /// band (the authors' generator, [`tremor::HarmonicSum::random`], seeded with `seed + 1`).
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct VoluntarySpec {
     /// Coefficient bound per axis `[RUD, FE]` (N m), each in [0, 5].
@@ -251,22 +271,41 @@ fn default_voluntary_harmonics() -> usize {
     4
 }
 
-/// The plant's departures from the controllers' model (the controllers keep the nominal one).
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+/// The plant's departures from the controllers' model (the controllers keep the nominal one);
+/// every key a dimensionless scale of a nominal value, default 1 (applied by
+/// [`PlantSpec::apply`]).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PlantSpec {
-    /// Scale of the hand's mass (and with it its inertia), in [0.1, 5] (default 1).
+    /// Scale of the hand's mass (and with it its inertia), in [0.1, 5].
     pub mass_scale: f64,
+    /// Scale of the hand's inertia about its centre of mass (on top of `mass_scale`), in
+    /// [0.1, 5].
+    pub inertia_scale: f64,
+    /// Scale of the distance of the hand's centre of mass from the wrist joint (the wrist axes'
+    /// intersection), in [0.1, 3].
+    pub com_scale: f64,
+    /// Scale of the wrist's viscous damping (RUD, FE, SP), in [0, 10].
+    pub damping_scale: f64,
+    /// Scale of the wrist SP constraint's coupling (`SP ~ -sp_coupling RUD FE / 4`), in
+    /// [0.1, 3].
+    pub sp_coupling: f64,
 }
 
 impl Default for PlantSpec {
     fn default() -> Self {
-        Self { mass_scale: 1.0 }
+        Self {
+            mass_scale: 1.0,
+            inertia_scale: 1.0,
+            com_scale: 1.0,
+            damping_scale: 1.0,
+            sp_coupling: 1.0,
+        }
     }
 }
 
 /// The measurement model of a scenario (ideal by default).
-#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MeasurementSpec {
     /// Noise standard deviation per state `[RUD, FE, dRUD, dFE]` (rad, rad/s), each in [0, 1].
@@ -283,12 +322,15 @@ fn default_dt() -> f64 {
 fn default_substeps() -> usize {
     1
 }
+fn default_settle() -> f64 {
+    crate::MetricSettings::default().settle
+}
 fn default_params() -> ParamSet {
     ParamSet::Simulation
 }
 
 /// A scenario.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Scenario {
     /// Name.
@@ -306,6 +348,10 @@ pub struct Scenario {
     /// RK4 sub-steps per control period, 1..=100 (default 1).
     #[serde(default = "default_substeps")]
     pub substeps: usize,
+    /// Settling window (s): the metrics ignore the samples before it; in [0, 600] and shorter
+    /// than `duration` (default 1).
+    #[serde(default = "default_settle")]
+    pub settle: f64,
     /// Seed of the tremor and reference generators.
     pub seed: u64,
     /// Controllers to run, in order.
@@ -332,6 +378,9 @@ pub struct Scenario {
     /// The measurement model (default ideal).
     #[serde(default)]
     pub measurement: MeasurementSpec,
+    /// Injected faults (default none; see [`crate::faults`]).
+    #[serde(default)]
+    pub faults: crate::faults::FaultSpec,
     /// The recording of a `recorded` tremor, read by the caller (the CLI) after parsing.
     #[serde(skip)]
     pub recording: Option<tremor::recording::Recording>,
@@ -340,7 +389,13 @@ pub struct Scenario {
     pub record_qps: bool,
 }
 
-fn range(source: &str, key: &str, v: f64, lo: f64, hi: f64) -> Result<(), ScenarioError> {
+pub(crate) fn range(
+    source: &str,
+    key: &str,
+    v: f64,
+    lo: f64,
+    hi: f64,
+) -> Result<(), ScenarioError> {
     if v.is_finite() && v >= lo && v <= hi {
         Ok(())
     } else {
@@ -361,7 +416,9 @@ impl Scenario {
 
     /// Checks ranges.
     pub fn validate(&self, source: &str) -> Result<(), ScenarioError> {
+        checks::name(source, &self.name)?;
         range(source, "duration", self.duration, 1e-3, 600.0)?;
+        range(source, "settle", self.settle, 0.0, 600.0)?;
         range(source, "dt", self.dt, 1e-4, 0.1)?;
         range(source, "substeps", self.substeps as f64, 1.0, 100.0)?;
         if self.controllers.is_empty() {
@@ -382,10 +439,14 @@ impl Scenario {
         range(source, "reference FE", pose[1], -1.31, 1.31)?;
         match self.tremor {
             TremorSpec::None => {}
-            TremorSpec::Parkinsonian { amplitude }
-            | TremorSpec::Essential { amplitude }
-            | TremorSpec::Noise { amplitude } => {
-                range(source, "tremor.amplitude", amplitude, 0.0, 5.0)?
+            TremorSpec::Parkinsonian { amplitude, band }
+            | TremorSpec::Essential { amplitude, band }
+            | TremorSpec::Noise { amplitude, band } => {
+                range(source, "tremor.amplitude", amplitude, 0.0, 5.0)?;
+                if let Some([lo, hi]) = band {
+                    range(source, "tremor.band[0]", lo, 0.5, 30.0)?;
+                    range(source, "tremor.band[1]", hi, lo, 30.0)?;
+                }
             }
             TremorSpec::Recorded { rate_hz, gain, .. } => {
                 range(source, "tremor.rate_hz", rate_hz, 1.0, 1e5)?;
@@ -415,7 +476,7 @@ impl Scenario {
             range(source, "voluntary.band[1]", v.band[1], v.band[0], 2.0)?;
             range(source, "voluntary.harmonics", v.harmonics as f64, 1.0, 50.0)?;
         }
-        range(source, "plant.mass_scale", self.plant.mass_scale, 0.1, 5.0)?;
+        self.plant.validate(source)?;
         self.mpc.validate(source)?;
         self.active.validate(source, self.dt)?;
         for a in 0..2 {
@@ -439,7 +500,8 @@ impl Scenario {
             0.0,
             50.0,
         )?;
-        Ok(())
+        self.faults.validate(source)?;
+        checks::timing(self, source)
     }
 
     /// The reference's pose `[RUD, FE]` (rad): the held pose, or the quasi-periodic offset.
@@ -464,9 +526,32 @@ impl Scenario {
     /// own band, 3-6 otherwise.
     pub fn tremor_band(&self) -> (f64, f64) {
         match self.tremor {
+            TremorSpec::Parkinsonian {
+                band: Some([lo, hi]),
+                ..
+            }
+            | TremorSpec::Essential {
+                band: Some([lo, hi]),
+                ..
+            }
+            | TremorSpec::Noise {
+                band: Some([lo, hi]),
+                ..
+            } => (lo, hi),
             TremorSpec::Essential { .. } => (4.0, 12.0),
             TremorSpec::RecordedMotion { band, .. } => (band[0], band[1]),
             _ => (3.0, 6.0),
+        }
+    }
+
+    /// The metrics' settings: this scenario's settling window and tremor band, Welch
+    /// segments of 1 s at its control rate.
+    pub fn metric_settings(&self) -> crate::MetricSettings {
+        crate::MetricSettings {
+            settle: self.settle,
+            band: self.tremor_band(),
+            segment: (1.0 / self.dt).round() as usize,
+            ..crate::MetricSettings::default()
         }
     }
 

@@ -3,10 +3,10 @@
 
 use super::{range, ScenarioError};
 use mpc::{ActiveSettings, EstimatorKind, Limits, Weights, WristLimits};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 /// PD gains.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct PdSpec {
     /// Proportional gains (N m/rad).
@@ -25,7 +25,7 @@ impl Default for PdSpec {
 }
 
 /// MPC options.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MpcSpec {
     /// Horizon (1..=200).
@@ -166,7 +166,7 @@ impl MpcSpec {
 }
 
 /// QP solver names of a scenario.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum SolverSpec {
     /// The dual active-set solver.
@@ -189,7 +189,7 @@ impl SolverSpec {
 }
 
 /// Discretisation names.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum DiscretizationSpec {
     /// Forward Euler (the paper's eq. 4).
@@ -199,20 +199,23 @@ pub enum DiscretizationSpec {
 }
 
 /// Estimator names of `[active]`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum EstimatorSpec {
     /// BMFLC with an LMS update.
     Bmflc,
     /// WFLC.
     Wflc,
-    /// BMFLC with a Kalman-filter update.
+    /// BMFLC with a Kalman-filter update, steady-state gain.
     Kalman,
+    /// BMFLC with a Kalman-filter update, time-varying gain and shaped process noise.
+    #[serde(rename = "kalman-shaped")]
+    KalmanShaped,
 }
 
 /// The `[active]` section: the settings of `mpc_active` beyond the `[mpc]` ones (every key
 /// optional; defaults and meaning in `mpc::ActiveSettings`).
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ActiveSpec {
     /// `kalman` (default), `bmflc` or `wflc`.
@@ -240,6 +243,7 @@ impl Default for ActiveSpec {
                 EstimatorKind::Bmflc => EstimatorSpec::Bmflc,
                 EstimatorKind::Wflc => EstimatorSpec::Wflc,
                 EstimatorKind::Kalman => EstimatorSpec::Kalman,
+                EstimatorKind::KalmanShaped => EstimatorSpec::KalmanShaped,
             },
             band: d.band_hz,
             spacing: d.spacing_hz,
@@ -260,6 +264,7 @@ impl ActiveSpec {
                 EstimatorSpec::Bmflc => EstimatorKind::Bmflc,
                 EstimatorSpec::Wflc => EstimatorKind::Wflc,
                 EstimatorSpec::Kalman => EstimatorKind::Kalman,
+                EstimatorSpec::KalmanShaped => EstimatorKind::KalmanShaped,
             },
             band_hz: self.band,
             spacing_hz: self.spacing,

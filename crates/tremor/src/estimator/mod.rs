@@ -22,8 +22,10 @@
 //! tens of milliseconds ahead are worse than predicting zero; the `shaping` module explains
 //! why).
 //!
-//! Which to use: for predictions, [`KalmanBmflc`] (best on synthetic and recorded tremor, but
-//! `O(N^2)` per sample), or [`Wflc`] (one dominant frequency, very cheap). LMS-[`Bmflc`] is
+//! Which to use: for predictions, [`KalmanBmflc`] (best on synthetic and recorded tremor;
+//! `O(N^2)` per sample with its time-varying gain and spectral shaping, `O(N)` with its
+//! steady-state gain, [`KalmanSettings::steady`]), or [`Wflc`] (one dominant frequency, very
+//! cheap). LMS-[`Bmflc`] is
 //! cheap and its weights are the paper's amplitudes, but it converges slowly and predicts
 //! poorly (the `accuracy` module's figures; its module docs give the reasons).
 //!
