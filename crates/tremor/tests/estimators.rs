@@ -83,8 +83,8 @@ fn in_band_sinusoids_are_tracked() {
         );
     }
     // The steady gain (one random walk for every frequency) follows an off-grid tone less
-    // well: below 25 % over 1-2 s (19-21 %) and 45 % over 4-6 s (24-40 %: the fit beats
-    // between the neighbouring grid frequencies).
+    // well: below 25 % over 1-2 s and 45 % over 4-6 s (the fit beats between the
+    // neighbouring grid frequencies; figures in docs/performance.md).
     for f in [4.3, 4.375, 10.1] {
         let e = run(&mut kf_steady(), sine(0.1, f), sine(0.1, f), 6.0, H);
         let (early, late) = (rel(&e, (1.0, 2.0), RMS), rel(&e, (4.0, 6.0), RMS));
@@ -161,9 +161,9 @@ fn out_of_band_sinusoids_are_rejected() {
         let l = leak(&mut kf(), f);
         assert!(l < bound, "kf {f} Hz: {l}");
     }
-    // The steady gain: 1 Hz and 20 Hz below 1 % (0.2 %, 0.1 %); an off-grid 0.3 Hz drift
-    // leaks (40 %) where the shaped filter's guards take it (in `mpc_active` the split's
-    // low-pass removes the slow part before the fit).
+    // The steady gain: 1 Hz and 20 Hz below 1 %; an off-grid 0.3 Hz drift leaks where the
+    // shaped filter's guards take it (in `mpc_active` the split's low-pass removes the slow
+    // part before the fit).
     for (f, bound) in [(1.0, 0.01), (20.0, 0.01)] {
         let l = leak(&mut kf_steady(), f);
         assert!(l < bound, "steady kf {f} Hz: {l}");
@@ -219,7 +219,7 @@ fn a_frequency_step_is_followed() {
         "{}",
         rel(&e, (8.0, 10.0), RMS)
     );
-    // The steady gain: below 30 % 1-2 s after (26 %), 25 % 3-5 s after (19 %).
+    // The steady gain: below 30 % 1-2 s after, 25 % 3-5 s after.
     let e = run(&mut kf_steady(), y, y, 10.0, H);
     let (early, late) = (rel(&e, (6.0, 7.0), RMS), rel(&e, (8.0, 10.0), RMS));
     assert!(early < 0.3 && late < 0.25, "steady kf: {early}, {late}");
