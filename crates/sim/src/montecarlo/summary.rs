@@ -16,17 +16,21 @@ fn at(s: &[f64], p: f64) -> f64 {
     s[((s.len() - 1) as f64 * p).round() as usize]
 }
 
+/// Each axis of `values`, sorted ascending.
+fn sorted_axes(values: &[[f64; 2]]) -> [Vec<f64>; 2] {
+    [0, 1].map(|a| {
+        let mut s: Vec<f64> = values.iter().map(|v| v[a]).collect();
+        s.sort_by(f64::total_cmp);
+        s
+    })
+}
+
 /// Median, 5th percentile and minimum per axis of `values` (`null` when empty).
 fn low_tail(values: &[[f64; 2]]) -> Value {
     if values.is_empty() {
         return Value::Null;
     }
-    let axis = |a: usize| {
-        let mut s: Vec<f64> = values.iter().map(|v| v[a]).collect();
-        s.sort_by(f64::total_cmp);
-        s
-    };
-    let (r, f) = (axis(0), axis(1));
+    let [r, f] = sorted_axes(values);
     json!({
         "median": [at(&r, 0.5), at(&f, 0.5)],
         "p5": [at(&r, 0.05), at(&f, 0.05)],
@@ -40,12 +44,7 @@ fn high_tail(values: &[[f64; 2]]) -> Value {
     if values.is_empty() {
         return Value::Null;
     }
-    let axis = |a: usize| {
-        let mut s: Vec<f64> = values.iter().map(|v| v[a]).collect();
-        s.sort_by(f64::total_cmp);
-        s
-    };
-    let (r, f) = (axis(0), axis(1));
+    let [r, f] = sorted_axes(values);
     json!({
         "median": [at(&r, 0.5), at(&f, 0.5)],
         "p95": [at(&r, 0.95), at(&f, 0.95)],
